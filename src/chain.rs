@@ -1,0 +1,232 @@
+//! Forward kinematics of the two legs (eqs 3–23): joint axes, link orientations, the
+//! joint points C, R, T, D, the link centres of mass and the whole-body CoM (eq 28).
+
+use crate::description::Convention;
+use crate::joints::{JointVector, LegPoint, Link, Side, NUM_JOINTS, NUM_LINKS};
+use crate::model::Model;
+use crate::so3;
+use nalgebra::{Matrix3, Vector3};
+
+/// Reusable results of forward kinematics, all in the pelvis frame (x right, y forward,
+/// z up) unless produced by [`Kinematics::to_world`].
+#[derive(Clone, Debug)]
+pub struct Kinematics {
+    pub convention: Convention,
+    pub q: JointVector,
+    /// Per side (right, left), hip C, knee R, ankle T, toe D.
+    pub points: [[Vector3<f64>; 4]; 2],
+    /// Per link, in `Link` order.
+    pub link_com: [Vector3<f64>; NUM_LINKS],
+    pub link_rotation: [Matrix3<f64>; NUM_LINKS],
+    /// The axis u_i of each joint at q (θ1…θ8 order).
+    pub joint_axis: [Vector3<f64>; NUM_JOINTS],
+    /// R(u_i, θ_i) of each joint: needed by the `thesis` convention's Jacobians, whose
+    /// axes depend on the previous joint's rotation alone. Left unset for `chained`.
+    pub joint_rotation: [Matrix3<f64>; NUM_JOINTS],
+    pub sin_cos: [(f64, f64); NUM_JOINTS],
+    /// Whole-body centre of mass (eq 28).
+    pub com: Vector3<f64>,
+}
+
+impl Default for Kinematics {
+    fn default() -> Self {
+        Kinematics {
+            convention: Convention::Chained,
+            q: JointVector::ZERO,
+            points: [[Vector3::zeros(); 4]; 2],
+            link_com: [Vector3::zeros(); NUM_LINKS],
+            link_rotation: [Matrix3::identity(); NUM_LINKS],
+            joint_axis: [Vector3::zeros(); NUM_JOINTS],
+            joint_rotation: [Matrix3::identity(); NUM_JOINTS],
+            sin_cos: [(0.0, 1.0); NUM_JOINTS],
+            com: Vector3::zeros(),
+        }
+    }
+}
+
+impl Kinematics {
+    pub fn new() -> Kinematics {
+        Kinematics::default()
+    }
+
+    pub fn point(&self, side: Side, point: LegPoint) -> Vector3<f64> {
+        self.points[side as usize][point as usize]
+    }
+
+    /// The proximal joint point of a link: the link frame's origin (hip for the pelvis's
+    /// children and for the pelvis itself its centre).
+    pub fn link_origin(&self, link: Link) -> Vector3<f64> {
+        match link {
+            Link::Pelvis => Vector3::zeros(),
+            Link::RightThigh => self.points[0][0],
+            Link::RightShank => self.points[0][1],
+            Link::RightFoot => self.points[0][2],
+            Link::LeftThigh => self.points[1][0],
+            Link::LeftShank => self.points[1][1],
+            Link::LeftFoot => self.points[1][2],
+        }
+    }
+
+    /// Every point, CoM and orientation carried into the world with the pelvis at
+    /// `position` and oriented by `rotation` (eq 24: R_i = R + Q r_i).
+    pub fn to_world(&self, rotation: &Matrix3<f64>, position: &Vector3<f64>) -> Kinematics {
+        let mut w = self.clone();
+        for side in 0..2 {
+            for p in 0..4 {
+                w.points[side][p] = rotation * self.points[side][p] + position;
+            }
+        }
+        for i in 0..NUM_LINKS {
+            w.link_com[i] = rotation * self.link_com[i] + position;
+            w.link_rotation[i] = rotation * self.link_rotation[i];
+        }
+        for i in 0..NUM_JOINTS {
+            w.joint_axis[i] = rotation * self.joint_axis[i];
+            w.joint_rotation[i] = rotation * self.joint_rotation[i] * rotation.transpose();
+        }
+        w.com = rotation * self.com + position;
+        w
+    }
+}
+
+/// Forward kinematics at `q` into `kin`, in the model's convention.
+pub fn forward_kinematics(model: &Model, kin: &mut Kinematics, q: &JointVector) {
+    kin.convention = model.convention;
+    kin.q = *q;
+    for side in Side::BOTH {
+        match model.convention {
+            Convention::Chained => chained_leg(model, kin, side),
+            Convention::Thesis => thesis_leg(model, kin, side),
+        }
+        leg_points(model, kin, side);
+    }
+    kin.link_com[Link::Pelvis as usize] = Vector3::zeros();
+    kin.link_rotation[Link::Pelvis as usize] = Matrix3::identity();
+    let mut weighted = Vector3::zeros();
+    for i in 1..NUM_LINKS {
+        weighted += kin.link_com[i] * model.link_mass[i];
+    }
+    kin.com = weighted / model.total_mass;
+}
+
+/// Orientations O_j = O_(j−1) · R(x_j, θ_j): each axis fixed in its parent link.
+#[inline]
+fn chained_leg(model: &Model, kin: &mut Kinematics, side: Side) {
+    let j0 = side.first_joint();
+    let mut sc = [(0.0, 1.0); 4];
+    for (k, v) in sc.iter_mut().enumerate() {
+        *v = so3::sin_cos(kin.q[j0 + k]);
+        kin.sin_cos[j0 + k] = *v;
+    }
+    let ax = &model.axes;
+    let o1 = ax[0].rotation(sc[0].0, sc[0].1);
+    let o2 = ax[1].post_multiply(&o1, sc[1].0, sc[1].1);
+    let o3 = ax[2].post_multiply(&o2, sc[2].0, sc[2].1);
+    let o4 = ax[3].post_multiply(&o3, sc[3].0, sc[3].1);
+    kin.joint_axis[j0] = ax[0].unit();
+    kin.joint_axis[j0 + 1] = ax[1].rotated_by(&o1);
+    kin.joint_axis[j0 + 2] = ax[2].rotated_by(&o2);
+    kin.joint_axis[j0 + 3] = ax[3].rotated_by(&o3);
+    let l = Link::of_leg(side, 0) as usize;
+    kin.link_rotation[l] = o2;
+    kin.link_rotation[l + 1] = o3;
+    kin.link_rotation[l + 2] = o4;
+}
+
+/// The appendix algorithm: u(i+1) = R_i x(i+1), R(i+1) = R(u(i+1), θ(i+1)); link
+/// orientations thigh R2R1, shank R3R2R1, foot R4R3R2R1.
+fn thesis_leg(model: &Model, kin: &mut Kinematics, side: Side) {
+    let j0 = side.first_joint();
+    let mut orientation = Matrix3::identity();
+    let mut previous = Matrix3::identity();
+    let l = Link::of_leg(side, 0) as usize;
+    for k in 0..4 {
+        let (s, c) = so3::sin_cos(kin.q[j0 + k]);
+        let u = if k == 0 { model.axes[0].unit() } else { previous * model.axes[k].unit() };
+        let r = so3::rodrigues_sc(&u, s, c);
+        orientation = r * orientation;
+        kin.sin_cos[j0 + k] = (s, c);
+        kin.joint_axis[j0 + k] = u;
+        kin.joint_rotation[j0 + k] = r;
+        if k >= 1 {
+            kin.link_rotation[l + k - 1] = orientation;
+        }
+        previous = r;
+    }
+}
+
+/// Joint points (eqs 9–16) and link CoMs (eqs 17–23) from the link orientations. The
+/// thesis's links are straight: thigh and shank along their −z, the foot along its +y,
+/// so each point is a scaled column of the orientation.
+#[inline]
+fn leg_points(model: &Model, kin: &mut Kinematics, side: Side) {
+    let l = Link::of_leg(side, 0) as usize;
+    let g = &model.description.geometry;
+    let (thigh, shank, foot) = (kin.link_rotation[l], kin.link_rotation[l + 1], kin.link_rotation[l + 2]);
+    let hip = model.hips[side as usize];
+    let knee = hip - thigh.column(2) * g.thigh_length;
+    let ankle = knee - shank.column(2) * g.shank_length;
+    let toe = ankle + foot.column(1) * g.foot_length;
+    kin.points[side as usize] = [hip, knee, ankle, toe];
+    kin.link_com[l] = hip - thigh.column(2) * g.thigh_com;
+    kin.link_com[l + 1] = knee - shank.column(2) * g.shank_com;
+    kin.link_com[l + 2] = ankle + foot.column(1) * g.foot_com;
+}
+
+/// The angular differentials of a leg's links with respect to each of its joints, and
+/// the resulting differentials of the knee and ankle: enough to differentiate any point
+/// of the leg. Exact in both conventions.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct LegDifferentials {
+    /// [joint k][segment: thigh, shank, foot]: δO·Oᵀ = [ω]× per unit δθ_k.
+    pub omega: [[Vector3<f64>; 3]; 4],
+    pub d_knee: [Vector3<f64>; 4],
+    pub d_ankle: [Vector3<f64>; 4],
+}
+
+impl LegDifferentials {
+    /// ∂p/∂θ_k of a point `p` fixed on the foot.
+    pub fn foot_point(&self, kin: &Kinematics, side: Side, p: &Vector3<f64>, k: usize) -> Vector3<f64> {
+        self.d_ankle[k] + self.omega[k][2].cross(&(p - kin.points[side as usize][2]))
+    }
+}
+
+pub fn leg_differentials(kin: &Kinematics, side: Side) -> LegDifferentials {
+    let j0 = side.first_joint();
+    let mut d = LegDifferentials::default();
+    let [hip, knee, ankle, _toe] = kin.points[side as usize];
+    for k in 0..4 {
+        // Angular differential of each link's orientation O_j (j = 1..4 per joint) w.r.t. θ_k.
+        let mut link_omega = [Vector3::zeros(); 4];
+        match kin.convention {
+            Convention::Chained => {
+                for slot in link_omega.iter_mut().skip(k) {
+                    *slot = kin.joint_axis[j0 + k];
+                }
+            }
+            Convention::Thesis => {
+                // R_j = R(u_j, θ_j) with u_j = R_(j−1) x_j. Its left differential is
+                // ω_j = u_j δθ_j + sin θ_j δu_j + (1 − cos θ_j) u_j × δu_j, δu_j = ω_(j−1) × u_j;
+                // and O_j = R_j O_(j−1) gives Ω_j = ω_j + R_j Ω_(j−1).
+                let mut joint_omega = Vector3::zeros();
+                let mut big_omega = Vector3::zeros();
+                for j in k..4 {
+                    let u = kin.joint_axis[j0 + j];
+                    let (s, c) = kin.sin_cos[j0 + j];
+                    joint_omega = if j == k {
+                        u
+                    } else {
+                        let du = joint_omega.cross(&u);
+                        du * s + u.cross(&du) * (1.0 - c)
+                    };
+                    big_omega = joint_omega + kin.joint_rotation[j0 + j] * big_omega;
+                    link_omega[j] = big_omega;
+                }
+            }
+        }
+        d.omega[k] = [link_omega[1], link_omega[2], link_omega[3]];
+        d.d_knee[k] = link_omega[1].cross(&(knee - hip));
+        d.d_ankle[k] = d.d_knee[k] + link_omega[2].cross(&(ankle - knee));
+    }
+    d
+}

@@ -1,0 +1,161 @@
+//! The immutable robot model: what the algorithms need from a description, precomputed
+//! once (axes classified, inertias as matrices, subtree masses). Results live in
+//! workspaces (`chain::Kinematics`, `rnea::DynamicsWorkspace`), never here.
+
+use crate::description::{Convention, RobotDescription};
+use crate::error::Error;
+use crate::joints::{LegJoint, Link, Side, JOINTS_PER_LEG, NUM_JOINTS, NUM_LINKS};
+use crate::so3::Axis;
+use nalgebra::{Matrix3, Vector3};
+
+#[derive(Clone, Debug)]
+pub struct Model {
+    pub description: RobotDescription,
+    pub convention: Convention,
+    /// Zero-angle joint axes within the leg, hip pitch to ankle (same for both legs).
+    pub axes: [Axis; JOINTS_PER_LEG],
+    /// Hip positions in the pelvis frame: (±P, 0, 0), right first.
+    pub hips: [Vector3<f64>; 2],
+    /// Link vectors in their link frame at zero angle: thigh (0,0,−M), shank (0,0,−L), foot (0,F,0).
+    pub segment: [Vector3<f64>; 3],
+    /// Link CoM offsets from the proximal joint, in the link frame.
+    pub com_offset: [Vector3<f64>; 3],
+    /// Per link (`Link` order).
+    pub link_mass: [f64; NUM_LINKS],
+    /// Rotational inertia about each link's CoM, in its link frame.
+    pub link_inertia: [Matrix3<f64>; NUM_LINKS],
+    pub has_inertia: bool,
+    pub total_mass: f64,
+    pub gravity: f64,
+    /// Mass of the leg below joint j (j = 0 and 1: whole leg; 2: shank + foot; 3: foot).
+    pub subtree_mass: [f64; JOINTS_PER_LEG],
+}
+
+impl Model {
+    pub fn new(description: RobotDescription) -> Result<Model, Error> {
+        description.validate()?;
+        let d = &description;
+        let g = &d.geometry;
+        let axes_cfg = d.joint_axes.clone().unwrap_or_default();
+        let axes = LegJoint::ALL.map(|j| {
+            let a = Vector3::from(axes_cfg.get(j));
+            let n = a.norm();
+            // Unit coordinate axes stay exact so the sparse products apply.
+            Axis::from_unit(if (n - 1.0).abs() < 1e-15 { a } else { a / n })
+        });
+        let m = &d.masses;
+        let link_mass = [m.pelvis, m.thigh, m.shank, m.foot, m.thigh, m.shank, m.foot];
+        let inertia_of = |i: &crate::description::Inertia| {
+            Matrix3::new(i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz)
+        };
+        let link_inertia = match &d.inertia {
+            None => [Matrix3::zeros(); NUM_LINKS],
+            Some(i) => {
+                let (p, t, s, f) = (inertia_of(&i.pelvis), inertia_of(&i.thigh), inertia_of(&i.shank), inertia_of(&i.foot));
+                [p, t, s, f, t, s, f]
+            }
+        };
+        let has_inertia = link_inertia.iter().any(|i| i.norm() > 0.0);
+        let leg = m.thigh + m.shank + m.foot;
+        Ok(Model {
+            convention: d.axis_convention,
+            axes,
+            hips: [Vector3::new(g.pelvis_half_width, 0.0, 0.0), Vector3::new(-g.pelvis_half_width, 0.0, 0.0)],
+            segment: [
+                Vector3::new(0.0, 0.0, -g.thigh_length),
+                Vector3::new(0.0, 0.0, -g.shank_length),
+                Vector3::new(0.0, g.foot_length, 0.0),
+            ],
+            com_offset: [
+                Vector3::new(0.0, 0.0, -g.thigh_com),
+                Vector3::new(0.0, 0.0, -g.shank_com),
+                Vector3::new(0.0, g.foot_com, 0.0),
+            ],
+            link_mass,
+            link_inertia,
+            has_inertia,
+            total_mass: d.total_mass(),
+            gravity: d.gravity,
+            subtree_mass: [leg, leg, m.shank + m.foot, m.foot],
+            description,
+        })
+    }
+
+    /// The embedded thesis robot, `chained` convention.
+    pub fn thesis() -> Model {
+        Model::new(RobotDescription::thesis()).expect("the embedded description is valid")
+    }
+
+    pub fn from_yaml(text: &str) -> Result<Model, Error> {
+        Model::new(RobotDescription::from_yaml(text)?)
+    }
+
+    pub fn from_file(path: &std::path::Path) -> Result<Model, Error> {
+        Model::new(RobotDescription::from_file(path)?)
+    }
+
+    /// The same robot under another axis convention.
+    pub fn with_convention(mut self, convention: Convention) -> Model {
+        self.convention = convention;
+        self.description.axis_convention = convention;
+        self
+    }
+
+    pub fn joint_names(&self) -> &[String] {
+        &self.description.joints
+    }
+
+    pub fn joint_name(&self, index: usize) -> &str {
+        &self.description.joints[index]
+    }
+
+    /// Model index (θ1…θ8 order) of a configured joint name.
+    pub fn joint_index(&self, name: &str) -> Option<usize> {
+        self.description.joints.iter().position(|n| n == name)
+    }
+
+    /// Maps (name, value) pairs onto a `JointVector`. Unknown names are an error when
+    /// `ignore_unknown` is false; every configured joint must be present exactly once.
+    pub fn joint_vector_from_names(
+        &self,
+        names: &[impl AsRef<str>],
+        values: &[f64],
+        what: &'static str,
+        ignore_unknown: bool,
+    ) -> Result<crate::joints::JointVector, Error> {
+        if names.len() != values.len() {
+            return Err(Error::WrongLength { what, expected: names.len(), got: values.len() });
+        }
+        let mut out = crate::joints::JointVector::ZERO;
+        let mut seen = [false; NUM_JOINTS];
+        for (name, &v) in names.iter().zip(values) {
+            let name = name.as_ref();
+            match self.joint_index(name) {
+                Some(i) => {
+                    if seen[i] {
+                        return Err(Error::DuplicateJoint(name.to_string()));
+                    }
+                    if !v.is_finite() {
+                        return Err(Error::NonFinite { what: format!("{what} of '{name}'"), index: i, value: v });
+                    }
+                    seen[i] = true;
+                    out[i] = v;
+                }
+                None if ignore_unknown => {}
+                None => return Err(Error::UnknownJoint(name.to_string())),
+            }
+        }
+        if let Some(i) = seen.iter().position(|s| !s) {
+            return Err(Error::MissingJoint(self.joint_name(i).to_string()));
+        }
+        Ok(out)
+    }
+
+    pub fn mass(&self, link: Link) -> f64 {
+        self.link_mass[link as usize]
+    }
+
+    pub fn hip(&self, side: Side) -> Vector3<f64> {
+        self.hips[side as usize]
+    }
+}

@@ -1,0 +1,360 @@
+//! Full-body dynamics of the chain (beyond the thesis, section 6.3): recursive
+//! Newton–Euler inverse dynamics τ = M(q) q̈ + C(q, q̇) q̇ + g(q) with the pelvis fixed or
+//! floating, the joint-space mass matrix and the gravity vector.
+//!
+//! Floating-base quantities follow Pinocchio's free-flyer: the pelvis pose is a position
+//! and a unit quaternion (x, y, z, w); its spatial velocity, the time derivative of that,
+//! and the base wrench are in the pelvis frame, linear part first.
+//!
+//! Every vector is expressed in the pelvis frame; velocities and accelerations are the
+//! absolute (inertial) ones. Gravity enters as an upward acceleration of the pelvis.
+
+use crate::chain::{forward_kinematics, Kinematics};
+use crate::description::Convention;
+use crate::error::Error;
+use crate::joints::{JointVector, Link, Side, NUM_JOINTS, NUM_LINKS};
+use crate::model::Model;
+use crate::so3::{matrix_from_xyzw, skew};
+use nalgebra::{Matrix3, SMatrix, Vector3};
+
+pub type MassMatrix = SMatrix<f64, 8, 8>;
+pub type FloatingMassMatrix = SMatrix<f64, 14, 14>;
+
+/// A spatial vector: linear part first, as Pinocchio prints them.
+pub type Spatial = [f64; 6];
+
+/// The free-flying pelvis: pose in the world (z up), spatial velocity and acceleration
+/// in the pelvis frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BaseState {
+    pub position: [f64; 3],
+    /// Unit quaternion (x, y, z, w); normalised before use.
+    pub orientation: [f64; 4],
+    pub velocity: Spatial,
+    pub acceleration: Spatial,
+}
+
+impl Default for BaseState {
+    fn default() -> Self {
+        BaseState { position: [0.0; 3], orientation: [0.0, 0.0, 0.0, 1.0], velocity: [0.0; 6], acceleration: [0.0; 6] }
+    }
+}
+
+impl BaseState {
+    pub fn check(&self) -> Result<(), Error> {
+        crate::error::check_finite("base position", &self.position)?;
+        crate::error::check_finite("base orientation", &self.orientation)?;
+        crate::error::check_finite("base velocity", &self.velocity)?;
+        crate::error::check_finite("base acceleration", &self.acceleration)?;
+        let n2: f64 = self.orientation.iter().map(|v| v * v).sum();
+        if n2 < 1e-12 {
+            return Err(Error::Domain("base orientation: the quaternion is zero".into()));
+        }
+        Ok(())
+    }
+}
+
+/// Reusable storage for the dynamics algorithms.
+#[derive(Clone, Debug, Default)]
+pub struct DynamicsWorkspace {
+    pub kin: Kinematics,
+    /// World-frame rotational inertia of each link about its CoM.
+    inertia_world: [Matrix3<f64>; NUM_LINKS],
+}
+
+impl DynamicsWorkspace {
+    pub fn new() -> DynamicsWorkspace {
+        DynamicsWorkspace::default()
+    }
+}
+
+/// The motion of the pelvis as the recursion needs it (pelvis frame): angular velocity,
+/// angular acceleration and the classical acceleration of its origin, gravity included.
+struct BaseMotion {
+    omega: Vector3<f64>,
+    omega_dot: Vector3<f64>,
+    accel: Vector3<f64>,
+}
+
+fn ensure_chained(model: &Model) -> Result<(), Error> {
+    match model.convention {
+        Convention::Chained => Ok(()),
+        Convention::Thesis => Err(Error::NeedsChainedConvention),
+    }
+}
+
+fn check_joint_inputs(q: &JointVector, qd: &JointVector, qdd: &JointVector) -> Result<(), Error> {
+    for (what, v) in [("q", q), ("qd", qd), ("qdd", qdd)] {
+        if let Some(i) = v.first_non_finite() {
+            return Err(Error::NonFinite { what: what.into(), index: i, value: v[i] });
+        }
+    }
+    Ok(())
+}
+
+/// τ for a pelvis fixed in the world, with the world's z up.
+pub fn inverse_dynamics(
+    model: &Model,
+    ws: &mut DynamicsWorkspace,
+    q: &JointVector,
+    qd: &JointVector,
+    qdd: &JointVector,
+) -> Result<JointVector, Error> {
+    ensure_chained(model)?;
+    check_joint_inputs(q, qd, qdd)?;
+    forward_kinematics(model, &mut ws.kin, q);
+    let base = BaseMotion { omega: Vector3::zeros(), omega_dot: Vector3::zeros(), accel: Vector3::new(0.0, 0.0, model.gravity) };
+    let (tau, _) = newton_euler(model, ws, &base, qd, qdd);
+    Ok(tau)
+}
+
+/// τ and the base wrench (pelvis frame, about its origin, force first) for a free-flying pelvis.
+pub fn inverse_dynamics_floating(
+    model: &Model,
+    ws: &mut DynamicsWorkspace,
+    base: &BaseState,
+    q: &JointVector,
+    qd: &JointVector,
+    qdd: &JointVector,
+) -> Result<(JointVector, Spatial), Error> {
+    ensure_chained(model)?;
+    check_joint_inputs(q, qd, qdd)?;
+    base.check()?;
+    forward_kinematics(model, &mut ws.kin, q);
+    let rotation = matrix_from_xyzw(&base.orientation);
+    let v = Vector3::new(base.velocity[0], base.velocity[1], base.velocity[2]);
+    let omega = Vector3::new(base.velocity[3], base.velocity[4], base.velocity[5]);
+    let a = Vector3::new(base.acceleration[0], base.acceleration[1], base.acceleration[2]);
+    let omega_dot = Vector3::new(base.acceleration[3], base.acceleration[4], base.acceleration[5]);
+    // The spatial acceleration's linear part is d/dt of the body-frame velocity; the
+    // origin's classical acceleration adds ω × v. Gravity: −g in the world, seen from the pelvis.
+    let gravity_up = rotation.transpose() * Vector3::new(0.0, 0.0, model.gravity);
+    let motion = BaseMotion { omega, omega_dot, accel: a + omega.cross(&v) + gravity_up };
+    let (tau, wrench) = newton_euler(model, ws, &motion, qd, qdd);
+    Ok((tau, wrench))
+}
+
+/// g(q) for the fixed pelvis: τ at rest.
+pub fn gravity_torques(model: &Model, ws: &mut DynamicsWorkspace, q: &JointVector) -> Result<JointVector, Error> {
+    ensure_chained(model)?;
+    if let Some(i) = q.first_non_finite() {
+        return Err(Error::NonFinite { what: "q".into(), index: i, value: q[i] });
+    }
+    forward_kinematics(model, &mut ws.kin, q);
+    let kin = &ws.kin;
+    let mut tau = JointVector::ZERO;
+    let up = Vector3::new(0.0, 0.0, model.gravity);
+    for side in Side::BOTH {
+        let l = Link::of_leg(side, 0) as usize;
+        let m = &model.link_mass;
+        let p = &kin.points[side as usize];
+        // Σ m c over each subtree: the moment of gravity about a joint is (Σ m c − m_sub p) × g.
+        let foot = kin.link_com[l + 2] * m[l + 2];
+        let shank = foot + kin.link_com[l + 1] * m[l + 1];
+        let thigh = shank + kin.link_com[l] * m[l];
+        let j0 = side.first_joint();
+        let sub = &model.subtree_mass;
+        for (k, (weighted, pivot)) in [(thigh, p[0]), (thigh, p[0]), (shank, p[1]), (foot, p[2])].into_iter().enumerate() {
+            tau[j0 + k] = kin.joint_axis[j0 + k].dot(&(weighted - pivot * sub[k]).cross(&up));
+        }
+    }
+    Ok(tau)
+}
+
+/// The recursion proper, on kinematics already in `ws.kin`.
+fn newton_euler(model: &Model, ws: &mut DynamicsWorkspace, base: &BaseMotion, qd: &JointVector, qdd: &JointVector) -> (JointVector, Spatial) {
+    let kin = &ws.kin;
+    let mut tau = JointVector::ZERO;
+    let mut base_force = Vector3::zeros();
+    let mut base_moment = Vector3::zeros();
+    let rotational = model.has_inertia;
+    if rotational {
+        for i in 0..NUM_LINKS {
+            let r = kin.link_rotation[i];
+            ws.inertia_world[i] = r * model.link_inertia[i] * r.transpose();
+        }
+    }
+    let inertia = &ws.inertia_world;
+    // Newton's and Euler's equations of one link: force, and moment about its CoM.
+    let link_load = |link: usize, omega: &Vector3<f64>, omega_dot: &Vector3<f64>, com_accel: &Vector3<f64>| {
+        let force = com_accel * model.link_mass[link];
+        let moment = if rotational {
+            inertia[link] * omega_dot + omega.cross(&(inertia[link] * omega))
+        } else {
+            Vector3::zeros()
+        };
+        (force, moment)
+    };
+
+    for side in Side::BOTH {
+        let j0 = side.first_joint();
+        let l = Link::of_leg(side, 0) as usize;
+        let [hip, knee, ankle, _] = kin.points[side as usize];
+        let s = [kin.joint_axis[j0], kin.joint_axis[j0 + 1], kin.joint_axis[j0 + 2], kin.joint_axis[j0 + 3]];
+        // Forward: ω_j = ω_(j−1) + u_j q̇_j; ω̇_j = ω̇_(j−1) + u_j q̈_j + q̇_j ω_(j−1) × u_j.
+        let mut omega = [Vector3::zeros(); 4];
+        let mut omega_dot = [Vector3::zeros(); 4];
+        let (mut w, mut wd) = (base.omega, base.omega_dot);
+        for k in 0..4 {
+            wd += s[k] * qdd[j0 + k] + w.cross(&s[k]) * qd[j0 + k];
+            w += s[k] * qd[j0 + k];
+            omega[k] = w;
+            omega_dot[k] = wd;
+        }
+        // Point accelerations along the rigid links: a_Q = a_P + ω̇ × r + ω × (ω × r).
+        let carry = |a: &Vector3<f64>, wd: &Vector3<f64>, w: &Vector3<f64>, r: Vector3<f64>| a + wd.cross(&r) + w.cross(&w.cross(&r));
+        let a_hip = carry(&base.accel, &base.omega_dot, &base.omega, hip);
+        let (w_t, wd_t) = (omega[1], omega_dot[1]);
+        let (w_s, wd_s) = (omega[2], omega_dot[2]);
+        let (w_f, wd_f) = (omega[3], omega_dot[3]);
+        let a_knee = carry(&a_hip, &wd_t, &w_t, knee - hip);
+        let a_ankle = carry(&a_knee, &wd_s, &w_s, ankle - knee);
+        let (c_t, c_s, c_f) = (kin.link_com[l], kin.link_com[l + 1], kin.link_com[l + 2]);
+        let (f_t, n_t) = link_load(l, &w_t, &wd_t, &carry(&a_hip, &wd_t, &w_t, c_t - hip));
+        let (f_s, n_s) = link_load(l + 1, &w_s, &wd_s, &carry(&a_knee, &wd_s, &w_s, c_s - knee));
+        let (f_f, n_f) = link_load(l + 2, &w_f, &wd_f, &carry(&a_ankle, &wd_f, &w_f, c_f - ankle));
+        // Backward: the wrench each joint transmits, moments about the joint point.
+        let f4 = f_f;
+        let n4 = n_f + (c_f - ankle).cross(&f_f);
+        let f3 = f_s + f4;
+        let n3 = n_s + (c_s - knee).cross(&f_s) + n4 + (ankle - knee).cross(&f4);
+        let f2 = f_t + f3;
+        let n2 = n_t + (c_t - hip).cross(&f_t) + n3 + (knee - hip).cross(&f3);
+        tau[j0] = s[0].dot(&n2);
+        tau[j0 + 1] = s[1].dot(&n2);
+        tau[j0 + 2] = s[2].dot(&n3);
+        tau[j0 + 3] = s[3].dot(&n4);
+        base_force += f2;
+        base_moment += n2 + hip.cross(&f2);
+    }
+    // The pelvis itself: CoM at its origin.
+    let (f_p, n_p) = link_load(Link::Pelvis as usize, &base.omega, &base.omega_dot, &base.accel);
+    base_force += f_p;
+    base_moment += n_p;
+    (tau, [base_force.x, base_force.y, base_force.z, base_moment.x, base_moment.y, base_moment.z])
+}
+
+/// The joint-space mass matrix M(q) of the fixed-pelvis robot (block diagonal: the legs
+/// do not couple through a fixed pelvis). M_ij = Σ_k m_k J_ki·J_kj + u_iᵀ I_k u_j.
+pub fn mass_matrix(model: &Model, ws: &mut DynamicsWorkspace, q: &JointVector) -> Result<MassMatrix, Error> {
+    ensure_chained(model)?;
+    if let Some(i) = q.first_non_finite() {
+        return Err(Error::NonFinite { what: "q".into(), index: i, value: q[i] });
+    }
+    forward_kinematics(model, &mut ws.kin, q);
+    let mut mm = MassMatrix::zeros();
+    for side in Side::BOTH {
+        let block = leg_mass_block(model, ws, side);
+        mm.fixed_view_mut::<4, 4>(side.first_joint(), side.first_joint()).copy_from(&block);
+    }
+    Ok(mm)
+}
+
+/// Per leg: the CoM Jacobian columns of its three links, u_k × (c − p_k), and their Gram
+/// matrix weighted by mass (plus the rotational inertia).
+fn leg_mass_block(model: &Model, ws: &mut DynamicsWorkspace, side: Side) -> SMatrix<f64, 4, 4> {
+    let kin = &ws.kin;
+    let j0 = side.first_joint();
+    let l = Link::of_leg(side, 0) as usize;
+    let [hip, knee, ankle, _] = kin.points[side as usize];
+    let pivots = [hip, hip, knee, ankle];
+    let s = [kin.joint_axis[j0], kin.joint_axis[j0 + 1], kin.joint_axis[j0 + 2], kin.joint_axis[j0 + 3]];
+    // Link (segment) i hangs below joints 0..=i+1.
+    let last_joint = [1usize, 2, 3];
+    let mut jac = [[Vector3::zeros(); 4]; 3];
+    for seg in 0..3 {
+        let c = kin.link_com[l + seg];
+        for k in 0..=last_joint[seg] {
+            jac[seg][k] = s[k].cross(&(c - pivots[k]));
+        }
+    }
+    let mut block = SMatrix::<f64, 4, 4>::zeros();
+    for i in 0..4 {
+        for j in i..4 {
+            let mut v = 0.0;
+            for seg in 0..3 {
+                if j <= last_joint[seg] {
+                    v += model.link_mass[l + seg] * jac[seg][i].dot(&jac[seg][j]);
+                    if model.has_inertia {
+                        let r = kin.link_rotation[l + seg];
+                        let inertia = r * model.link_inertia[l + seg] * r.transpose();
+                        v += s[i].dot(&(inertia * s[j]));
+                    }
+                }
+            }
+            block[(i, j)] = v;
+            block[(j, i)] = v;
+        }
+    }
+    block
+}
+
+/// The 14×14 mass matrix of the floating-pelvis robot, in Pinocchio's velocity order:
+/// pelvis linear velocity, pelvis angular velocity (both in the pelvis frame), then θ̇1…θ̇8.
+/// It does not depend on the pelvis pose.
+pub fn mass_matrix_floating(model: &Model, ws: &mut DynamicsWorkspace, q: &JointVector) -> Result<FloatingMassMatrix, Error> {
+    let fixed = mass_matrix(model, ws, q)?;
+    let kin = &ws.kin;
+    let mut mm = FloatingMassMatrix::zeros();
+    mm.fixed_view_mut::<8, 8>(6, 6).copy_from(&fixed);
+    // Each mass k moves with ċ_k = v + ω × c_k + Σ J_ki q̇_i and spins with ω + Σ u_i q̇_i.
+    let mut ang = Matrix3::zeros();
+    let mut weighted = Vector3::zeros();
+    for i in 0..NUM_LINKS {
+        let m = model.link_mass[i];
+        let c = kin.link_com[i];
+        weighted += c * m;
+        ang += (Matrix3::identity() * c.norm_squared() - c * c.transpose()) * m;
+        if model.has_inertia {
+            let r = kin.link_rotation[i];
+            ang += r * model.link_inertia[i] * r.transpose();
+        }
+    }
+    mm.fixed_view_mut::<3, 3>(0, 0).copy_from(&(Matrix3::identity() * model.total_mass));
+    let lin_ang = -skew(&weighted);
+    mm.fixed_view_mut::<3, 3>(0, 3).copy_from(&lin_ang);
+    mm.fixed_view_mut::<3, 3>(3, 0).copy_from(&lin_ang.transpose());
+    mm.fixed_view_mut::<3, 3>(3, 3).copy_from(&ang);
+    for side in Side::BOTH {
+        let j0 = side.first_joint();
+        let l = Link::of_leg(side, 0) as usize;
+        let [hip, knee, ankle, _] = kin.points[side as usize];
+        let pivots = [hip, hip, knee, ankle];
+        let first_seg = [0usize, 0, 1, 2];
+        for k in 0..4 {
+            let s = kin.joint_axis[j0 + k];
+            let mut lin = Vector3::zeros();
+            let mut rot = Vector3::zeros();
+            for seg in first_seg[k]..3 {
+                let m = model.link_mass[l + seg];
+                let c = kin.link_com[l + seg];
+                let jk = s.cross(&(c - pivots[k])) * m;
+                lin += jk;
+                rot += c.cross(&jk);
+                if model.has_inertia {
+                    let r = kin.link_rotation[l + seg];
+                    rot += r * model.link_inertia[l + seg] * r.transpose() * s;
+                }
+            }
+            for r in 0..3 {
+                mm[(r, 6 + j0 + k)] = lin[r];
+                mm[(6 + j0 + k, r)] = lin[r];
+                mm[(3 + r, 6 + j0 + k)] = rot[r];
+                mm[(6 + j0 + k, 3 + r)] = rot[r];
+            }
+        }
+    }
+    Ok(mm)
+}
+
+/// Kinetic plus potential energy of the fixed-pelvis robot at (q, q̇): the check that
+/// τ·q̇ = dE/dt uses it.
+pub fn energy(model: &Model, ws: &mut DynamicsWorkspace, q: &JointVector, qd: &JointVector) -> Result<f64, Error> {
+    let mm = mass_matrix(model, ws, q)?;
+    let v = nalgebra::SVector::<f64, 8>::from(qd.0);
+    let kinetic = 0.5 * (v.transpose() * mm * v)[0];
+    let potential: f64 = (0..NUM_LINKS).map(|i| model.link_mass[i] * model.gravity * ws.kin.link_com[i].z).sum();
+    Ok(kinetic + potential)
+}
+
+pub const NUM_FLOATING_DOF: usize = 6 + NUM_JOINTS;
