@@ -15,7 +15,7 @@
 //! let mut kin = Kinematics::new();
 //! chain::forward_kinematics(&model, &mut kin, &JointVector::ZERO);
 //! // Thighs at z = −1, shanks at −3, half-mass feet at −4: Σ m z / Σ m = −12 / 6.
-assert!((kin.com.z + 2.0).abs() < 1e-12);
+//! assert!((kin.com.z + 2.0).abs() < 1e-12);
 //! ```
 
 pub mod chain;
