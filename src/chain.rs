@@ -24,6 +24,9 @@ pub struct Kinematics {
     /// axes depend on the previous joint's rotation alone. Left unset for `chained`.
     pub joint_rotation: [Matrix3<f64>; NUM_JOINTS],
     pub sin_cos: [(f64, f64); NUM_JOINTS],
+    /// Orientation after the hip pitch joint alone (the massless link between the two
+    /// hip joints), per side.
+    pub hip_rotation: [Matrix3<f64>; 2],
     /// Whole-body centre of mass (eq 28).
     pub com: Vector3<f64>,
 }
@@ -39,6 +42,7 @@ impl Default for Kinematics {
             joint_axis: [Vector3::zeros(); NUM_JOINTS],
             joint_rotation: [Matrix3::identity(); NUM_JOINTS],
             sin_cos: [(0.0, 1.0); NUM_JOINTS],
+            hip_rotation: [Matrix3::identity(); 2],
             com: Vector3::zeros(),
         }
     }
@@ -84,6 +88,9 @@ impl Kinematics {
             w.joint_axis[i] = rotation * self.joint_axis[i];
             w.joint_rotation[i] = rotation * self.joint_rotation[i] * rotation.transpose();
         }
+        for side in 0..2 {
+            w.hip_rotation[side] = rotation * self.hip_rotation[side];
+        }
         w.com = rotation * self.com + position;
         w
     }
@@ -128,6 +135,7 @@ fn chained_leg(model: &Model, kin: &mut Kinematics, side: Side) {
     kin.joint_axis[j0 + 2] = ax[2].rotated_by(&o2);
     kin.joint_axis[j0 + 3] = ax[3].rotated_by(&o3);
     let l = Link::of_leg(side, 0) as usize;
+    kin.hip_rotation[side as usize] = o1;
     kin.link_rotation[l] = o2;
     kin.link_rotation[l + 1] = o3;
     kin.link_rotation[l + 2] = o4;
@@ -148,7 +156,9 @@ fn thesis_leg(model: &Model, kin: &mut Kinematics, side: Side) {
         kin.sin_cos[j0 + k] = (s, c);
         kin.joint_axis[j0 + k] = u;
         kin.joint_rotation[j0 + k] = r;
-        if k >= 1 {
+        if k == 0 {
+            kin.hip_rotation[side as usize] = orientation;
+        } else {
             kin.link_rotation[l + k - 1] = orientation;
         }
         previous = r;

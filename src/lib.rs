@@ -22,6 +22,7 @@ pub mod chain;
 pub mod com;
 pub mod description;
 pub mod error;
+pub mod frames;
 pub mod joints;
 pub mod model;
 pub mod pendulum;

@@ -20,6 +20,11 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 
 
+def pytest_configure(config):
+    # lark-parser 0.12 (a dependency of the rosidl parser) imports sre_parse
+    config.addinivalue_line("filterwarnings", "ignore:module 'sre_:DeprecationWarning")
+
+
 def network_interfaces() -> set[str]:
     """The interfaces of this process's network namespace.
 

@@ -1,0 +1,248 @@
+"""Smoke test of the Python/ROS 2 test environment (tests/ros/setup_ros_env.sh).
+
+    bash tests/ros/setup_ros_env.sh && bash tests/ros/netns.sh python -m pytest -q tests/ros/smoke_test.py
+
+Checks that rclpy talks to itself over Fast DDS inside the loopback-only namespace, and
+that our interfaces (msg/ -> biped_dynamics_interfaces) and tf2_msgs were built and
+match their definition files.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import REPO, in_loopback_only_netns, network_interfaces
+
+TIMEOUT = 15.0  # s, per exchange; discovery on lo takes well under a second
+
+# .srv/.msg primitive types -> the names rosidl's Python classes report
+_PRIMITIVES = {
+    "bool": "boolean", "byte": "octet", "char": "uint8",
+    "float32": "float", "float64": "double",
+    "int8": "int8", "uint8": "uint8", "int16": "int16", "uint16": "uint16",
+    "int32": "int32", "uint32": "uint32", "int64": "int64", "uint64": "uint64",
+    "string": "string", "wstring": "wstring",
+}
+
+
+def _expected_fields(text: str) -> dict[str, str]:
+    """Field name -> rosidl Python type string, from one section of a .msg/.srv file."""
+    fields = {}
+    for raw in text.splitlines():
+        line = raw.split("#", 1)[0].strip()
+        if not line:
+            continue
+        typ, rest = line.split(None, 1)
+        if re.match(r"^\w+\s*=", rest):  # a constant: TYPE NAME=VALUE
+            continue
+        name = rest.split()[0]  # (a default value may follow)
+        m = re.fullmatch(r"([\w/]+)(\[(\d*)\])?", typ)
+        assert m, f"cannot parse type {typ!r}"
+        base, is_array, size = m.group(1), m.group(2), m.group(3)
+        base = _PRIMITIVES.get(base, base)
+        if is_array and size:
+            typ = f"{base}[{size}]"
+        elif is_array:
+            typ = f"sequence<{base}>"
+        else:
+            typ = base
+        fields[name] = typ
+    return fields
+
+
+def _srv_sections(path: Path) -> tuple[dict[str, str], dict[str, str]]:
+    request, response = re.split(r"^---\s*$", path.read_text(), maxsplit=1, flags=re.M)
+    return _expected_fields(request), _expected_fields(response)
+
+
+def test_runs_in_loopback_only_netns():
+    assert in_loopback_only_netns(), (
+        f"interfaces {sorted(network_interfaces())}: run through tests/ros/netns.sh")
+
+
+@pytest.mark.parametrize("name", ["PendulumForces", "JointTorques"])
+def test_biped_interfaces_match_srv_files(name):
+    import biped_dynamics_interfaces.srv as srv
+
+    cls = getattr(srv, name)
+    want_req, want_resp = _srv_sections(REPO / "msg" / "srv" / f"{name}.srv")
+    # order matters too (it is the wire order)
+    assert list(cls.Request.get_fields_and_field_types().items()) == list(want_req.items())
+    assert list(cls.Response.get_fields_and_field_types().items()) == list(want_resp.items())
+    cls.__class__.__import_type_support__()  # the C type support libraries load
+
+
+def test_biped_interfaces_field_lists_literal():
+    """The same, spelled out, so a parser bug above cannot hide a wrong build."""
+    from biped_dynamics_interfaces.srv import JointTorques, PendulumForces
+
+    assert list(PendulumForces.Request.get_fields_and_field_types()) == [
+        "use_current_state", "q", "q_dot", "q_ddot", "mass", "gravity"]
+    assert list(PendulumForces.Response.get_fields_and_field_types()) == [
+        "f_x", "f_y", "q_alpha", "q_phi", "f_l", "q_used", "q_dot_used", "success", "message"]
+    assert list(JointTorques.Request.get_fields_and_field_types()) == [
+        "use_current_state", "name", "position", "velocity", "acceleration",
+        "floating_base", "base_pose", "base_velocity", "base_acceleration"]
+    assert list(JointTorques.Response.get_fields_and_field_types()) == [
+        "name", "effort", "base_wrench", "success", "message"]
+    assert PendulumForces.Request.get_fields_and_field_types()["q"] == "double[5]"
+    assert JointTorques.Request.get_fields_and_field_types()["base_pose"] == "geometry_msgs/Pose"
+
+
+def test_tf2_msgs():
+    from geometry_msgs.msg import TransformStamped
+    from rclpy.serialization import deserialize_message, serialize_message
+    from tf2_msgs.action import LookupTransform
+    from tf2_msgs.msg import TF2Error, TFMessage
+    from tf2_msgs.srv import FrameGraph
+
+    assert TFMessage.get_fields_and_field_types() == {
+        "transforms": "sequence<geometry_msgs/TransformStamped>"}
+    assert TF2Error.get_fields_and_field_types() == {"error": "uint8", "error_string": "string"}
+    assert (TF2Error.NO_ERROR, TF2Error.LOOKUP_ERROR, TF2Error.TRANSFORM_ERROR) == (0, 1, 6)
+    assert FrameGraph.Response.get_fields_and_field_types() == {"frame_yaml": "string"}
+    assert "transform" in LookupTransform.Result.get_fields_and_field_types()
+
+    t = TransformStamped()
+    t.header.frame_id = "world"
+    t.child_frame_id = "pelvis"
+    t.transform.translation.z = 0.9
+    t.transform.rotation.w = 1.0
+    back = deserialize_message(serialize_message(TFMessage(transforms=[t])), TFMessage)
+    assert [(x.header.frame_id, x.child_frame_id, x.transform.translation.z)
+            for x in back.transforms] == [("world", "pelvis", 0.9)]
+
+
+def test_joint_state_pub_sub(node_factory, executor, spin_until):
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+
+    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    pub_node = node_factory("smoke_js_pub")
+    sub_node = node_factory("smoke_js_sub")
+    got: list[JointState] = []
+    sub_node.create_subscription(JointState, "/smoke/joint_states", got.append, qos)
+    pub = pub_node.create_publisher(JointState, "/smoke/joint_states", qos)
+    executor.add_node(pub_node)
+    executor.add_node(sub_node)
+
+    msg = JointState()
+    msg.header.stamp = pub_node.get_clock().now().to_msg()
+    msg.header.frame_id = "pelvis"
+    msg.name = ["l_hip", "l_knee", "r_hip", "r_knee"]
+    msg.position = [0.1, -0.2, 0.3, -0.4]
+    msg.velocity = [1.0, 2.0, 3.0, 4.0]
+    msg.effort = []
+
+    assert spin_until(executor, lambda: bool(got), TIMEOUT, every=lambda: pub.publish(msg)), \
+        "no JointState arrived"
+    m = got[0]
+    assert m.header.frame_id == "pelvis"
+    assert list(m.name) == msg.name
+    np.testing.assert_array_equal(m.position, msg.position)
+    np.testing.assert_array_equal(m.velocity, msg.velocity)
+    assert len(m.effort) == 0
+
+
+def test_pendulum_forces_service(node_factory, executor, spin_until):
+    from biped_dynamics_interfaces.srv import PendulumForces
+
+    server = node_factory("smoke_pf_server")
+    client_node = node_factory("smoke_pf_client")
+    calls = []
+
+    def handle(req, resp):
+        calls.append(req)
+        m = req.mass or 30.0
+        g = req.gravity or 9.81
+        resp.q_used = req.q
+        resp.q_dot_used = req.q_dot
+        resp.f_x = m * req.q_ddot[0]
+        resp.f_y = m * req.q_ddot[1]
+        resp.q_alpha = m * g * req.q[4] * np.sin(req.q[2])
+        resp.q_phi = 0.0
+        resp.f_l = m * (req.q_ddot[4] + g * np.cos(req.q[2]))
+        resp.success = True
+        resp.message = "ok"
+        return resp
+
+    server.create_service(PendulumForces, "/smoke/pendulum_forces", handle)
+    client = client_node.create_client(PendulumForces, "/smoke/pendulum_forces")
+    executor.add_node(server)
+    executor.add_node(client_node)
+    assert spin_until(executor, client.service_is_ready, TIMEOUT), "service never appeared"
+
+    req = PendulumForces.Request()
+    req.use_current_state = False
+    req.q = [0.01, -0.02, 0.1, 0.5, 0.9]
+    req.q_dot = [0.0, 0.0, 0.2, 0.0, -0.1]
+    req.q_ddot = [1.0, 2.0, 0.0, 0.0, 0.5]
+    req.mass = 10.0
+    req.gravity = 0.0
+    future = client.call_async(req)
+    assert spin_until(executor, future.done, TIMEOUT), "no response"
+    resp = future.result()
+
+    assert len(calls) == 1
+    assert resp.success and resp.message == "ok"
+    assert resp.f_x == pytest.approx(10.0) and resp.f_y == pytest.approx(20.0)
+    assert resp.q_alpha == pytest.approx(10.0 * 9.81 * 0.9 * np.sin(0.1))
+    assert resp.f_l == pytest.approx(10.0 * (0.5 + 9.81 * np.cos(0.1)))
+    np.testing.assert_array_equal(resp.q_used, req.q)
+    np.testing.assert_array_equal(resp.q_dot_used, req.q_dot)
+    assert isinstance(resp.q_used, np.ndarray) and resp.q_used.shape == (5,)
+
+
+_PUBLISHER_PROCESS = r"""
+import sys, time
+import rclpy
+from sensor_msgs.msg import JointState
+rclpy.init()
+node = rclpy.create_node("smoke_js_remote_pub")
+pub = node.create_publisher(JointState, "/smoke/remote_joint_states", 10)
+msg = JointState(name=["l_ankle"], position=[0.25])
+deadline = time.monotonic() + float(sys.argv[1])
+while time.monotonic() < deadline:
+    pub.publish(msg)
+    time.sleep(0.1)
+node.destroy_node()
+rclpy.shutdown()
+"""
+
+
+def test_joint_state_from_another_process_over_udp(node_factory, executor, spin_until):
+    """Two participants in two processes: SPDP multicast discovery and UDP data on lo.
+
+    The publisher is restricted to the UDPv4 transport (no shared memory), as the Rust
+    node's RustDDS is, so this checks that the namespace's lo/multicast setup suffices.
+    """
+    import os
+    import subprocess
+    import sys
+
+    from sensor_msgs.msg import JointState
+
+    got: list[JointState] = []
+    sub_node = node_factory("smoke_js_remote_sub")
+    sub_node.create_subscription(JointState, "/smoke/remote_joint_states", got.append, 10)
+    executor.add_node(sub_node)
+
+    env = dict(os.environ, FASTDDS_BUILTIN_TRANSPORTS="UDPv4")
+    proc = subprocess.Popen([sys.executable, "-c", _PUBLISHER_PROCESS, str(TIMEOUT + 5)],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+    try:
+        ok = spin_until(executor, lambda: bool(got), TIMEOUT)
+    finally:
+        proc.terminate()
+        try:
+            out, _ = proc.communicate(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            out, _ = proc.communicate()
+    assert ok, f"nothing from the publisher process; its output:\n{out.decode(errors='replace')}"
+    assert list(got[0].name) == ["l_ankle"]
+    np.testing.assert_array_equal(got[0].position, [0.25])
