@@ -301,7 +301,7 @@ fn auto_stance_picks_the_lower_foot() {
     assert!((p.coords.l - d.norm()).abs() < 1e-14);
     // CoM (0, y_c, −2) with y_c = Σ m y / M = 2 · 0.5 · 0.25 / 6 (the feet point forward);
     // the left ankle at (−1, 0, −4): 1 m to the right of it, 2 m up.
-    let y_c = 0.25 / 6.0;
+    let y_c: f64 = 0.25 / 6.0;
     assert!((p.coords.phi - y_c.atan2(1.0)).abs() < 1e-14);
     assert!((p.coords.alpha - (1.0f64 + y_c * y_c).sqrt().atan2(2.0)).abs() < 1e-14);
 }
