@@ -136,7 +136,11 @@ impl Model {
                         return Err(Error::DuplicateJoint(name.to_string()));
                     }
                     if !v.is_finite() {
-                        return Err(Error::NonFinite { what: format!("{what} of '{name}'"), index: i, value: v });
+                        return Err(Error::InvalidValue {
+                            key: format!("{what} of '{name}'"),
+                            value: format!("{v}"),
+                            reason: "must be a finite number".into(),
+                        });
                     }
                     seen[i] = true;
                     out[i] = v;
