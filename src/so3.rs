@@ -59,7 +59,7 @@ impl Axis {
     }
 
     /// `o · axis`: the axis carried into the frame `o` (a column of `o` for coordinate axes).
-    #[inline]
+    #[inline(always)]
     pub fn rotated_by(&self, o: &Matrix3<f64>) -> Vector3<f64> {
         match self {
             Axis::X => o.column(0).into(),
@@ -70,7 +70,7 @@ impl Axis {
     }
 
     /// R(axis, θ) from (sin θ, cos θ).
-    #[inline]
+    #[inline(always)]
     pub fn rotation(&self, s: f64, c: f64) -> Matrix3<f64> {
         match self {
             Axis::X => Matrix3::new(1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c),
@@ -82,7 +82,7 @@ impl Axis {
 
     /// `o · R(axis, θ)` without forming R: a rotation about a coordinate axis mixes only
     /// two columns of `o`.
-    #[inline]
+    #[inline(always)]
     pub fn post_multiply(&self, o: &Matrix3<f64>, s: f64, c: f64) -> Matrix3<f64> {
         let (c0, c1, c2) = (o.column(0), o.column(1), o.column(2));
         match self {
@@ -94,24 +94,59 @@ impl Axis {
     }
 }
 
-/// (sin θ, cos θ) in one libm call where the platform has `sincos`: this is the dominant
-/// cost of forward kinematics (8 joints), so halving it matters.
+/// (sin θ, cos θ) together. Forward kinematics spends most of its time here (eight
+/// joints), so the common case gets a branch-light kernel: Cody–Waite reduction by π/2
+/// and fdlibm's minimax polynomials on [−π/4, π/4] (error within about 1 ulp of the
+/// correctly rounded value). Huge or non-finite angles go to the platform's libm.
 #[inline]
 pub fn sin_cos(theta: f64) -> (f64, f64) {
-    #[cfg(all(target_os = "linux", target_env = "gnu"))]
-    {
-        extern "C" {
-            fn sincos(x: f64, s: *mut f64, c: *mut f64);
-        }
-        let (mut s, mut c) = (0.0, 0.0);
-        // SAFETY: glibc's sincos writes two f64 through valid, exclusive pointers.
-        unsafe { sincos(theta, &mut s, &mut c) };
-        (s, c)
+    if !(theta.abs() < REDUCTION_LIMIT) {
+        return theta.sin_cos();
     }
-    #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
-    {
-        theta.sin_cos()
+    // θ = k π/2 + r, with π/2 split in three so that k·P1 is exact for |k| < 2^20.
+    const TWO_OVER_PI: f64 = 6.366_197_723_675_813_4e-1;
+    const P1: f64 = 1.570_796_326_734_125_614_17e0;
+    const P2: f64 = 6.077_100_506_303_965_976_6e-11;
+    const P3: f64 = 2.022_266_248_711_166_455_8e-21;
+    // Round to nearest by the 1.5·2^52 trick: `f64::round` is a libm call on baseline x86-64.
+    const SHIFTER: f64 = 6_755_399_441_055_744.0;
+    let k = (theta * TWO_OVER_PI + SHIFTER) - SHIFTER;
+    let r = ((theta - k * P1) - k * P2) - k * P3;
+    let (s, c) = kernel_sin_cos(r);
+    match (k as i64) & 3 {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
     }
+}
+
+/// Beyond this the three-part reduction loses exactness; libm reduces properly there.
+const REDUCTION_LIMIT: f64 = 1.0e5;
+
+/// fdlibm's __kernel_sin and __kernel_cos (tail term zero) for |r| ≤ π/4.
+#[inline(always)]
+fn kernel_sin_cos(r: f64) -> (f64, f64) {
+    const S1: f64 = -1.666_666_666_666_663_243_48e-1;
+    const S2: f64 = 8.333_333_333_322_489_461_24e-3;
+    const S3: f64 = -1.984_126_982_985_794_931_34e-4;
+    const S4: f64 = 2.755_731_370_707_006_767_89e-6;
+    const S5: f64 = -2.505_076_025_340_686_341_95e-8;
+    const S6: f64 = 1.589_690_995_211_550_102_21e-10;
+    const C1: f64 = 4.166_666_666_666_660_190_37e-2;
+    const C2: f64 = -1.388_888_888_887_410_957_49e-3;
+    const C3: f64 = 2.480_158_728_947_672_941_78e-5;
+    const C4: f64 = -2.755_731_435_139_066_330_35e-7;
+    const C5: f64 = 2.087_572_321_298_174_827_90e-9;
+    const C6: f64 = -1.135_964_755_778_819_482_65e-11;
+    let z = r * r;
+    let sr = S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)));
+    let sin = r + z * r * (S1 + z * sr);
+    let cr = z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6)))));
+    let hz = 0.5 * z;
+    let w = 1.0 - hz;
+    let cos = w + (((1.0 - w) - hz) + z * cr);
+    (sin, cos)
 }
 
 /// Unit quaternion of a rotation matrix, as ROS orders it: [x, y, z, w], with w ≥ 0.
@@ -140,6 +175,27 @@ mod tests {
             assert!((axis.post_multiply(&o, s, c) - expect).norm() < 1e-15);
             assert!((axis.rotation(s, c) - rodrigues(&u, 1.1)).norm() < 1e-15);
         }
+    }
+
+    #[test]
+    fn sin_cos_matches_libm_to_an_ulp() {
+        let mut x = 0.123_456_789f64;
+        let mut worst = 0.0f64;
+        for i in 0..200_000 {
+            // A spread of magnitudes up to the reduction limit, both signs.
+            x = (x * 1.618_033_988_749_895 + 0.318_309_886) % 1.0;
+            let theta = (x - 0.5) * 2.0 * [1.0, 4.0, 100.0, 9.9e4][i % 4];
+            let (s, c) = sin_cos(theta);
+            worst = worst.max((s - theta.sin()).abs()).max((c - theta.cos()).abs());
+        }
+        assert!(worst <= 2.3e-16, "worst absolute error {worst:e}");
+        for theta in [0.0, -0.0, 1e-300, std::f64::consts::FRAC_PI_4, std::f64::consts::PI, 1e5, -3e7, 1e300] {
+            let (s, c) = sin_cos(theta);
+            assert!((s - theta.sin()).abs() <= 2.3e-16 && (c - theta.cos()).abs() <= 2.3e-16, "{theta}");
+        }
+        let (s, c) = sin_cos(f64::NAN);
+        assert!(s.is_nan() && c.is_nan());
+        assert!(sin_cos(f64::INFINITY).0.is_nan());
     }
 
     #[test]

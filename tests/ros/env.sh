@@ -74,7 +74,7 @@ export RMW_IMPLEMENTATION=rmw_fastrtps_cpp
 # multicast discovery, which the Rust node's RustDDS relies on to find rclpy peers.
 # ROS_LOCALHOST_ONLY is deprecated in Jazzy and would override the range.
 unset ROS_LOCALHOST_ONLY
-# Quieter, and no log files in $HOME from test processes.
+# Unbuffered ROS log output, and the nodes' log files in the cache, not in ~/.ros.
 export RCUTILS_LOGGING_BUFFERED_STREAM="${RCUTILS_LOGGING_BUFFERED_STREAM:-0}"
 export ROS_LOG_DIR="${ROS_LOG_DIR:-$BIPED_ROS_CACHE/log}"
 

@@ -117,6 +117,20 @@ def test_tf2_msgs():
             for x in back.transforms] == [("world", "pelvis", 0.9)]
 
 
+def test_urdf_parser():
+    from urdf_parser_py.urdf import URDF
+
+    robot = URDF.from_xml_string(
+        '<robot name="b"><link name="pelvis"><inertial><mass value="3"/>'
+        '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>'
+        '<link name="thigh"/><joint name="hip" type="revolute"><parent link="pelvis"/>'
+        '<child link="thigh"/><origin xyz="0 0.1 0" rpy="0 0 0"/><axis xyz="0 1 0"/>'
+        '<limit lower="-1" upper="1" effort="10" velocity="5"/></joint></robot>')
+    assert [j.name for j in robot.joints] == ["hip"]
+    assert robot.link_map["pelvis"].inertial.mass == 3.0
+    assert robot.joint_map["hip"].axis == [0.0, 1.0, 0.0]
+
+
 def test_joint_state_pub_sub(node_factory, executor, spin_until):
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
