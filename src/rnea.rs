@@ -250,43 +250,53 @@ pub fn mass_matrix(model: &Model, ws: &mut DynamicsWorkspace, q: &JointVector) -
     Ok(mm)
 }
 
-/// Per leg: the CoM Jacobian columns of its three links, u_k × (c − p_k), and their Gram
-/// matrix weighted by mass (plus the rotational inertia).
+/// Per leg: the CoM Jacobian columns of its three links, J_sk = u_k × (c_s − p_k), and
+/// their Gram matrix weighted by mass, plus uᵢᵀ I_s uⱼ for links with rotational inertia.
+/// Written out per link: the sparsity (the thigh moves with two joints, the shank with
+/// three, the foot with four) is the whole saving.
 fn leg_mass_block(model: &Model, ws: &mut DynamicsWorkspace, side: Side) -> SMatrix<f64, 4, 4> {
     let kin = &ws.kin;
     let j0 = side.first_joint();
     let l = Link::of_leg(side, 0) as usize;
     let [hip, knee, ankle, _] = kin.points[side as usize];
-    let pivots = [hip, hip, knee, ankle];
-    let s = [kin.joint_axis[j0], kin.joint_axis[j0 + 1], kin.joint_axis[j0 + 2], kin.joint_axis[j0 + 3]];
-    // Link (segment) i hangs below joints 0..=i+1.
-    let last_joint = [1usize, 2, 3];
-    let mut jac = [[Vector3::zeros(); 4]; 3];
-    for seg in 0..3 {
-        let c = kin.link_com[l + seg];
-        for k in 0..=last_joint[seg] {
-            jac[seg][k] = s[k].cross(&(c - pivots[k]));
-        }
-    }
-    let mut block = SMatrix::<f64, 4, 4>::zeros();
-    for i in 0..4 {
-        for j in i..4 {
-            let mut v = 0.0;
-            for seg in 0..3 {
-                if j <= last_joint[seg] {
-                    v += model.link_mass[l + seg] * jac[seg][i].dot(&jac[seg][j]);
-                    if model.has_inertia {
-                        let r = kin.link_rotation[l + seg];
-                        let inertia = r * model.link_inertia[l + seg] * r.transpose();
-                        v += s[i].dot(&(inertia * s[j]));
-                    }
+    let [s0, s1, s2, s3] = [kin.joint_axis[j0], kin.joint_axis[j0 + 1], kin.joint_axis[j0 + 2], kin.joint_axis[j0 + 3]];
+    let (c_t, c_s, c_f) = (kin.link_com[l], kin.link_com[l + 1], kin.link_com[l + 2]);
+    let (m_t, m_s, m_f) = (model.link_mass[l], model.link_mass[l + 1], model.link_mass[l + 2]);
+    let (r_t, r_s, r_f) = (c_t - hip, c_s - hip, c_f - hip);
+    let (t0, t1) = (s0.cross(&r_t), s1.cross(&r_t));
+    let (h0, h1, h2) = (s0.cross(&r_s), s1.cross(&r_s), s2.cross(&(c_s - knee)));
+    let (f0, f1, f2, f3) = (s0.cross(&r_f), s1.cross(&r_f), s2.cross(&(c_f - knee)), s3.cross(&(c_f - ankle)));
+    let mut b = SMatrix::<f64, 4, 4>::zeros();
+    b[(0, 0)] = m_t * t0.dot(&t0) + m_s * h0.dot(&h0) + m_f * f0.dot(&f0);
+    b[(0, 1)] = m_t * t0.dot(&t1) + m_s * h0.dot(&h1) + m_f * f0.dot(&f1);
+    b[(1, 1)] = m_t * t1.dot(&t1) + m_s * h1.dot(&h1) + m_f * f1.dot(&f1);
+    b[(0, 2)] = m_s * h0.dot(&h2) + m_f * f0.dot(&f2);
+    b[(1, 2)] = m_s * h1.dot(&h2) + m_f * f1.dot(&f2);
+    b[(2, 2)] = m_s * h2.dot(&h2) + m_f * f2.dot(&f2);
+    b[(0, 3)] = m_f * f0.dot(&f3);
+    b[(1, 3)] = m_f * f1.dot(&f3);
+    b[(2, 3)] = m_f * f2.dot(&f3);
+    b[(3, 3)] = m_f * f3.dot(&f3);
+    if model.has_inertia {
+        let s = [s0, s1, s2, s3];
+        // Link `seg` spins with joints 0..=seg+1.
+        for seg in 0..3 {
+            let r = kin.link_rotation[l + seg];
+            let inertia = r * model.link_inertia[l + seg] * r.transpose();
+            for i in 0..seg + 2 {
+                let is = inertia * s[i];
+                for j in i..seg + 2 {
+                    b[(i, j)] += is.dot(&s[j]);
                 }
             }
-            block[(i, j)] = v;
-            block[(j, i)] = v;
         }
     }
-    block
+    for i in 0..4 {
+        for j in 0..i {
+            b[(i, j)] = b[(j, i)];
+        }
+    }
+    b
 }
 
 /// The 14×14 mass matrix of the floating-pelvis robot, in Pinocchio's velocity order:

@@ -210,7 +210,10 @@ fn run(raw: Vec<String>) -> Result<String, String> {
 fn main() -> ExitCode {
     match run(std::env::args().skip(1).collect()) {
         Ok(text) => {
-            println!("{text}");
+            use std::io::Write;
+            // A closed pipe (`biped fk … | head`) is the reader's choice, not an error.
+            let mut out = std::io::stdout().lock();
+            let _ = writeln!(out, "{text}").and_then(|_| out.flush());
             ExitCode::SUCCESS
         }
         Err(e) => {

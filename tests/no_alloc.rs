@@ -1,0 +1,74 @@
+//! The hot paths allocate nothing: a counting global allocator watches this thread while
+//! each algorithm runs on reused workspaces.
+
+use biped_dynamics::pendulum::{self, PendulumCoords, Pivot, Stance};
+use biped_dynamics::rnea::{self, DynamicsWorkspace};
+use biped_dynamics::{chain, com, BaseState, JointVector, Kinematics, Model};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+struct Counting;
+
+thread_local! {
+    static ARMED: Cell<bool> = const { Cell::new(false) };
+    static COUNT: Cell<usize> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        // try_with: the thread-local may already be gone while a thread shuts down.
+        let _ = ARMED.try_with(|armed| {
+            if armed.get() {
+                COUNT.with(|c| c.set(c.get() + 1));
+            }
+        });
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations(f: impl FnOnce()) -> usize {
+    COUNT.with(|c| c.set(0));
+    ARMED.with(|a| a.set(true));
+    f();
+    ARMED.with(|a| a.set(false));
+    COUNT.with(|c| c.get())
+}
+
+#[test]
+fn hot_paths_do_not_allocate() {
+    // The counter is live: a Vec is seen.
+    assert_eq!(allocations(|| drop(std::hint::black_box(vec![1u8; 16]))), 1);
+
+    let small = Model::from_file(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/config/small_biped.yaml"))).unwrap();
+    for model in [Model::thesis(), small] {
+        let mut kin = Kinematics::new();
+        let mut ws = DynamicsWorkspace::new();
+        let q = JointVector([0.3, -0.2, 0.5, 0.1, -0.4, 0.3, -0.6, 0.2]);
+        let qd = JointVector([0.1; 8]);
+        let base = BaseState { orientation: [0.1, 0.2, 0.3, 0.9], velocity: [0.1; 6], acceleration: [0.2; 6], ..BaseState::default() };
+        let p = PendulumCoords { x: 0.1, y: 0.2, alpha: 0.3, phi: 0.4, l: 1.0 };
+        let n = allocations(|| {
+            for _ in 0..100 {
+                chain::forward_kinematics(&model, &mut kin, &q);
+                std::hint::black_box(com::com_jacobian(&model, &kin));
+                std::hint::black_box(com::com_velocity(&model, &kin, &qd));
+                let robot = pendulum::robot_pendulum(&kin, Stance::Auto, Pivot::FootCentre).unwrap();
+                std::hint::black_box(pendulum::robot_pendulum_rates(&model, &kin, &robot, &qd));
+                std::hint::black_box(pendulum::generalized_forces(&p, &p, &p, 6.0, 9.8));
+                std::hint::black_box(pendulum::checked_generalized_forces(&p, &p, &p, 6.0, 9.8).unwrap());
+                std::hint::black_box(rnea::inverse_dynamics(&model, &mut ws, &q, &qd, &qd).unwrap());
+                std::hint::black_box(rnea::inverse_dynamics_floating(&model, &mut ws, &base, &q, &qd, &qd).unwrap());
+                std::hint::black_box(rnea::mass_matrix(&model, &mut ws, &q).unwrap());
+                std::hint::black_box(rnea::mass_matrix_floating(&model, &mut ws, &q).unwrap());
+                std::hint::black_box(rnea::gravity_torques(&model, &mut ws, &q).unwrap());
+            }
+        });
+        assert_eq!(n, 0, "{} allocations on the hot paths of {}", n, model.description.name);
+    }
+}
