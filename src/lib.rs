@@ -23,11 +23,14 @@ pub mod com;
 pub mod description;
 pub mod error;
 pub mod frames;
+pub mod gait;
 pub mod joints;
 pub mod model;
 pub mod pendulum;
+pub mod render;
 pub mod rnea;
 pub mod so3;
+pub mod urdf;
 
 pub use chain::Kinematics;
 pub use description::{Convention, RobotDescription};

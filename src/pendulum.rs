@@ -324,3 +324,15 @@ pub fn spherical_rates(d: &Vector3<f64>, dd: &Vector3<f64>) -> PendulumCoords {
     };
     PendulumCoords { x: 0.0, y: 0.0, alpha: alpha_dot, phi: phi_dot, l: l_dot }
 }
+
+/// The capture point of the linear inverted pendulum: ξ = c + ċ/ω with ω = √(g/h), h the
+/// CoM height above the ground at `ground_z`. Returned on the ground (z = `ground_z`);
+/// `None` when the CoM is not above the ground or g is zero.
+pub fn capture_point(com: &Vector3<f64>, com_velocity: &Vector3<f64>, ground_z: f64, g: f64) -> Option<Vector3<f64>> {
+    let h = com.z - ground_z;
+    if !(h > 0.0 && g > 0.0) {
+        return None;
+    }
+    let omega = (g / h).sqrt();
+    Some(Vector3::new(com.x + com_velocity.x / omega, com.y + com_velocity.y / omega, ground_z))
+}

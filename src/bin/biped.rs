@@ -1,7 +1,8 @@
 //! `biped`: the model library on the command line. JSON on stdout; on bad input a
 //! one-line error on stderr and exit status 2.
 
-use biped_dynamics::pendulum::{checked_generalized_forces, PendulumCoords};
+use biped_dynamics::pendulum::{checked_generalized_forces, robot_pendulum, PendulumCoords, Pivot, Stance};
+use biped_dynamics::{render, urdf};
 use biped_dynamics::rnea::{inverse_dynamics, inverse_dynamics_floating, DynamicsWorkspace};
 use biped_dynamics::{chain, so3, BaseState, Convention, JointVector, Kinematics, LegPoint, Link, Model, Side};
 use serde_json::{json, Map, Value};
@@ -20,6 +21,11 @@ commands:
                    [--floating --base-pose x,y,z,qx,qy,qz,qw --base-velocity vx,vy,vz,wx,wy,wz
                     --base-acceleration ax,ay,az,alx,aly,alz]
                    joint torques by recursive Newton-Euler (pelvis fixed, or floating)
+  urdf             [--config FILE] [--frame-prefix PREFIX]
+                   URDF of the chained model (same links, joints and tree as the node's TF)
+  render           --q Q1,...,Q8 -o FILE.svg [--config FILE] [--convention thesis|chained]
+                   [--stance auto|left|right] [--pivot foot_centre|ankle|toe]
+                   front and side views: links, joints, CoM (red), pendulum pivot and leg
   config           [--config FILE]   print the (validated) robot description as YAML
 
 Joint values are in the model order θ1..θ8 (the config's `joints` list; default
@@ -40,6 +46,7 @@ fn parse_args(raw: Vec<String>) -> Result<Args, String> {
     let mut values = HashMap::new();
     let mut flags = Vec::new();
     while let Some(arg) = it.next() {
+        let arg = if arg == "-o" { "--output".to_string() } else { arg };
         let Some(key) = arg.strip_prefix("--") else {
             return Err(format!("unexpected argument '{arg}'"));
         };
@@ -186,6 +193,21 @@ fn torques(args: &Args) -> Result<Value, String> {
     }
 }
 
+fn render(args: &Args) -> Result<String, String> {
+    args.check_known(&["q", "config", "convention", "stance", "pivot", "output"])?;
+    let model = args.model()?;
+    let q = args.joints(&model, "q")?.ok_or("--q is required (8 comma-separated joint angles)")?;
+    let output = args.values.get("output").ok_or("-o FILE.svg is required")?;
+    let stance = Stance::parse(args.values.get("stance").map(String::as_str).unwrap_or("auto")).map_err(|e| format!("--{e}"))?;
+    let pivot = Pivot::parse(args.values.get("pivot").map(String::as_str).unwrap_or("foot_centre")).map_err(|e| format!("--{e}"))?;
+    let mut kin = Kinematics::new();
+    chain::forward_kinematics(&model, &mut kin, &q);
+    let pendulum = robot_pendulum(&kin, stance, pivot).ok();
+    let title = format!("{} ({} convention), q = {:?}", model.description.name, model.convention.name(), q.0);
+    std::fs::write(output, render::svg(&kin, pendulum.as_ref(), &title)).map_err(|e| format!("cannot write {output}: {e}"))?;
+    Ok(format!("wrote {output}"))
+}
+
 fn run(raw: Vec<String>) -> Result<String, String> {
     if raw.is_empty() || raw[0] == "--help" || raw[0] == "-h" || raw[0] == "help" {
         return Ok(USAGE.to_string());
@@ -198,11 +220,17 @@ fn run(raw: Vec<String>) -> Result<String, String> {
         "fk" => fk(&args)?,
         "pendulum-forces" => pendulum_forces(&args)?,
         "torques" => torques(&args)?,
+        "urdf" => {
+            args.check_known(&["config", "frame-prefix"])?;
+            let prefix = args.values.get("frame-prefix").map(String::as_str).unwrap_or("");
+            return Ok(urdf::urdf(&args.model()?, prefix));
+        }
+        "render" => return render(&args),
         "config" => {
             args.check_known(&["config", "convention"])?;
             return Ok(args.model()?.description.to_yaml());
         }
-        other => return Err(format!("unknown command '{other}' (commands: fk, pendulum-forces, torques, config; see biped --help)")),
+        other => return Err(format!("unknown command '{other}' (commands: fk, pendulum-forces, torques, urdf, render, config; see biped --help)")),
     };
     Ok(serde_json::to_string_pretty(&out).expect("JSON values serialise"))
 }
