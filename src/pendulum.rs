@@ -95,7 +95,18 @@ pub fn checked_generalized_forces(
     check_finite("q_dot", &qd.to_array())?;
     check_finite("q_ddot", &qdd.to_array())?;
     check_domain(q, mass, g)?;
-    Ok(generalized_forces(q, qd, qdd, mass, g))
+    let forces = generalized_forces(q, qd, qdd, mass, g);
+    check_result("pendulum forces", &forces.to_array())?;
+    Ok(forces)
+}
+
+/// Finite inputs can still overflow (1e300 squared); say so rather than return inf/NaN.
+pub(crate) fn check_result(what: &str, values: &[f64]) -> Result<(), Error> {
+    if values.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(Error::Domain(format!("{what} overflow: the inputs are too large to give finite values")))
+    }
 }
 
 fn check_domain(q: &PendulumCoords, mass: f64, g: f64) -> Result<(), Error> {

@@ -105,6 +105,7 @@ pub fn inverse_dynamics(
     forward_kinematics(model, &mut ws.kin, q);
     let base = BaseMotion { omega: Vector3::zeros(), omega_dot: Vector3::zeros(), accel: Vector3::new(0.0, 0.0, model.gravity) };
     let (tau, _) = newton_euler(model, ws, &base, qd, qdd);
+    crate::pendulum::check_result("joint torques", &tau.0)?;
     Ok(tau)
 }
 
@@ -131,6 +132,8 @@ pub fn inverse_dynamics_floating(
     let gravity_up = rotation.transpose() * Vector3::new(0.0, 0.0, model.gravity);
     let motion = BaseMotion { omega, omega_dot, accel: a + omega.cross(&v) + gravity_up };
     let (tau, wrench) = newton_euler(model, ws, &motion, qd, qdd);
+    crate::pendulum::check_result("joint torques", &tau.0)?;
+    crate::pendulum::check_result("base wrench", &wrench)?;
     Ok((tau, wrench))
 }
 
