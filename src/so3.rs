@@ -104,7 +104,7 @@ pub fn sin_cos(theta: f64) -> (f64, f64) {
         return theta.sin_cos();
     }
     // θ = k π/2 + r, with π/2 split in three so that k·P1 is exact for |k| < 2^20.
-    const TWO_OVER_PI: f64 = 6.366_197_723_675_813_4e-1;
+    const TWO_OVER_PI: f64 = std::f64::consts::FRAC_2_PI;
     const P1: f64 = 1.570_796_326_734_125_614_17e0;
     const P2: f64 = 6.077_100_506_303_965_976_6e-11;
     const P3: f64 = 2.022_266_248_711_166_455_8e-21;

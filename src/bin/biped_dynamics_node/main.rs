@@ -1,1 +1,491 @@
-fn main(){}
+//! `biped_dynamics_node`: the ROS 2 face of the biped_dynamics library.
+//!
+//! Subscribes `joint_states` (sensor_msgs/JointState, best-effort reader: matches reliable
+//! and best-effort publishers) and publishes, stamped with each input's stamp, the link
+//! poses, the whole-body CoM and its velocity, the inverted-pendulum pivot, coordinates
+//! and rates, and TF (`/tf`, and `/tf_static` once, transient-local). Offers the services
+//! `~/pendulum_forces` and `~/joint_torques`, and the usual parameter services.
+//!
+//! The DDS-free work is in `core` (JointState → messages, services), `args` (the ROS
+//! command line), `params` (parameters and parameter files), `names` (name resolution and
+//! remapping); this file only wires them to ros2-client.
+
+mod args;
+mod core;
+mod environment;
+mod logger;
+mod msgs;
+mod names;
+mod params;
+mod throttle;
+
+use crate::args::{CommandLine, LogLevel, ParamSource};
+use crate::core::{Core, Settings, NUM_REASONS};
+use crate::logger::{format_line, logger_name, Logger};
+use crate::msgs::*;
+use crate::names::Resolver;
+use crate::params::{params_from_file, parse_override, NodeParams};
+use crate::throttle::Throttle;
+use futures::{FutureExt, StreamExt};
+use ros2_client::dds::rustdds::DomainParticipantBuilder;
+use ros2_client::qos::{Durability, History, Reliability, WhenFull};
+use ros2_client::{
+    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile, ServiceMapping, ServiceTypeName,
+};
+use serde::Serialize;
+use std::net::{IpAddr, Ipv4Addr};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+const DEFAULT_NODE_NAME: &str = "biped_dynamics_node";
+const THROTTLE_PERIOD: Duration = Duration::from_secs(2);
+
+const USAGE: &str = "\
+biped_dynamics_node: kinematics, CoM, inverted pendulum, TF and inverse dynamics of the
+7-link, 8-joint biped, as a ROS 2 node.
+
+usage: biped_dynamics_node [--ros-args [-r FROM:=TO] [-p NAME:=VALUE] [--params-file FILE]
+                           [--log-level LEVEL] [--disable-rosout-logs] ... [--]]
+
+subscribes   joint_states           sensor_msgs/JointState (mapped by joint name)
+publishes    link_poses             geometry_msgs/PoseArray (pelvis, right thigh/shank/foot, left ...)
+             com                    geometry_msgs/PointStamped
+             com_velocity           geometry_msgs/Vector3Stamped
+             pendulum/pivot         geometry_msgs/PointStamped
+             pendulum/coordinates   geometry_msgs/Vector3Stamped (x = alpha, y = phi, z = l)
+             pendulum/rates         geometry_msgs/Vector3Stamped (alpha', phi', l')
+             /tf, /tf_static        tf2_msgs/TFMessage
+services     ~/pendulum_forces      biped_dynamics_interfaces/srv/PendulumForces
+             ~/joint_torques        biped_dynamics_interfaces/srv/JointTorques
+parameters   config_file (''), axis_convention ('' | thesis | chained), stance_side (auto),
+             pivot (foot_centre | ankle | toe), base_frame (pelvis), frame_prefix (''),
+             publish_tf (true)
+environment  ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE (LOCALHOST keeps DDS on 127.0.0.1)
+";
+
+fn main() {
+    let argv: Vec<String> = std::env::args_os().map(|a| a.to_string_lossy().into_owned()).collect();
+    std::process::exit(run(&argv));
+}
+
+/// Everything decided before any DDS entity exists.
+struct Plan {
+    cl: CommandLine,
+    node_name: String,
+    namespace: String,
+    resolver: Resolver,
+    params: NodeParams,
+    warnings: Vec<String>,
+    settings: Settings,
+}
+
+fn plan(cl: CommandLine) -> Result<Plan, String> {
+    let node_name = cl.node_name(DEFAULT_NODE_NAME);
+    let namespace = cl.namespace(DEFAULT_NODE_NAME);
+    names::validate_node_name(&node_name)?;
+    names::validate_namespace(&namespace)?;
+    let resolver = Resolver::new(&namespace, &node_name, cl.remaps_for(DEFAULT_NODE_NAME));
+    let fqn = resolver.node_fqn();
+    let mut values = Vec::new();
+    for source in &cl.params {
+        match source {
+            ParamSource::File(path) => {
+                let text =
+                    std::fs::read_to_string(path).map_err(|e| format!("cannot read parameter file '{path}': {e}"))?;
+                values.extend(params_from_file(&text, path, &fqn)?);
+            }
+            ParamSource::Override { name, value } => values.push((name.clone(), parse_override(name, value)?)),
+        }
+    }
+    let (params, warnings) = NodeParams::from_values(&values)?;
+    let settings = Settings::from_params(&params)?;
+    Ok(Plan { cl, node_name, namespace, resolver, params, warnings, settings })
+}
+
+fn fatal(name: &str, msg: &str) -> i32 {
+    eprintln!("{}", format_line(LogLevel::Fatal, name, msg));
+    1
+}
+
+fn run(argv: &[String]) -> i32 {
+    let cl = match args::parse(argv) {
+        Ok(cl) => cl,
+        Err(e) => {
+            eprintln!(
+                "{}",
+                format_line(LogLevel::Fatal, DEFAULT_NODE_NAME, &format!("invalid command line: {e} (see --help)"))
+            );
+            return 2;
+        }
+    };
+    if cl.help {
+        print!("{USAGE}");
+        return 0;
+    }
+    if cl.version {
+        println!("biped_dynamics_node {}", env!("CARGO_PKG_VERSION"));
+        return 0;
+    }
+    // Before any thread exists, so that every thread inherits the handlers.
+    let signals = match async_signal::Signals::new([async_signal::Signal::Term, async_signal::Signal::Int]) {
+        Ok(s) => s,
+        Err(e) => return fatal(DEFAULT_NODE_NAME, &format!("cannot install the SIGINT/SIGTERM handlers: {e}")),
+    };
+    let plan = match plan(cl) {
+        Ok(p) => p,
+        Err(e) => return fatal(DEFAULT_NODE_NAME, &format!("cannot start: {e}")),
+    };
+    let log_name = logger_name(&plan.namespace, &plan.node_name);
+    let level = plan.cl.log_level(&log_name).unwrap_or(LogLevel::Info);
+    let mut log = Logger::new(log_name.clone(), level, plan.cl.stdout_logs);
+    if let Some(w) = logger::init_library_logging() {
+        log.warn(&w);
+    }
+    for w in &plan.warnings {
+        log.warn(w);
+    }
+    match serve(plan, signals, &mut log) {
+        Ok(()) => 0,
+        Err(e) => {
+            log.log(LogLevel::Fatal, &format!("cannot start: {e}"));
+            1
+        }
+    }
+}
+
+/// The QoS of the outputs: reliable (which matches reliable and best-effort readers),
+/// volatile, a short history; a full reliable window drops the sample instead of blocking.
+fn output_qos(depth: usize) -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability_reliable(WhenFull::Fail)
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth })
+}
+
+struct Outputs {
+    link_poses: Publisher<PoseArray<{ biped_dynamics::NUM_LINKS }>>,
+    com: Publisher<PointStamped>,
+    com_velocity: Publisher<Vector3Stamped>,
+    pivot: Publisher<PointStamped>,
+    coordinates: Publisher<Vector3Stamped>,
+    rates: Publisher<Vector3Stamped>,
+    tf: Option<Publisher<TfMessage<{ core::NUM_MOVABLE }>>>,
+}
+
+/// Creates a topic under its resolved (absolute) name.
+fn topic(
+    node: &Node,
+    resolved: &str,
+    package: &str,
+    ty: &str,
+    qos: &QosProfile,
+) -> Result<ros2_client::dds::rustdds::Topic, String> {
+    let name = Name::parse(resolved).map_err(|e| format!("topic name '{resolved}': {e}"))?;
+    node.create_topic(&name, MessageTypeName::new(package, ty), qos).map_err(|e| format!("topic '{resolved}': {e}"))
+}
+
+fn publisher<M: Serialize>(
+    node: &mut Node,
+    resolved: &str,
+    package: &str,
+    ty: &str,
+    qos: QosProfile,
+) -> Result<Publisher<M>, String> {
+    let t = topic(node, resolved, package, ty, &qos)?;
+    node.create_publisher(&t, Some(qos)).map_err(|e| format!("publisher on '{resolved}': {e}"))
+}
+
+/// Publishes, reporting failures at most once per period.
+fn send<M: Serialize>(p: &Publisher<M>, m: M, topic: &str, throttle: &mut Throttle<1>, log: &Logger) {
+    if let Err(e) = p.publish(m) {
+        if let Some(n) = throttle.check(0, Instant::now()) {
+            log.warn(&format!("could not publish on {topic}: {e}{}", suppressed(n)));
+        }
+    }
+}
+
+fn suppressed(n: u64) -> String {
+    if n == 0 {
+        String::new()
+    } else {
+        format!(" ({n} similar messages suppressed)")
+    }
+}
+
+fn serve(plan: Plan, signals: async_signal::Signals, log: &mut Logger) -> Result<(), String> {
+    let Plan { cl, node_name, namespace, resolver, params, warnings: _, settings } = plan;
+    let r = |n: &str| resolver.resolve(n);
+    let t_joint_states = r("joint_states")?;
+    let t_link_poses = r("link_poses")?;
+    let t_com = r("com")?;
+    let t_com_velocity = r("com_velocity")?;
+    let t_pivot = r("pendulum/pivot")?;
+    let t_coordinates = r("pendulum/coordinates")?;
+    let t_rates = r("pendulum/rates")?;
+    let t_tf = r("/tf")?;
+    let t_tf_static = r("/tf_static")?;
+    let s_pendulum = r("~/pendulum_forces")?;
+    let s_torques = r("~/joint_torques")?;
+
+    let publish_tf = settings.publish_tf;
+    let robot = settings.model.description.name.clone();
+    let source = settings.model_source.clone();
+    let convention = settings.model.convention.name();
+    let mut core = Core::new(settings)?;
+
+    let domain = environment::domain_id(std::env::var("ROS_DOMAIN_ID").ok().as_deref())?;
+    let (localhost, range, range_warning) = environment::discovery_range(
+        std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE").ok().as_deref(),
+        std::env::var("ROS_LOCALHOST_ONLY").ok().as_deref(),
+    );
+    if let Some(w) = range_warning {
+        log.warn(&w);
+    }
+    let mut builder = DomainParticipantBuilder::new(domain);
+    if localhost {
+        builder = builder.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]);
+    }
+    let participant =
+        builder.build().map_err(|e| format!("cannot create the DDS participant on domain {domain}: {e}"))?;
+    let context =
+        Context::from_domain_participant(participant).map_err(|e| format!("cannot create the ROS context: {e}"))?;
+
+    // Parameters are fixed at startup: the validator refuses changes once running.
+    let running = Arc::new(AtomicBool::new(false));
+    let running_v = Arc::clone(&running);
+    let mut options = NodeOptions::new().enable_rosout(cl.rosout).start_parameter_services(true).parameter_validator(
+        Box::new(move |name, _value| {
+            if running_v.load(Ordering::SeqCst) && name != "use_sim_time" {
+                Err(format!("parameter '{name}' is read-only while the node runs: restart the node to change it"))
+            } else {
+                Ok(())
+            }
+        }),
+    );
+    for (name, value) in params.declared() {
+        options = options.declare_parameter(name, value.to_ros());
+    }
+    let ros_name =
+        NodeName::new(&namespace, &node_name).map_err(|e| format!("node name '{namespace}' '{node_name}': {e}"))?;
+    let mut node = context.new_node(ros_name, options).map_err(|e| format!("cannot create the node: {e}"))?;
+    running.store(true, Ordering::SeqCst);
+    if cl.rosout {
+        log.attach_rosout(node.logging_handle());
+    }
+
+    // Input: a best-effort reader matches both reliable and best-effort writers.
+    let js_qos = QosProfile::subscription_default()
+        .reliability(Reliability::BestEffort)
+        .history(History::KeepLast { depth: 10 });
+    let js_topic = topic(&node, &t_joint_states, "sensor_msgs", "JointState", &js_qos)?;
+    let js_sub = node
+        .create_subscription::<JointState>(&js_topic, Some(js_qos))
+        .map_err(|e| format!("subscription on '{t_joint_states}': {e}"))?;
+
+    let outputs = Outputs {
+        link_poses: publisher(&mut node, &t_link_poses, "geometry_msgs", "PoseArray", output_qos(10))?,
+        com: publisher(&mut node, &t_com, "geometry_msgs", "PointStamped", output_qos(10))?,
+        com_velocity: publisher(&mut node, &t_com_velocity, "geometry_msgs", "Vector3Stamped", output_qos(10))?,
+        pivot: publisher(&mut node, &t_pivot, "geometry_msgs", "PointStamped", output_qos(10))?,
+        coordinates: publisher(&mut node, &t_coordinates, "geometry_msgs", "Vector3Stamped", output_qos(10))?,
+        rates: publisher(&mut node, &t_rates, "geometry_msgs", "Vector3Stamped", output_qos(10))?,
+        // tf2_ros's TransformBroadcaster: reliable, volatile, depth 100.
+        tf: if publish_tf {
+            Some(publisher(&mut node, &t_tf, "tf2_msgs", "TFMessage", output_qos(100))?)
+        } else {
+            None
+        },
+    };
+    // tf2_ros's StaticTransformBroadcaster: reliable, transient local, keep last 1 message
+    // holding every static transform.
+    let static_qos = QosProfile::publisher_default()
+        .reliability_reliable(WhenFull::DEFAULT)
+        .durability(Durability::TransientLocal)
+        .history(History::KeepLast { depth: 1 });
+    let tf_static: Option<Publisher<TfMessage<{ core::NUM_FIXED }>>> =
+        if publish_tf { Some(publisher(&mut node, &t_tf_static, "tf2_msgs", "TFMessage", static_qos)?) } else { None };
+
+    // Services, mapped as rmw_fastrtps does (Enhanced).
+    let service_qos = QosProfile::publisher_default()
+        .reliability_reliable(WhenFull::DEFAULT)
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 10 });
+    let service_name = |s: &str| Name::parse(s).map_err(|e| format!("service name '{s}': {e}"));
+    let pf_server = node
+        .create_server::<PendulumForcesRequest, PendulumForcesResponse>(
+            ServiceMapping::Enhanced,
+            &service_name(&s_pendulum)?,
+            &ServiceTypeName::new("biped_dynamics_interfaces", "PendulumForces"),
+            service_qos.clone(),
+            service_qos.clone(),
+        )
+        .map_err(|e| format!("service '{s_pendulum}': {e}"))?;
+    let jt_server = node
+        .create_server::<JointTorquesRequest, JointTorquesResponse>(
+            ServiceMapping::Enhanced,
+            &service_name(&s_torques)?,
+            &ServiceTypeName::new("biped_dynamics_interfaces", "JointTorques"),
+            service_qos.clone(),
+            service_qos,
+        )
+        .map_err(|e| format!("service '{s_torques}': {e}"))?;
+
+    // The spinner (discovery bookkeeping, parameter services) on a local executor, so it
+    // is gone before the node and the participant are dropped.
+    let executor = smol::Executor::new();
+    let spinner = node.spinner().map_err(|e| format!("cannot start the node's spinner: {e}"))?;
+    executor
+        .spawn(async move {
+            if let Err(e) = spinner.spin().await {
+                eprintln!("{}", format_line(LogLevel::Error, DEFAULT_NODE_NAME, &format!("node spinner stopped: {e}")));
+            }
+        })
+        .detach();
+
+    let m = core.model();
+    log.info(&format!(
+        "started {} on ROS domain {domain} (discovery {range}): robot '{robot}' from {source}, {} joints [{}], \
+         total mass {} kg, gravity {} m/s^2, axis convention '{convention}', stance {}, pivot {}",
+        resolver.node_fqn(),
+        m.joint_names().len(),
+        m.joint_names().join(", "),
+        m.total_mass,
+        m.gravity,
+        params.stance_side,
+        params.pivot,
+    ));
+    log.info(&format!(
+        "subscribes {t_joint_states}; publishes {t_link_poses}, {t_com}, {t_com_velocity}, {t_pivot}, {t_coordinates}, \
+         {t_rates}; TF {} (frames '{}', root '{}'); services {s_pendulum}, {s_torques}",
+        if publish_tf { format!("on {t_tf} and {t_tf_static}") } else { "off (publish_tf false)".into() },
+        params.frame_prefix,
+        core.base_frame_id().as_str(),
+    ));
+
+    let mut publish_throttle = Throttle::<1>::new(THROTTLE_PERIOD);
+    if let Some(p) = &tf_static {
+        send(p, core.static_transforms(Time::now()), &t_tf_static, &mut publish_throttle, log);
+    }
+
+    let log_ref: &Logger = log;
+    let main_loop = async {
+        let mut drop_throttle = Throttle::<NUM_REASONS>::new(THROTTLE_PERIOD);
+        let mut read_throttle = Throttle::<3>::new(THROTTLE_PERIOD);
+        let mut service_throttle = Throttle::<2>::new(THROTTLE_PERIOD);
+        let mut rates_throttle = Throttle::<1>::new(THROTTLE_PERIOD);
+        let mut first = true;
+        let js_stream = js_sub.async_stream();
+        let pf_stream = pf_server.receive_request_stream();
+        let jt_stream = jt_server.receive_request_stream();
+        let mut signals = signals.fuse();
+        futures::pin_mut!(js_stream, pf_stream, jt_stream);
+        loop {
+            futures::select! {
+                sample = js_stream.select_next_some() => match sample {
+                    Ok((js, _info)) => match core.process(&js) {
+                        Ok(out) => {
+                            if first {
+                                first = false;
+                                log_ref.info(&format!(
+                                    "first valid JointState (stamp {}.{:09}, {} velocities)",
+                                    js.header.stamp.sec, js.header.stamp.nanosec,
+                                    if js.velocity.is_empty() { "without" } else { "with" }
+                                ));
+                            }
+                            let o = &outputs;
+                            let th = &mut publish_throttle;
+                            send(&o.link_poses, out.link_poses.clone(), &t_link_poses, th, log_ref);
+                            send(&o.com, out.com.clone(), &t_com, th, log_ref);
+                            if out.has_com_velocity {
+                                send(&o.com_velocity, out.com_velocity.clone(), &t_com_velocity, th, log_ref);
+                            }
+                            send(&o.pivot, out.pivot.clone(), &t_pivot, th, log_ref);
+                            send(&o.coordinates, out.coordinates.clone(), &t_coordinates, th, log_ref);
+                            if out.stamp_not_increasing {
+                                if let Some(n) = rates_throttle.check(0, Instant::now()) {
+                                    log_ref.warn(&format!(
+                                        "JointState on {t_joint_states} without velocities and with a stamp ({}.{:09}) \
+                                         not after the previous one: {t_com_velocity} and {t_rates} need velocities \
+                                         or increasing stamps, none published for it{}",
+                                        js.header.stamp.sec,
+                                        js.header.stamp.nanosec,
+                                        suppressed(n)
+                                    ));
+                                }
+                            }
+                            if out.has_rates {
+                                send(&o.rates, out.rates.clone(), &t_rates, th, log_ref);
+                            }
+                            if let Some(tf) = &o.tf {
+                                send(tf, out.tf.clone(), &t_tf, th, log_ref);
+                            }
+                        }
+                        Err(rejected) => {
+                            if let Some(n) = drop_throttle.check(rejected.reason as usize, Instant::now()) {
+                                log_ref.warn(&format!("dropped a JointState on {t_joint_states}: {}{}", rejected.message, suppressed(n)));
+                            }
+                        }
+                    },
+                    Err(e) => {
+                        if let Some(n) = read_throttle.check(0, Instant::now()) {
+                            log_ref.warn(&format!("could not read a JointState on {t_joint_states}: {e}{}", suppressed(n)));
+                        }
+                    }
+                },
+                request = pf_stream.select_next_some() => match request {
+                    Ok((id, req)) => {
+                        let resp = core.pendulum_forces(&req);
+                        if !resp.success {
+                            if let Some(n) = service_throttle.check(0, Instant::now()) {
+                                log_ref.warn(&format!("{s_pendulum}: {}{}", resp.message, suppressed(n)));
+                            }
+                        }
+                        if let Err(e) = pf_server.async_send_response(id, resp).await {
+                            log_ref.warn(&format!("{s_pendulum}: could not send the response: {e}"));
+                        }
+                    }
+                    Err(e) => {
+                        if let Some(n) = read_throttle.check(1, Instant::now()) {
+                            log_ref.warn(&format!("{s_pendulum}: could not read a request: {e}{}", suppressed(n)));
+                        }
+                    }
+                },
+                request = jt_stream.select_next_some() => match request {
+                    Ok((id, req)) => {
+                        let resp = core.joint_torques(&req);
+                        if !resp.success {
+                            if let Some(n) = service_throttle.check(1, Instant::now()) {
+                                log_ref.warn(&format!("{s_torques}: {}{}", resp.message, suppressed(n)));
+                            }
+                        }
+                        if let Err(e) = jt_server.async_send_response(id, resp).await {
+                            log_ref.warn(&format!("{s_torques}: could not send the response: {e}"));
+                        }
+                    }
+                    Err(e) => {
+                        if let Some(n) = read_throttle.check(2, Instant::now()) {
+                            log_ref.warn(&format!("{s_torques}: could not read a request: {e}{}", suppressed(n)));
+                        }
+                    }
+                },
+                signal = signals.select_next_some() => {
+                    let name = match signal {
+                        Ok(async_signal::Signal::Term) => "SIGTERM",
+                        Ok(async_signal::Signal::Int) => "SIGINT",
+                        _ => "a signal",
+                    };
+                    log_ref.info(&format!("received {name}: shutting down"));
+                    break;
+                }
+            }
+        }
+    };
+    smol::block_on(executor.run(main_loop.fuse()));
+    node.stop_spinner();
+    drop(executor);
+    drop((js_sub, outputs, tf_static, pf_server, jt_server));
+    drop(node);
+    drop(context);
+    Ok(())
+}

@@ -1,0 +1,125 @@
+//! Log lines to stderr (ROS console format) and to /rosout.
+
+use crate::args::LogLevel;
+use ros2_client::rosout::{NodeLoggingHandle, RosoutRaw};
+use std::time::{SystemTime, UNIX_EPOCH};
+
+pub struct Logger {
+    /// The ROS logger name: the node's namespace and name joined by '.' ("robot1.dyn").
+    name: String,
+    level: LogLevel,
+    stderr: bool,
+    rosout: Option<NodeLoggingHandle>,
+}
+
+impl Logger {
+    pub fn new(name: String, level: LogLevel, stderr: bool) -> Logger {
+        Logger { name, level, stderr, rosout: None }
+    }
+
+    pub fn attach_rosout(&mut self, handle: NodeLoggingHandle) {
+        self.rosout = Some(handle);
+    }
+
+    pub fn log(&self, level: LogLevel, msg: &str) {
+        if level < self.level {
+            return;
+        }
+        if self.stderr {
+            eprintln!("{}", format_line(level, &self.name, msg));
+        }
+        if let Some(h) = &self.rosout {
+            let lvl = match level {
+                LogLevel::Debug => ros2_client::log::LogLevel::Debug,
+                LogLevel::Info => ros2_client::log::LogLevel::Info,
+                LogLevel::Warn => ros2_client::log::LogLevel::Warn,
+                LogLevel::Error => ros2_client::log::LogLevel::Error,
+                LogLevel::Fatal => ros2_client::log::LogLevel::Fatal,
+            };
+            h.rosout_raw(ros2_client::builtin_interfaces::Time::now(), lvl, &self.name, msg, file!(), "main", line!());
+        }
+    }
+
+    pub fn info(&self, msg: &str) {
+        self.log(LogLevel::Info, msg)
+    }
+    pub fn warn(&self, msg: &str) {
+        self.log(LogLevel::Warn, msg)
+    }
+}
+
+/// The `log` records of the libraries underneath (RustDDS, ros2-client), on stderr when
+/// RUST_LOG names a level (error, warn, info, debug, trace); silent otherwise.
+struct LibraryLog;
+
+impl log::Log for LibraryLog {
+    fn enabled(&self, metadata: &log::Metadata) -> bool {
+        metadata.level() <= log::max_level()
+    }
+    fn log(&self, record: &log::Record) {
+        if self.enabled(record.metadata()) {
+            let level = match record.level() {
+                log::Level::Error => LogLevel::Error,
+                log::Level::Warn => LogLevel::Warn,
+                log::Level::Info => LogLevel::Info,
+                log::Level::Debug | log::Level::Trace => LogLevel::Debug,
+            };
+            eprintln!("{}", format_line(level, record.target(), &record.args().to_string()));
+        }
+    }
+    fn flush(&self) {}
+}
+
+static LIBRARY_LOG: LibraryLog = LibraryLog;
+
+/// Installs the `log` backend if RUST_LOG asks for one; returns a warning for a value
+/// it does not understand.
+pub fn init_library_logging() -> Option<String> {
+    let value = std::env::var("RUST_LOG").ok()?;
+    let filter = match value.trim().to_ascii_lowercase().as_str() {
+        "" | "off" => return None,
+        "error" => log::LevelFilter::Error,
+        "warn" => log::LevelFilter::Warn,
+        "info" => log::LevelFilter::Info,
+        "debug" => log::LevelFilter::Debug,
+        "trace" => log::LevelFilter::Trace,
+        _ => {
+            return Some(format!(
+                "RUST_LOG='{value}': only a plain level (error, warn, info, debug, trace) is supported"
+            ))
+        }
+    };
+    if log::set_logger(&LIBRARY_LOG).is_ok() {
+        log::set_max_level(filter);
+    }
+    None
+}
+
+/// `[LEVEL] [seconds.nanoseconds] [logger]: message`, as rcutils prints it.
+pub fn format_line(level: LogLevel, name: &str, msg: &str) -> String {
+    let now = SystemTime::now().duration_since(UNIX_EPOCH).unwrap_or_default();
+    format!("[{}] [{}.{:09}] [{}]: {}", level.label(), now.as_secs(), now.subsec_nanos(), name, msg)
+}
+
+/// The logger name of a node: "/robot1/dyn" → "robot1.dyn".
+pub fn logger_name(namespace: &str, node: &str) -> String {
+    let ns: Vec<&str> = namespace.split('/').filter(|s| !s.is_empty()).collect();
+    if ns.is_empty() {
+        node.to_string()
+    } else {
+        format!("{}.{}", ns.join("."), node)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_and_format() {
+        assert_eq!(logger_name("/", "dyn"), "dyn");
+        assert_eq!(logger_name("/robot1/sim", "dyn"), "robot1.sim.dyn");
+        let l = format_line(LogLevel::Warn, "dyn", "hello");
+        assert!(l.starts_with("[WARN] [") && l.ends_with("] [dyn]: hello"), "{l}");
+    }
+}

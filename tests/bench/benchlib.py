@@ -1,0 +1,152 @@
+"""Helpers shared by the end-to-end benchmark's processes (tests/bench/*.py).
+
+Nothing here starts a DDS participant. Times are CLOCK_MONOTONIC nanoseconds
+(``time.monotonic_ns()``); the publisher puts them into ``header.stamp`` and the
+subscriber compares them with CLOCK_MONOTONIC at receipt (same machine, same clock).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parents[1]
+sys.path.insert(0, str(REPO / "tests" / "ros"))
+
+import reference_model as ref  # noqa: E402
+
+CLK_TCK = os.sysconf("SC_CLK_TCK")
+JOINT_NAMES = list(ref.JOINT_NAMES)
+
+# The joint trajectory the publisher sends: a smooth function of the stamp, so that the
+# subscriber can recompute the expected CoM of any message it receives.
+_AMP = np.array([0.5, 0.2, 0.7, 0.3, 0.45, 0.25, 0.65, 0.35])
+_OMEGA = np.array([1.3, 2.1, 1.7, 2.9, 1.1, 2.3, 1.9, 3.1])
+_PHASE = np.array([0.0, 0.4, 1.0, 2.0, 0.5, 1.5, 2.5, 3.0])
+
+
+def joint_angles(stamp_ns: int) -> np.ndarray:
+    t = stamp_ns * 1e-9
+    return _AMP * np.sin(_OMEGA * t + _PHASE)
+
+
+def joint_velocities(stamp_ns: int) -> np.ndarray:
+    t = stamp_ns * 1e-9
+    return _AMP * _OMEGA * np.cos(_OMEGA * t + _PHASE)
+
+
+def split_stamp(ns: int) -> tuple[int, int]:
+    return ns // 1_000_000_000, ns % 1_000_000_000
+
+
+# --------------------------------------------------------------------------------------
+# /proc
+# --------------------------------------------------------------------------------------
+
+def proc_sample(pid: int | str = "self") -> dict:
+    """CPU ticks (utime + stime, all threads), VmRSS / VmHWM (kB) and the monotonic time."""
+    t = _now_ns()
+    try:
+        with open(f"/proc/{pid}/stat", encoding="ascii") as f:
+            stat = f.read()
+        # the command name may contain spaces: the fields after ')' are fixed
+        fields = stat[stat.rindex(")") + 2:].split()
+        ticks = int(fields[11]) + int(fields[12])  # utime, stime (fields 14, 15)
+        rss = hwm = None
+        with open(f"/proc/{pid}/status", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("VmRSS:"):
+                    rss = int(line.split()[1])
+                elif line.startswith("VmHWM:"):
+                    hwm = int(line.split()[1])
+        threads = len(os.listdir(f"/proc/{pid}/task"))
+    except (FileNotFoundError, ProcessLookupError):
+        return {"t_ns": t, "alive": False}
+    return {"t_ns": t, "alive": True, "ticks": ticks, "rss_kb": rss, "hwm_kb": hwm, "threads": threads}
+
+
+def system_sample() -> dict:
+    """Load average and the machine's busy/total jiffies (/proc/stat), for context."""
+    t = _now_ns()
+    with open("/proc/loadavg", encoding="ascii") as f:
+        load = [float(x) for x in f.read().split()[:3]]
+    with open("/proc/stat", encoding="ascii") as f:
+        cpu = [int(x) for x in f.readline().split()[1:]]
+    idle = cpu[3] + (cpu[4] if len(cpu) > 4 else 0)
+    return {"t_ns": t, "loadavg": load, "busy": sum(cpu) - idle, "total": sum(cpu)}
+
+
+def cpu_percent(a: dict, b: dict) -> float | None:
+    """Share of one core (%) used between two proc samples."""
+    if not (a.get("alive") and b.get("alive")):
+        return None
+    dt = (b["t_ns"] - a["t_ns"]) * 1e-9
+    return 100.0 * (b["ticks"] - a["ticks"]) / CLK_TCK / dt if dt > 0 else None
+
+
+def machine_busy_percent(a: dict, b: dict) -> float | None:
+    """Busy share of the whole machine (%, of all cores) between two system samples."""
+    total = b["total"] - a["total"]
+    return 100.0 * (b["busy"] - a["busy"]) / total if total > 0 else None
+
+
+def _now_ns() -> int:
+    import time
+
+    return time.monotonic_ns()
+
+
+# --------------------------------------------------------------------------------------
+# statistics and files
+# --------------------------------------------------------------------------------------
+
+def latency_stats_us(lat_ns) -> dict:
+    lat = np.asarray(lat_ns, dtype=np.float64) / 1e3
+    if lat.size == 0:
+        return {"n": 0}
+    p = np.percentile(lat, [50, 90, 99, 99.9])
+    return {"n": int(lat.size), "p50": float(p[0]), "p90": float(p[1]), "p99": float(p[2]),
+            "p999": float(p[3]), "max": float(lat.max()), "min": float(lat.min()),
+            "mean": float(lat.mean())}
+
+
+def write_json(path: Path, obj) -> None:
+    tmp = Path(str(path) + ".tmp")
+    with open(tmp, "w", encoding="utf-8") as f:
+        json.dump(obj, f, indent=1, default=_json_default)
+    os.replace(tmp, path)
+
+
+def _json_default(o):
+    if isinstance(o, (np.integer,)):
+        return int(o)
+    if isinstance(o, (np.floating,)):
+        return None if not math.isfinite(o) else float(o)
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, Path):
+        return str(o)
+    raise TypeError(f"not JSON serialisable: {type(o)}")
+
+
+def touch(path: str | Path) -> None:
+    tmp = Path(str(path) + ".tmp")
+    tmp.write_text("1")
+    os.replace(tmp, path)
+
+
+def require_netns() -> None:
+    """Refuse to run outside a loopback-only network namespace (tests/ros/netns.sh)."""
+    names = set()
+    with open("/proc/net/dev", encoding="ascii") as f:
+        for line in f.readlines()[2:]:
+            names.add(line.split(":", 1)[0].strip())
+    if names != {"lo"}:
+        sys.exit(f"refusing to speak DDS outside a loopback-only network namespace (interfaces: "
+                 f"{sorted(names)}); run through tests/ros/netns.sh")
