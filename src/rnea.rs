@@ -144,24 +144,10 @@ pub fn gravity_torques(model: &Model, ws: &mut DynamicsWorkspace, q: &JointVecto
         return Err(Error::NonFinite { what: "q".into(), index: i, value: q[i] });
     }
     forward_kinematics(model, &mut ws.kin, q);
-    let kin = &ws.kin;
-    let mut tau = JointVector::ZERO;
-    let up = Vector3::new(0.0, 0.0, model.gravity);
-    for side in Side::BOTH {
-        let l = Link::of_leg(side, 0) as usize;
-        let m = &model.link_mass;
-        let p = &kin.points[side as usize];
-        // Σ m c over each subtree: the moment of gravity about a joint is (Σ m c − m_sub p) × g.
-        let foot = kin.link_com[l + 2] * m[l + 2];
-        let shank = foot + kin.link_com[l + 1] * m[l + 1];
-        let thigh = shank + kin.link_com[l] * m[l];
-        let j0 = side.first_joint();
-        let sub = &model.subtree_mass;
-        for (k, (weighted, pivot)) in [(thigh, p[0]), (thigh, p[0]), (shank, p[1]), (foot, p[2])].into_iter().enumerate() {
-            tau[j0 + k] = kin.joint_axis[j0 + k].dot(&(weighted - pivot * sub[k]).cross(&up));
-        }
-    }
-    Ok(tau)
+    // g(q) = ∂V/∂q with V = M g c_z: the CoM Jacobian's z row, scaled.
+    let jac = crate::com::com_jacobian(model, &ws.kin);
+    let weight = model.total_mass * model.gravity;
+    Ok(JointVector(std::array::from_fn(|i| weight * jac[(2, i)])))
 }
 
 /// The recursion proper, on kinematics already in `ws.kin`.
