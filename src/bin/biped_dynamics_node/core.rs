@@ -8,16 +8,32 @@ use biped_dynamics::chain::{forward_kinematics, Kinematics};
 use biped_dynamics::com::com_velocity;
 use biped_dynamics::frames::{FramePose, FrameTree, NUM_FRAMES};
 use biped_dynamics::pendulum::{
-    checked_generalized_forces, robot_pendulum, robot_pendulum_rates, PendulumCoords, Pivot, Stance,
+    capture_point, checked_generalized_forces, robot_pendulum, robot_pendulum_rates, PendulumCoords, Pivot, Stance,
 };
 use biped_dynamics::rnea::{inverse_dynamics, inverse_dynamics_floating, BaseState, DynamicsWorkspace};
 use biped_dynamics::so3::quaternion_xyzw;
+use biped_dynamics::urdf::{urdf, SEGMENT_COLOURS};
 use biped_dynamics::{Convention, Error, JointVector, Link, Model, Side, NUM_JOINTS, NUM_LINKS};
 use nalgebra::Vector3 as V3;
 
 /// Frames that move with a joint (on /tf) and fixed ones (on /tf_static).
 pub const NUM_MOVABLE: usize = 8;
 pub const NUM_FIXED: usize = NUM_FRAMES - 1 - NUM_MOVABLE;
+
+/// The markers on `markers`, in message order: one LINE_STRIP per link (ns `links`,
+/// id = link index), the CoM (ns `com`), the pendulum's pivot and leg (ns `pendulum`, ids 0
+/// and 1) and the capture point (ns `capture_point`).
+pub const NUM_MARKERS: usize = NUM_LINKS + 4;
+pub const MARKER_COM: usize = NUM_LINKS;
+pub const MARKER_PIVOT: usize = NUM_LINKS + 1;
+pub const MARKER_LEG: usize = NUM_LINKS + 2;
+pub const MARKER_CAPTURE: usize = NUM_LINKS + 3;
+
+/// Marker colours besides the links' (`urdf::SEGMENT_COLOURS`).
+pub const COM_COLOUR: [f64; 4] = [1.0, 0.0, 0.0, 1.0];
+pub const PIVOT_COLOUR: [f64; 4] = [1.0, 0.85, 0.1, 1.0];
+pub const LEG_COLOUR: [f64; 4] = [0.9, 0.9, 0.9, 0.9];
+pub const CAPTURE_COLOUR: [f64; 4] = [0.85, 0.2, 0.85, 1.0];
 
 /// What the parameters select.
 #[derive(Clone, Debug)]
@@ -30,17 +46,13 @@ pub struct Settings {
     pub base_frame: String,
     pub frame_prefix: String,
     pub publish_tf: bool,
+    pub publish_robot_description: bool,
+    pub publish_markers: bool,
 }
 
 impl Settings {
     pub fn from_params(p: &NodeParams) -> Result<Settings, String> {
-        let (model, model_source) = if p.config_file.trim().is_empty() {
-            (Model::thesis(), "the embedded thesis robot".to_string())
-        } else {
-            let path = std::path::Path::new(&p.config_file);
-            let m = Model::from_file(path).map_err(|e| format!("parameter 'config_file': {e}"))?;
-            (m, format!("'{}'", p.config_file))
-        };
+        let (model, model_source) = crate::params::load_robot(&p.config_file)?;
         let model = if p.axis_convention.trim().is_empty() {
             model
         } else {
@@ -57,6 +69,8 @@ impl Settings {
             base_frame: p.base_frame.clone(),
             frame_prefix: p.frame_prefix.clone(),
             publish_tf: p.publish_tf,
+            publish_robot_description: p.publish_robot_description,
+            publish_markers: p.publish_markers,
         })
     }
 }
@@ -69,9 +83,11 @@ pub enum Reason {
     MissingJoint = 2,
     DuplicateJoint = 3,
     Pendulum = 4,
+    /// Not one of the names is a configured joint: most likely the wrong robot description.
+    NoKnownJoint = 5,
 }
 
-pub const NUM_REASONS: usize = 5;
+pub const NUM_REASONS: usize = 6;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Rejected {
@@ -96,6 +112,29 @@ fn classify(e: Error) -> Rejected {
         _ => e.to_string(),
     };
     Rejected { reason, message }
+}
+
+/// As `classify`, but a JointState none of whose names is a configured joint gets a
+/// message saying what to do.
+fn classify_joint_state(e: Error, model: &Model, names: &[String]) -> Rejected {
+    if matches!(e, Error::MissingJoint(_)) && !names.is_empty() && names.iter().all(|n| model.joint_index(n).is_none())
+    {
+        const SHOWN: usize = 12;
+        let given: Vec<&str> = names.iter().take(SHOWN).map(String::as_str).collect();
+        let more = names.len().saturating_sub(SHOWN);
+        let more = if more > 0 { format!(", ... ({more} more)") } else { String::new() };
+        return Rejected {
+            reason: Reason::NoKnownJoint,
+            message: format!(
+                "none of the {} configured joints ({}) is in this JointState (names: {}{more}): set config_file to \
+                 a description whose `joints` list your robot's names",
+                model.joint_names().len(),
+                model.joint_names().join(", "),
+                given.join(", "),
+            ),
+        };
+    }
+    classify(e)
 }
 
 /// The last JointState that was processed, with everything the services and the
@@ -124,6 +163,11 @@ pub struct Outputs {
     pub coordinates: Vector3Stamped,
     pub rates: Vector3Stamped,
     pub tf: TfMessage<NUM_MOVABLE>,
+    /// ξ = c + ċ/ω on the pivot's ground plane; known with the CoM velocity.
+    pub capture_point: PointStamped,
+    pub has_capture_point: bool,
+    /// Filled only with `publish_markers`.
+    pub markers: MarkerArray<NUM_MARKERS>,
     /// false: com_velocity and rates are not known for this sample (first sample
     /// without velocities, or stamps not increasing) and are not to be published.
     pub has_com_velocity: bool,
@@ -169,6 +213,63 @@ fn angle_diff(a: f64, b: f64) -> f64 {
     }
 }
 
+fn xml_escape(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+}
+
+/// A marker's points (at most MARKER_POINTS).
+fn set_points(m: &mut Marker, pts: &[V3<f64>]) {
+    let n = pts.len().min(MARKER_POINTS);
+    for (slot, p) in m.points.items.iter_mut().zip(&pts[..n]) {
+        *slot = point(p);
+    }
+    m.points.len = n;
+}
+
+/// Everything in the markers that does not change from one JointState to the next.
+fn init_markers(markers: &mut MarkerArray<NUM_MARKERS>, header: &OutHeader, model: &Model) {
+    let g = &model.description.geometry;
+    let size = g.thigh_length.max(g.shank_length);
+    let ns_links = FrameId::new("links");
+    let ns_pendulum = FrameId::new("pendulum");
+    let m = &mut markers.markers.0;
+    for (k, mk) in m.iter_mut().enumerate() {
+        mk.header = header.clone();
+        mk.action = marker::ADD;
+        mk.pose = Pose::default();
+        if k < NUM_LINKS {
+            let segment = if k == 0 { 0 } else { 1 + (k - 1) % 3 };
+            mk.ns = ns_links.clone();
+            mk.id = k as i32;
+            mk.kind = marker::LINE_STRIP;
+            mk.scale = Vector3 { x: 0.04 * size, y: 0.0, z: 0.0 };
+            mk.color = ColorRgba::from_rgba(SEGMENT_COLOURS[segment].1);
+        }
+    }
+    let com = &mut m[MARKER_COM];
+    com.ns = FrameId::new("com");
+    com.kind = marker::SPHERE;
+    com.scale = Vector3 { x: 0.15 * size, y: 0.15 * size, z: 0.15 * size };
+    com.color = ColorRgba::from_rgba(COM_COLOUR);
+    let pivot = &mut m[MARKER_PIVOT];
+    pivot.ns = ns_pendulum.clone();
+    pivot.kind = marker::CUBE;
+    pivot.scale = Vector3 { x: 0.08 * size, y: 0.08 * size, z: 0.08 * size };
+    pivot.color = ColorRgba::from_rgba(PIVOT_COLOUR);
+    let leg = &mut m[MARKER_LEG];
+    leg.ns = ns_pendulum;
+    leg.id = 1;
+    leg.kind = marker::LINE_STRIP;
+    leg.scale = Vector3 { x: 0.015 * size, y: 0.0, z: 0.0 };
+    leg.color = ColorRgba::from_rgba(LEG_COLOUR);
+    let capture = &mut m[MARKER_CAPTURE];
+    capture.ns = FrameId::new("capture_point");
+    capture.kind = marker::CYLINDER;
+    capture.action = marker::DELETE;
+    capture.scale = Vector3 { x: 0.15 * size, y: 0.15 * size, z: 0.01 * size };
+    capture.color = ColorRgba::from_rgba(CAPTURE_COLOUR);
+}
+
 fn fail_pendulum(message: String, q: [f64; 5], qd: [f64; 5]) -> PendulumForcesResponse {
     PendulumForcesResponse { q_used: q, q_dot_used: qd, success: false, message, ..Default::default() }
 }
@@ -205,6 +306,8 @@ impl Core {
         out.com_velocity.header = base.clone();
         out.pivot.header = base.clone();
         out.coordinates.header = base.clone();
+        out.capture_point.header = base.clone();
+        init_markers(&mut out.markers, &base, &settings.model);
         out.rates.header = base;
         for (k, &i) in movable.iter().enumerate() {
             let parent = tree.frames[i].parent.unwrap_or(0);
@@ -267,7 +370,9 @@ impl Core {
     /// kinematics, CoM, pendulum and TF, all stamped with the message's stamp.
     pub fn process(&mut self, js: &JointState) -> Result<&Outputs, Rejected> {
         let model = &self.settings.model;
-        let q = model.joint_vector_from_names(&js.name, &js.position, "position", true).map_err(classify)?;
+        let q = model
+            .joint_vector_from_names(&js.name, &js.position, "position", true)
+            .map_err(|e| classify_joint_state(e, model, &js.name))?;
         let measured = if js.velocity.is_empty() {
             None
         } else {
@@ -347,6 +452,34 @@ impl Core {
         let r = rates.unwrap_or_default();
         out.rates.header.stamp = stamp;
         out.rates.vector = Vector3 { x: r.alpha, y: r.phi, z: r.l };
+        let xi = com_vel.and_then(|v| capture_point(&com, &v, pendulum.pivot.z, model.gravity));
+        out.has_capture_point = xi.is_some();
+        out.capture_point.header.stamp = stamp;
+        out.capture_point.point = point(&xi.unwrap_or_default());
+        if self.settings.publish_markers {
+            let m = &mut out.markers.markers.0;
+            for mk in m.iter_mut() {
+                mk.header.stamp = stamp;
+            }
+            let p = &self.kin.points;
+            set_points(&mut m[0], &[p[0][0], p[1][0]]);
+            for side in 0..2 {
+                for seg in 0..3 {
+                    set_points(&mut m[1 + 3 * side + seg], &[p[side][seg], p[side][seg + 1]]);
+                }
+            }
+            m[MARKER_COM].pose.position = point(&com);
+            m[MARKER_PIVOT].pose.position = point(&pendulum.pivot);
+            set_points(&mut m[MARKER_LEG], &[pendulum.pivot, com]);
+            let c = &mut m[MARKER_CAPTURE];
+            match xi {
+                Some(x) => {
+                    c.action = marker::ADD;
+                    c.pose.position = point(&x);
+                }
+                None => c.action = marker::DELETE,
+            }
+        }
         if self.settings.publish_tf {
             self.tree.relative_poses(&self.kin, &mut self.relative);
             for (k, &i) in self.movable.iter().enumerate() {
@@ -356,6 +489,20 @@ impl Core {
             }
         }
         Ok(&self.out)
+    }
+
+    /// The URDF of the `chained` model, with the node's frame names: `frame_prefix` on every
+    /// link and the root link called `base_frame`, as on TF.
+    pub fn robot_description(&self) -> String {
+        let prefix = &self.settings.frame_prefix;
+        let text = urdf(&self.settings.model, prefix);
+        let root = Link::Pelvis.name();
+        if self.settings.base_frame == root {
+            return text;
+        }
+        let base = format!("{prefix}{}", xml_escape(&self.settings.base_frame));
+        text.replace(&format!("<link name=\"{prefix}{root}\">"), &format!("<link name=\"{base}\">"))
+            .replace(&format!("<parent link=\"{prefix}{root}\"/>"), &format!("<parent link=\"{base}\"/>"))
     }
 
     /// True once a good JointState has been processed.
@@ -848,14 +995,128 @@ mod tests {
                     out.com.clone(),
                     out.com_velocity.clone(),
                     out.tf.clone(),
+                    out.capture_point.clone(),
+                    out.markers.clone(),
                 ));
             }
             for js in &positions {
                 let out = c.process(js).unwrap();
-                std::hint::black_box((out.pivot.clone(), out.coordinates.clone(), out.rates.clone(), out.tf.clone()));
+                std::hint::black_box((
+                    out.pivot.clone(),
+                    out.coordinates.clone(),
+                    out.rates.clone(),
+                    out.tf.clone(),
+                    out.markers.clone(),
+                ));
             }
         });
         assert_eq!(n, 0, "allocations on the JointState path");
+    }
+
+    #[test]
+    fn markers_and_capture_point() {
+        let mut c = core();
+        let model = Model::thesis();
+        let mut kin = Kinematics::new();
+        forward_kinematics(&model, &mut kin, &JointVector(Q));
+        // without velocities the first sample has no CoM velocity, so no capture point
+        let out = c.process(&joint_state(&Q, None, 4, 0)).unwrap().clone();
+        assert!(!out.has_capture_point);
+        assert_eq!(out.markers.markers.0[MARKER_CAPTURE].action, marker::DELETE);
+
+        let out = c.process(&joint_state(&Q, Some(&QD), 5, 6)).unwrap().clone();
+        let m = &out.markers.markers.0;
+        let ids: Vec<(&str, i32)> = m.iter().map(|mk| (mk.ns.as_str(), mk.id)).collect();
+        assert_eq!(
+            ids,
+            [
+                ("links", 0),
+                ("links", 1),
+                ("links", 2),
+                ("links", 3),
+                ("links", 4),
+                ("links", 5),
+                ("links", 6),
+                ("com", 0),
+                ("pendulum", 0),
+                ("pendulum", 1),
+                ("capture_point", 0)
+            ]
+        );
+        for mk in m {
+            assert_eq!(mk.header.stamp, Time { sec: 5, nanosec: 6 });
+            assert_eq!(mk.header.frame_id.as_str(), "pelvis");
+            assert_eq!(mk.action, marker::ADD);
+        }
+        let p = |v: &V3<f64>| point(v);
+        assert_eq!(m[0].points.as_slice(), [p(&kin.points[0][0]), p(&kin.points[1][0])]);
+        assert_eq!(m[3].points.as_slice(), [p(&kin.points[0][2]), p(&kin.points[0][3])]);
+        assert_eq!(m[5].points.as_slice(), [p(&kin.points[1][1]), p(&kin.points[1][2])]);
+        for (k, segment) in [(0, 0), (1, 1), (2, 2), (3, 3), (4, 1), (5, 2), (6, 3)] {
+            assert_eq!(m[k].kind, marker::LINE_STRIP);
+            assert_eq!(m[k].color, ColorRgba::from_rgba(SEGMENT_COLOURS[segment].1));
+        }
+        assert_eq!(m[MARKER_COM].kind, marker::SPHERE);
+        assert_eq!(m[MARKER_COM].color, ColorRgba { r: 1.0, g: 0.0, b: 0.0, a: 1.0 });
+        assert_eq!(m[MARKER_COM].pose.position, out.com.point);
+        assert_eq!(m[MARKER_PIVOT].pose.position, out.pivot.point);
+        assert_eq!(m[MARKER_LEG].points.as_slice(), [out.pivot.point, out.com.point]);
+        // ξ = c + ċ/ω, ω = √(g/h), on the pivot's plane
+        assert!(out.has_capture_point);
+        let v = com_velocity(&model, &kin, &JointVector(QD));
+        let h = kin.com.z - out.pivot.point.z;
+        let w = (model.gravity / h).sqrt();
+        let xi = out.capture_point.point;
+        assert!((xi.x - (kin.com.x + v.x / w)).abs() < 1e-12 && (xi.y - (kin.com.y + v.y / w)).abs() < 1e-12);
+        assert_eq!(xi.z, out.pivot.point.z);
+        assert_eq!(m[MARKER_CAPTURE].pose.position, xi);
+        assert_eq!(out.capture_point.header.stamp, Time { sec: 5, nanosec: 6 });
+    }
+
+    #[test]
+    fn joint_states_of_another_robot_say_what_to_do() {
+        let mut c = core();
+        let js =
+            JointState { name: vec!["elbow".into(), "wrist".into()], position: vec![0.0, 1.0], ..Default::default() };
+        let e = c.process(&js).unwrap_err();
+        assert_eq!(e.reason, Reason::NoKnownJoint);
+        assert!(
+            e.message.starts_with("none of the 8 configured joints (right_hip_pitch, right_hip_roll,"),
+            "{}",
+            e.message
+        );
+        assert!(e.message.contains("(names: elbow, wrist)") && e.message.contains("set config_file"), "{}", e.message);
+        // one known name: the usual "missing" message
+        let js = JointState { name: vec!["right_knee".into()], position: vec![0.0], ..Default::default() };
+        assert_eq!(c.process(&js).unwrap_err().reason, Reason::MissingJoint);
+        // no names at all
+        assert_eq!(c.process(&JointState::default()).unwrap_err().reason, Reason::MissingJoint);
+        // many names are cut short
+        let many: Vec<String> = (0..20).map(|i| format!("j{i}")).collect();
+        let js = JointState { position: vec![0.0; 20], name: many, ..Default::default() };
+        let e = c.process(&js).unwrap_err();
+        assert!(e.message.contains("j11, ... (8 more)"), "{}", e.message);
+    }
+
+    #[test]
+    fn robot_description_uses_the_tf_frame_names() {
+        let p = NodeParams { frame_prefix: "robot1/".into(), base_frame: "base_link".into(), ..NodeParams::default() };
+        let c = Core::new(Settings::from_params(&p).unwrap()).unwrap();
+        let robot = urdf_rs::read_from_string(&c.robot_description()).unwrap();
+        let links: Vec<&str> = robot.links.iter().map(|l| l.name.as_str()).collect();
+        assert_eq!(links[0], "robot1/base_link");
+        assert!(links[1..].iter().all(|l| l.starts_with("robot1/") && !l.ends_with("pelvis")), "{links:?}");
+        for j in &robot.joints {
+            assert!(j.parent.link.starts_with("robot1/"), "{}", j.parent.link);
+        }
+        let from_base: Vec<&str> =
+            robot.joints.iter().filter(|j| j.parent.link == "robot1/base_link").map(|j| j.name.as_str()).collect();
+        assert_eq!(from_base, ["right_hip_pitch", "left_hip_pitch"]);
+        // the root link keeps the pelvis's mass
+        assert_eq!(robot.links[0].inertial.mass.value, 1.0);
+        // with the default names it is the library's URDF
+        let c = core();
+        assert_eq!(c.robot_description(), urdf(c.model(), ""));
     }
 
     #[test]

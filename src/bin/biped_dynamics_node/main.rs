@@ -3,7 +3,8 @@
 //! Subscribes `joint_states` (sensor_msgs/JointState, best-effort reader: matches reliable
 //! and best-effort publishers) and publishes, stamped with each input's stamp, the link
 //! poses, the whole-body CoM and its velocity, the inverted-pendulum pivot, coordinates
-//! and rates, and TF (`/tf`, and `/tf_static` once, transient-local). Offers the services
+//! and rates, the capture point, RViz markers, TF (`/tf`, and `/tf_static` once,
+//! transient-local) and the URDF on `robot_description` (once, transient-local). Offers the services
 //! `~/pendulum_forces` and `~/joint_torques`, and the usual parameter services.
 //!
 //! The DDS-free work is in `core` (JointState → messages, services), `args` (the ROS
@@ -14,13 +15,16 @@ mod args;
 mod core;
 mod environment;
 mod logger;
+// Shared with biped_demo_gait, which uses other parts of them.
+#[allow(dead_code)]
 mod msgs;
 mod names;
+#[allow(dead_code)]
 mod params;
 mod throttle;
 
 use crate::args::{CommandLine, LogLevel, ParamSource};
-use crate::core::{Core, Settings, NUM_REASONS};
+use crate::core::{Core, Settings, NUM_MARKERS, NUM_REASONS};
 use crate::logger::{format_line, logger_name, Logger};
 use crate::msgs::*;
 use crate::names::Resolver;
@@ -55,12 +59,15 @@ publishes    link_poses             geometry_msgs/PoseArray (pelvis, right thigh
              pendulum/pivot         geometry_msgs/PointStamped
              pendulum/coordinates   geometry_msgs/Vector3Stamped (x = alpha, y = phi, z = l)
              pendulum/rates         geometry_msgs/Vector3Stamped (alpha', phi', l')
+             capture_point          geometry_msgs/PointStamped (xi = c + c'/omega, omega = sqrt(g/h))
+             markers                visualization_msgs/MarkerArray (links, CoM, pendulum, capture point)
+             robot_description      std_msgs/String (URDF, chained convention; transient local, once)
              /tf, /tf_static        tf2_msgs/TFMessage
 services     ~/pendulum_forces      biped_dynamics_interfaces/srv/PendulumForces
              ~/joint_torques        biped_dynamics_interfaces/srv/JointTorques
 parameters   config_file (''), axis_convention ('' | thesis | chained), stance_side (auto),
              pivot (foot_centre | ankle | toe), base_frame (pelvis), frame_prefix (''),
-             publish_tf (true)
+             publish_tf (true), publish_robot_description (true), publish_markers (true)
 environment  ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE (LOCALHOST keeps DDS on 127.0.0.1)
 ";
 
@@ -170,6 +177,8 @@ struct Outputs {
     pivot: Publisher<PointStamped>,
     coordinates: Publisher<Vector3Stamped>,
     rates: Publisher<Vector3Stamped>,
+    capture_point: Publisher<PointStamped>,
+    markers: Option<Publisher<MarkerArray<NUM_MARKERS>>>,
     tf: Option<Publisher<TfMessage<{ core::NUM_MOVABLE }>>>,
 }
 
@@ -223,12 +232,17 @@ fn serve(plan: Plan, signals: async_signal::Signals, log: &mut Logger) -> Result
     let t_pivot = r("pendulum/pivot")?;
     let t_coordinates = r("pendulum/coordinates")?;
     let t_rates = r("pendulum/rates")?;
+    let t_capture = r("capture_point")?;
+    let t_markers = r("markers")?;
+    let t_description = r("robot_description")?;
     let t_tf = r("/tf")?;
     let t_tf_static = r("/tf_static")?;
     let s_pendulum = r("~/pendulum_forces")?;
     let s_torques = r("~/joint_torques")?;
 
     let publish_tf = settings.publish_tf;
+    let publish_markers = settings.publish_markers;
+    let publish_description = settings.publish_robot_description;
     let robot = settings.model.description.name.clone();
     let source = settings.model_source.clone();
     let convention = settings.model.convention.name();
@@ -290,6 +304,12 @@ fn serve(plan: Plan, signals: async_signal::Signals, log: &mut Logger) -> Result
         pivot: publisher(&mut node, &t_pivot, "geometry_msgs", "PointStamped", output_qos(10))?,
         coordinates: publisher(&mut node, &t_coordinates, "geometry_msgs", "Vector3Stamped", output_qos(10))?,
         rates: publisher(&mut node, &t_rates, "geometry_msgs", "Vector3Stamped", output_qos(10))?,
+        capture_point: publisher(&mut node, &t_capture, "geometry_msgs", "PointStamped", output_qos(10))?,
+        markers: if publish_markers {
+            Some(publisher(&mut node, &t_markers, "visualization_msgs", "MarkerArray", output_qos(10))?)
+        } else {
+            None
+        },
         // tf2_ros's TransformBroadcaster: reliable, volatile, depth 100.
         tf: if publish_tf {
             Some(publisher(&mut node, &t_tf, "tf2_msgs", "TFMessage", output_qos(100))?)
@@ -303,8 +323,17 @@ fn serve(plan: Plan, signals: async_signal::Signals, log: &mut Logger) -> Result
         .reliability_reliable(WhenFull::DEFAULT)
         .durability(Durability::TransientLocal)
         .history(History::KeepLast { depth: 1 });
-    let tf_static: Option<Publisher<TfMessage<{ core::NUM_FIXED }>>> =
-        if publish_tf { Some(publisher(&mut node, &t_tf_static, "tf2_msgs", "TFMessage", static_qos)?) } else { None };
+    let tf_static: Option<Publisher<TfMessage<{ core::NUM_FIXED }>>> = if publish_tf {
+        Some(publisher(&mut node, &t_tf_static, "tf2_msgs", "TFMessage", static_qos.clone())?)
+    } else {
+        None
+    };
+    // robot_state_publisher's robot_description: reliable, transient local, depth 1.
+    let description: Option<Publisher<StringMsg>> = if publish_description {
+        Some(publisher(&mut node, &t_description, "std_msgs", "String", static_qos)?)
+    } else {
+        None
+    };
 
     // Services, mapped as rmw_fastrtps does (Enhanced).
     let service_qos = QosProfile::publisher_default()
@@ -357,13 +386,28 @@ fn serve(plan: Plan, signals: async_signal::Signals, log: &mut Logger) -> Result
     ));
     log.info(&format!(
         "subscribes {t_joint_states}; publishes {t_link_poses}, {t_com}, {t_com_velocity}, {t_pivot}, {t_coordinates}, \
-         {t_rates}; TF {} (frames '{}', root '{}'); services {s_pendulum}, {s_torques}",
+         {t_rates}, {t_capture}, markers {}, URDF {}; TF {} (frames '{}', root '{}'); services {s_pendulum}, \
+         {s_torques}",
+        if publish_markers { format!("on {t_markers}") } else { "off (publish_markers false)".into() },
+        if publish_description { format!("on {t_description}") } else { "off (publish_robot_description false)".into() },
         if publish_tf { format!("on {t_tf} and {t_tf_static}") } else { "off (publish_tf false)".into() },
         params.frame_prefix,
         core.base_frame_id().as_str(),
     ));
 
+    if convention == "thesis" {
+        log.warn(&format!(
+            "axis_convention 'thesis': TF, link poses and markers follow the thesis's axes, but the URDF ({}) and so \
+             robot_state_publisher and RViz's RobotModel fed by it follow 'chained' (the two differ at the ankles when \
+             hip roll and knee are both bent)",
+            if publish_description { t_description.as_str() } else { "`biped urdf`" }
+        ));
+    }
+
     let mut publish_throttle = Throttle::<1>::new(THROTTLE_PERIOD);
+    if let Some(p) = &description {
+        send(p, StringMsg { data: core.robot_description() }, &t_description, &mut publish_throttle, log);
+    }
     if let Some(p) = &tf_static {
         send(p, core.static_transforms(Time::now()), &t_tf_static, &mut publish_throttle, log);
     }
@@ -416,6 +460,12 @@ fn serve(plan: Plan, signals: async_signal::Signals, log: &mut Logger) -> Result
                             }
                             if out.has_rates {
                                 send(&o.rates, out.rates.clone(), &t_rates, th, log_ref);
+                            }
+                            if out.has_capture_point {
+                                send(&o.capture_point, out.capture_point.clone(), &t_capture, th, log_ref);
+                            }
+                            if let Some(mk) = &o.markers {
+                                send(mk, out.markers.clone(), &t_markers, th, log_ref);
                             }
                             if let Some(tf) = &o.tf {
                                 send(tf, out.tf.clone(), &t_tf, th, log_ref);
@@ -484,7 +534,7 @@ fn serve(plan: Plan, signals: async_signal::Signals, log: &mut Logger) -> Result
     smol::block_on(executor.run(main_loop.fuse()));
     node.stop_spinner();
     drop(executor);
-    drop((js_sub, outputs, tf_static, pf_server, jt_server));
+    drop((js_sub, outputs, tf_static, description, pf_server, jt_server));
     drop(node);
     drop(context);
     Ok(())

@@ -212,6 +212,156 @@ impl<const N: usize> Default for TfMessage<N> {
     }
 }
 
+/// std_msgs/String (the URDF on `robot_description`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct StringMsg {
+    pub data: String,
+}
+impl Message for StringMsg {}
+
+/// geometry_msgs/PointStamped, as received.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct InPointStamped {
+    pub header: Header,
+    pub point: Point,
+}
+impl Message for InPointStamped {}
+
+/// geometry_msgs/Vector3Stamped, as received.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct InVector3Stamped {
+    pub header: Header,
+    pub vector: Vector3,
+}
+impl Message for InVector3Stamped {}
+
+/// A CDR sequence (`T[]`) of at most N elements held inline: serialised with its length
+/// prefix like a `Vec<T>` of its first `len` elements, filled in place.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BoundedSeq<T, const N: usize> {
+    pub items: [T; N],
+    pub len: usize,
+}
+
+impl<T: Default + Copy, const N: usize> Default for BoundedSeq<T, N> {
+    fn default() -> Self {
+        BoundedSeq { items: [T::default(); N], len: 0 }
+    }
+}
+
+impl<T, const N: usize> BoundedSeq<T, N> {
+    pub fn as_slice(&self) -> &[T] {
+        &self.items[..self.len.min(N)]
+    }
+}
+
+impl<T: Serialize, const N: usize> Serialize for BoundedSeq<T, N> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let items = self.as_slice();
+        let mut seq = s.serialize_seq(Some(items.len()))?;
+        for item in items {
+            seq.serialize_element(item)?;
+        }
+        seq.end()
+    }
+}
+
+/// builtin_interfaces/Duration
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Duration {
+    pub sec: i32,
+    pub nanosec: u32,
+}
+
+/// std_msgs/ColorRGBA
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ColorRgba {
+    pub r: f32,
+    pub g: f32,
+    pub b: f32,
+    pub a: f32,
+}
+
+impl ColorRgba {
+    pub fn from_rgba(c: [f64; 4]) -> ColorRgba {
+        ColorRgba { r: c[0] as f32, g: c[1] as f32, b: c[2] as f32, a: c[3] as f32 }
+    }
+}
+
+/// visualization_msgs/UVCoordinate
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct UvCoordinate {
+    pub u: f32,
+    pub v: f32,
+}
+
+/// sensor_msgs/CompressedImage (unused by our markers: always empty).
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct CompressedImage {
+    pub header: OutHeader,
+    pub format: FrameId,
+    pub data: InlineSeq<u8, 0>,
+}
+
+/// visualization_msgs/MeshFile (unused by our markers: always empty).
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct MeshFile {
+    pub filename: FrameId,
+    pub data: InlineSeq<u8, 0>,
+}
+
+/// Most points a marker of ours carries (a link's polyline, the leg line).
+pub const MARKER_POINTS: usize = 2;
+
+/// visualization_msgs/Marker (Jazzy field list), with at most MARKER_POINTS points and
+/// no per-point colours, texture, UVs or mesh.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Marker {
+    pub header: OutHeader,
+    pub ns: FrameId,
+    pub id: i32,
+    #[serde(rename = "type")]
+    pub kind: i32,
+    pub action: i32,
+    pub pose: Pose,
+    pub scale: Vector3,
+    pub color: ColorRgba,
+    pub lifetime: Duration,
+    pub frame_locked: bool,
+    pub points: BoundedSeq<Point, MARKER_POINTS>,
+    pub colors: InlineSeq<ColorRgba, 0>,
+    pub texture_resource: FrameId,
+    pub texture: CompressedImage,
+    pub uv_coordinates: InlineSeq<UvCoordinate, 0>,
+    pub text: FrameId,
+    pub mesh_resource: FrameId,
+    pub mesh_file: MeshFile,
+    pub mesh_use_embedded_materials: bool,
+}
+
+/// visualization_msgs/Marker type and action constants.
+pub mod marker {
+    pub const CUBE: i32 = 1;
+    pub const SPHERE: i32 = 2;
+    pub const CYLINDER: i32 = 3;
+    pub const LINE_STRIP: i32 = 4;
+    pub const LINE_LIST: i32 = 5;
+    pub const ADD: i32 = 0;
+    pub const DELETE: i32 = 2;
+}
+
+/// visualization_msgs/MarkerArray with a fixed number of markers.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct MarkerArray<const N: usize> {
+    pub markers: InlineSeq<Marker, N>,
+}
+
+impl<const N: usize> Default for MarkerArray<N> {
+    fn default() -> Self {
+        MarkerArray { markers: InlineSeq(std::array::from_fn(|_| Marker::default())) }
+    }
+}
+
 /// biped_dynamics_interfaces/srv/PendulumForces request (msg/srv/PendulumForces.srv).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct PendulumForcesRequest {
@@ -289,6 +439,86 @@ mod tests {
         let h = OutHeader { stamp: Time { sec: 3, nanosec: 4 }, frame_id: FrameId::new("robot1/pelvis") };
         let g = Header { stamp: Time { sec: 3, nanosec: 4 }, frame_id: "robot1/pelvis".into() };
         assert_eq!(cdr(&h), cdr(&g));
+    }
+
+    #[test]
+    fn bounded_seq_serialises_its_first_len_elements() {
+        let mut b = BoundedSeq::<Point, 3>::default();
+        assert_eq!(cdr(&b), cdr(&Vec::<Point>::new()));
+        b.items[0] = Point { x: 1.0, y: 2.0, z: 3.0 };
+        b.items[1] = Point { x: 4.0, y: 5.0, z: 6.0 };
+        b.items[2] = Point { x: 7.0, y: 8.0, z: 9.0 };
+        b.len = 2;
+        assert_eq!(cdr(&b), cdr(&b.items[..2].to_vec()));
+    }
+
+    /// visualization_msgs/Marker spelled with owned, growable types, field by field from
+    /// Jazzy's Marker.msg.
+    #[derive(Serialize)]
+    struct GrowableMarker {
+        header: Header,
+        ns: String,
+        id: i32,
+        kind: i32,
+        action: i32,
+        pose: Pose,
+        scale: Vector3,
+        color: ColorRgba,
+        lifetime: Duration,
+        frame_locked: bool,
+        points: Vec<Point>,
+        colors: Vec<ColorRgba>,
+        texture_resource: String,
+        texture: (Header, String, Vec<u8>),
+        uv_coordinates: Vec<UvCoordinate>,
+        text: String,
+        mesh_resource: String,
+        mesh_file: (String, Vec<u8>),
+        mesh_use_embedded_materials: bool,
+    }
+
+    #[test]
+    fn marker_layout() {
+        let mut m = Marker {
+            header: OutHeader { stamp: Time { sec: 1, nanosec: 2 }, frame_id: FrameId::new("pelvis") },
+            ns: FrameId::new("links"),
+            id: 3,
+            kind: marker::LINE_STRIP,
+            action: marker::ADD,
+            scale: Vector3 { x: 0.1, y: 0.0, z: 0.0 },
+            color: ColorRgba { r: 0.2, g: 0.45, b: 0.85, a: 1.0 },
+            lifetime: Duration { sec: 0, nanosec: 5 },
+            frame_locked: true,
+            mesh_use_embedded_materials: true,
+            ..Default::default()
+        };
+        m.points.items = [Point { x: 1.0, y: 2.0, z: 3.0 }, Point { x: -1.0, y: 0.5, z: 0.0 }];
+        m.points.len = 2;
+        let g = GrowableMarker {
+            header: Header { stamp: Time { sec: 1, nanosec: 2 }, frame_id: "pelvis".into() },
+            ns: "links".into(),
+            id: 3,
+            kind: 4,
+            action: 0,
+            pose: Pose::default(),
+            scale: Vector3 { x: 0.1, y: 0.0, z: 0.0 },
+            color: ColorRgba { r: 0.2, g: 0.45, b: 0.85, a: 1.0 },
+            lifetime: Duration { sec: 0, nanosec: 5 },
+            frame_locked: true,
+            points: m.points.items.to_vec(),
+            colors: vec![],
+            texture_resource: String::new(),
+            texture: (Header::default(), String::new(), vec![]),
+            uv_coordinates: vec![],
+            text: String::new(),
+            mesh_resource: String::new(),
+            mesh_file: (String::new(), vec![]),
+            mesh_use_embedded_materials: true,
+        };
+        assert_eq!(cdr(&m), cdr(&g));
+        let mut array = MarkerArray::<2>::default();
+        array.markers.0[1] = m.clone();
+        assert_eq!(cdr(&array), cdr(&vec![Marker::default(), m]));
     }
 
     #[test]

@@ -225,6 +225,10 @@ pub struct NodeParams {
     /// Prepended to every frame name.
     pub frame_prefix: String,
     pub publish_tf: bool,
+    /// The URDF on `robot_description` (transient local, once at startup).
+    pub publish_robot_description: bool,
+    /// RViz markers on `markers`.
+    pub publish_markers: bool,
     /// Built into every ROS node (the node stamps outputs with the input's stamp anyway).
     pub use_sim_time: bool,
 }
@@ -239,12 +243,14 @@ impl Default for NodeParams {
             base_frame: "pelvis".into(),
             frame_prefix: String::new(),
             publish_tf: true,
+            publish_robot_description: true,
+            publish_markers: true,
             use_sim_time: false,
         }
     }
 }
 
-pub const PARAMETER_NAMES: [&str; 8] = [
+pub const PARAMETER_NAMES: [&str; 10] = [
     "config_file",
     "axis_convention",
     "stance_side",
@@ -252,10 +258,12 @@ pub const PARAMETER_NAMES: [&str; 8] = [
     "base_frame",
     "frame_prefix",
     "publish_tf",
+    "publish_robot_description",
+    "publish_markers",
     "use_sim_time",
 ];
 
-fn as_string(name: &str, v: &ParamValue) -> Result<String, String> {
+pub fn as_string(name: &str, v: &ParamValue) -> Result<String, String> {
     match v {
         ParamValue::Str(s) => Ok(s.clone()),
         ParamValue::Null => Ok(String::new()),
@@ -263,12 +271,42 @@ fn as_string(name: &str, v: &ParamValue) -> Result<String, String> {
     }
 }
 
-fn as_bool(name: &str, v: &ParamValue) -> Result<bool, String> {
+pub fn as_bool(name: &str, v: &ParamValue) -> Result<bool, String> {
     match v {
         ParamValue::Bool(b) => Ok(*b),
         other => {
             Err(format!("parameter '{name}' must be a bool (true or false), got {} ({other:?})", other.type_name()))
         }
+    }
+}
+
+/// The robot of the `config_file` parameter (empty: the embedded thesis robot), with a
+/// description of where it came from; errors are one line that says what to do.
+pub fn load_robot(config_file: &str) -> Result<(biped_dynamics::Model, String), String> {
+    if config_file.trim().is_empty() {
+        return Ok((biped_dynamics::Model::thesis(), "the embedded thesis robot".to_string()));
+    }
+    let path = std::path::Path::new(config_file);
+    if !path.is_file() {
+        let why = match std::fs::metadata(path) {
+            Ok(_) => "it is not a file".to_string(),
+            Err(e) => e.to_string(),
+        };
+        return Err(format!(
+            "parameter 'config_file': cannot read robot description '{config_file}' ({why}): set config_file to a \
+             robot description YAML (e.g. config/small_biped.yaml), or leave it empty for the embedded thesis robot"
+        ));
+    }
+    let model = biped_dynamics::Model::from_file(path).map_err(|e| format!("parameter 'config_file': {e}"))?;
+    Ok((model, format!("'{config_file}'")))
+}
+
+/// A double parameter; an integer is accepted too (`-p rate:=100`).
+pub fn as_double(name: &str, v: &ParamValue) -> Result<f64, String> {
+    match v {
+        ParamValue::Double(d) => Ok(*d),
+        ParamValue::Int(i) => Ok(*i as f64),
+        other => Err(format!("parameter '{name}' must be a number, got {} ({other:?})", other.type_name())),
     }
 }
 
@@ -286,6 +324,8 @@ impl NodeParams {
                 "base_frame" => p.base_frame = as_string(name, v)?,
                 "frame_prefix" => p.frame_prefix = as_string(name, v)?,
                 "publish_tf" => p.publish_tf = as_bool(name, v)?,
+                "publish_robot_description" => p.publish_robot_description = as_bool(name, v)?,
+                "publish_markers" => p.publish_markers = as_bool(name, v)?,
                 "use_sim_time" => p.use_sim_time = as_bool(name, v)?,
                 other => {
                     let w = format!("ignoring unknown parameter '{other}' (known: {})", PARAMETER_NAMES.join(", "));
@@ -311,6 +351,8 @@ impl NodeParams {
             ("base_frame", ParamValue::Str(self.base_frame.clone())),
             ("frame_prefix", ParamValue::Str(self.frame_prefix.clone())),
             ("publish_tf", ParamValue::Bool(self.publish_tf)),
+            ("publish_robot_description", ParamValue::Bool(self.publish_robot_description)),
+            ("publish_markers", ParamValue::Bool(self.publish_markers)),
             ("use_sim_time", ParamValue::Bool(self.use_sim_time)),
         ]
     }
