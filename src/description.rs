@@ -42,6 +42,7 @@ impl Convention {
 
 /// Lengths in metres (thesis symbols in brackets).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Geometry {
     /// [P] hip joint distance from the pelvis centre
     pub pelvis_half_width: f64,
@@ -61,6 +62,7 @@ pub struct Geometry {
 
 /// Mass of each link in kg (one thigh, one shank, one foot).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Masses {
     pub pelvis: f64,
     pub thigh: f64,
@@ -70,6 +72,7 @@ pub struct Masses {
 
 /// Rotational inertia about the link's CoM, in the link frame, kg·m² (URDF's six numbers).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
 pub struct Inertia {
     #[serde(default)]
     pub ixx: f64,
@@ -87,6 +90,7 @@ pub struct Inertia {
 
 /// Optional per-link inertias; absent links are point masses, as in the thesis.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
 pub struct Inertias {
     #[serde(default)]
     pub pelvis: Inertia,
@@ -100,6 +104,7 @@ pub struct Inertias {
 
 /// Per joint type (same on both legs): the zero-angle axis in the parent link.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct JointAxes {
     #[serde(default = "axis_x")]
     pub hip_pitch: [f64; 3],
@@ -132,6 +137,7 @@ impl JointAxes {
 /// Per joint type: [lower, upper] in radians. Used for the URDF and for demo motions;
 /// the model itself accepts any angle.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct JointLimits {
     #[serde(default = "default_limit")]
     pub hip_pitch: [f64; 2],
@@ -213,6 +219,7 @@ fn default_joints() -> Vec<String> {
 /// A robot description file. `geometry` and `masses` are required; the rest defaults to
 /// the thesis's choices.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct RobotDescription {
     #[serde(default = "default_name")]
     pub name: String,

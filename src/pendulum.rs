@@ -319,6 +319,20 @@ pub fn robot_pendulum_rates(model: &Model, kin: &Kinematics, pendulum: &RobotPen
     rates
 }
 
+/// Rates between two samples `dt` seconds apart (backward difference), for joint states
+/// that carry no velocities. φ is an azimuth: its difference is wrapped into (−π, π], so a
+/// leg passing φ = ±π does not read as a spin.
+pub fn difference_rates(previous: &PendulumCoords, current: &PendulumCoords, dt: f64) -> PendulumCoords {
+    let wrapped = (current.phi - previous.phi + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+    PendulumCoords {
+        x: (current.x - previous.x) / dt,
+        y: (current.y - previous.y) / dt,
+        alpha: (current.alpha - previous.alpha) / dt,
+        phi: wrapped / dt,
+        l: (current.l - previous.l) / dt,
+    }
+}
+
 /// (α̇, φ̇, l̇) of d = l (sinα cosφ, sinα sinφ, cosα) moving at ḋ (x, y left zero).
 pub fn spherical_rates(d: &Vector3<f64>, dd: &Vector3<f64>) -> PendulumCoords {
     let l2 = d.norm_squared();

@@ -63,6 +63,10 @@ fn broken_files_are_refused_by_key_and_value() {
     refuse(&format!("{THESIS}joint_axes:\n  knee: [0, 0, 0]\n"), &["joint_axes.knee", "non-zero"]);
     refuse(&format!("{THESIS}joint_limits:\n  knee: [1, -1]\n"), &["joint_limits.knee", "lower"]);
     refuse("geometry: [1, 2]\n", &["geometry"]);
+    // A misspelt key is named, with what was expected, rather than silently ignored.
+    refuse(&edit("thigh_length: 2.0", "thigh_lenght: 2.0"), &["unknown field `thigh_lenght`", "thigh_length"]);
+    refuse(&format!("{THESIS}inertias: {{}}\n"), &["unknown field `inertias`", "inertia"]);
+    refuse(&format!("{THESIS}joint_limits:\n  knees: [0, 1]\n"), &["unknown field `knees`", "knee"]);
     refuse(": : :", &["robot description"]);
     let err = Model::from_file(std::path::Path::new("/no/such/robot.yaml")).unwrap_err().to_string();
     assert!(err.contains("/no/such/robot.yaml"), "{err}");

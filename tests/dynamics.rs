@@ -305,3 +305,15 @@ fn auto_stance_picks_the_lower_foot() {
     assert!((p.coords.phi - y_c.atan2(1.0)).abs() < 1e-14);
     assert!((p.coords.alpha - (1.0f64 + y_c * y_c).sqrt().atan2(2.0)).abs() < 1e-14);
 }
+
+#[test]
+fn difference_rates_wrap_the_azimuth() {
+    let a = PendulumCoords { x: 0.0, y: 1.0, alpha: 0.2, phi: 3.1, l: 2.0 };
+    let b = PendulumCoords { x: 0.1, y: 0.9, alpha: 0.3, phi: -3.1, l: 2.2 };
+    let r = pendulum::difference_rates(&a, &b, 0.1);
+    let tau = std::f64::consts::TAU;
+    common::assert_close("rates", &r.to_array(), &[1.0, -1.0, 1.0, (tau - 6.2) / 0.1, 2.0], 1e-9);
+    let back = pendulum::difference_rates(&b, &a, 0.1);
+    assert!((back.phi + r.phi).abs() < 1e-9);
+    assert!((pendulum::difference_rates(&a, &PendulumCoords { phi: 3.35, ..a }, 1.0).phi - 0.25).abs() < 1e-12);
+}

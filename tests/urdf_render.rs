@@ -48,7 +48,7 @@ fn urdf_fk(robot: &urdf_rs::Robot, angle_of: &dyn Fn(&str) -> f64) -> HashMap<St
 fn urdf_parsed_independently_gives_the_model_poses_and_com() {
     let mut rng = common::Rng(77);
     for model in models() {
-        let text = biped_dynamics::urdf::urdf(&model, "");
+        let text = biped_dynamics::urdf::urdf(&model, "", "pelvis");
         let robot = urdf_rs::read_from_string(&text).expect("urdf-rs parses our URDF");
         assert_eq!(robot.name, model.description.name);
         let tree = FrameTree::new(&model);
@@ -89,8 +89,14 @@ fn urdf_parsed_independently_gives_the_model_poses_and_com() {
             assert!((total - model.total_mass).abs() < 1e-12);
             assert!((weighted / total - kin.com).norm() < 1e-12);
         }
-        let prefixed = urdf_rs::read_from_string(&biped_dynamics::urdf::urdf(&model, "robot1/")).unwrap();
+        let prefixed = urdf_rs::read_from_string(&biped_dynamics::urdf::urdf(&model, "robot1/", "base_link")).unwrap();
         assert!(prefixed.links.iter().all(|l| l.name.starts_with("robot1/")));
+        assert_eq!(prefixed.links[0].name, "robot1/base_link");
+        assert_eq!(prefixed.links[0].inertial.mass.value, model.link_mass[0]);
+        let from_root: Vec<&str> = prefixed.joints.iter().filter(|j| j.parent.link == "robot1/base_link").map(|j| j.name.as_str()).collect();
+        assert_eq!(from_root, [model.joint_name(0), model.joint_name(4)]);
+        // Names are escaped, so any prefix still gives well-formed XML.
+        assert!(urdf_rs::read_from_string(&biped_dynamics::urdf::urdf(&model, "a<&\"b/", "pelvis")).is_ok());
     }
 }
 

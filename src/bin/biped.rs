@@ -21,7 +21,7 @@ commands:
                    [--floating --base-pose x,y,z,qx,qy,qz,qw --base-velocity vx,vy,vz,wx,wy,wz
                     --base-acceleration ax,ay,az,alx,aly,alz]
                    joint torques by recursive Newton-Euler (pelvis fixed, or floating)
-  urdf             [--config FILE] [--frame-prefix PREFIX]
+  urdf             [--config FILE] [--frame-prefix PREFIX] [--base-frame NAME]
                    URDF of the chained model (same links, joints and tree as the node's TF)
   render           --q Q1,...,Q8 -o FILE.svg [--config FILE] [--convention thesis|chained]
                    [--stance auto|left|right] [--pivot foot_centre|ankle|toe]
@@ -221,9 +221,10 @@ fn run(raw: Vec<String>) -> Result<String, String> {
         "pendulum-forces" => pendulum_forces(&args)?,
         "torques" => torques(&args)?,
         "urdf" => {
-            args.check_known(&["config", "frame-prefix"])?;
+            args.check_known(&["config", "frame-prefix", "base-frame"])?;
             let prefix = args.values.get("frame-prefix").map(String::as_str).unwrap_or("");
-            return Ok(urdf::urdf(&args.model()?, prefix));
+            let root = args.values.get("base-frame").map(String::as_str).unwrap_or("pelvis");
+            return Ok(urdf::urdf(&args.model()?, prefix, root));
         }
         "render" => return render(&args),
         "config" => {

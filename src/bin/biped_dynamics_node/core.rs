@@ -8,7 +8,8 @@ use biped_dynamics::chain::{forward_kinematics, Kinematics};
 use biped_dynamics::com::com_velocity;
 use biped_dynamics::frames::{FramePose, FrameTree, NUM_FRAMES};
 use biped_dynamics::pendulum::{
-    capture_point, checked_generalized_forces, robot_pendulum, robot_pendulum_rates, PendulumCoords, Pivot, Stance,
+    capture_point, checked_generalized_forces, difference_rates, robot_pendulum, robot_pendulum_rates, PendulumCoords, Pivot,
+    Stance,
 };
 use biped_dynamics::rnea::{inverse_dynamics, inverse_dynamics_floating, BaseState, DynamicsWorkspace};
 use biped_dynamics::so3::quaternion_xyzw;
@@ -203,20 +204,6 @@ fn transform(p: &FramePose) -> Transform {
     Transform { translation: vector(&p.translation), rotation: Quaternion::from_xyzw(quaternion_xyzw(&p.rotation)) }
 }
 
-/// The wrapped difference of two angles, in (−π, π].
-fn angle_diff(a: f64, b: f64) -> f64 {
-    let d = (a - b).rem_euclid(std::f64::consts::TAU);
-    if d > std::f64::consts::PI {
-        d - std::f64::consts::TAU
-    } else {
-        d
-    }
-}
-
-fn xml_escape(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
-}
-
 /// A marker's points (at most MARKER_POINTS).
 fn set_points(m: &mut Marker, pts: &[V3<f64>]) {
     let n = pts.len().min(MARKER_POINTS);
@@ -397,16 +384,8 @@ impl Core {
                 for i in 0..NUM_JOINTS {
                     qd[i] = (q[i] - prev.q[i]) / dt;
                 }
-                let c = &pendulum.coords;
-                let p = &prev.coords;
                 // Across a change of stance foot the pendulum jumps: no rates there.
-                let rates = (prev.stance == pendulum.stance).then(|| PendulumCoords {
-                    x: (c.x - p.x) / dt,
-                    y: (c.y - p.y) / dt,
-                    alpha: (c.alpha - p.alpha) / dt,
-                    phi: angle_diff(c.phi, p.phi) / dt,
-                    l: (c.l - p.l) / dt,
-                });
+                let rates = (prev.stance == pendulum.stance).then(|| difference_rates(&prev.coords, &pendulum.coords, dt));
                 (Some(qd), Some((com - prev.com) / dt), rates)
             }
             // The same sample again (e.g. from two publishers): keep its rates.
@@ -494,15 +473,7 @@ impl Core {
     /// The URDF of the `chained` model, with the node's frame names: `frame_prefix` on every
     /// link and the root link called `base_frame`, as on TF.
     pub fn robot_description(&self) -> String {
-        let prefix = &self.settings.frame_prefix;
-        let text = urdf(&self.settings.model, prefix);
-        let root = Link::Pelvis.name();
-        if self.settings.base_frame == root {
-            return text;
-        }
-        let base = format!("{prefix}{}", xml_escape(&self.settings.base_frame));
-        text.replace(&format!("<link name=\"{prefix}{root}\">"), &format!("<link name=\"{base}\">"))
-            .replace(&format!("<parent link=\"{prefix}{root}\"/>"), &format!("<parent link=\"{base}\"/>"))
+        urdf(&self.settings.model, &self.settings.frame_prefix, &self.settings.base_frame)
     }
 
     /// True once a good JointState has been processed.
@@ -797,13 +768,6 @@ mod tests {
         c.process(&joint_state(&q2, None, 9, 20_000_000)).unwrap();
         let t = c.joint_torques(&JointTorquesRequest { use_current_state: true, ..Default::default() });
         assert!(t.success, "{}", t.message);
-    }
-
-    #[test]
-    fn angle_differences_wrap() {
-        assert!((angle_diff(3.1, -3.1) - (6.2 - std::f64::consts::TAU)).abs() < 1e-12);
-        assert!((angle_diff(-3.1, 3.1) - (std::f64::consts::TAU - 6.2)).abs() < 1e-12);
-        assert_eq!(angle_diff(0.5, 0.25), 0.25);
     }
 
     #[test]
@@ -1116,7 +1080,7 @@ mod tests {
         assert_eq!(robot.links[0].inertial.mass.value, 1.0);
         // with the default names it is the library's URDF
         let c = core();
-        assert_eq!(c.robot_description(), urdf(c.model(), ""));
+        assert_eq!(c.robot_description(), urdf(c.model(), "", "pelvis"));
     }
 
     #[test]
