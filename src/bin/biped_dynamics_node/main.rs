@@ -206,6 +206,22 @@ fn publisher<M: Serialize>(
 }
 
 /// Publishes, reporting failures at most once per period.
+/// Publishes on a per-message topic only when someone listens: the outputs are volatile,
+/// so a message nobody has matched is lost anyway, and serialising the nine outputs of
+/// every JointState is most of the node's CPU (tests/bench/README.md).
+fn send_heard<M: Serialize>(
+    node: &Node,
+    p: &Publisher<M>,
+    m: impl FnOnce() -> M,
+    topic: &str,
+    throttle: &mut Throttle<1>,
+    log: &Logger,
+) {
+    if p.get_subscription_count(node) > 0 {
+        send(p, m(), topic, throttle, log);
+    }
+}
+
 fn send<M: Serialize>(p: &Publisher<M>, m: M, topic: &str, throttle: &mut Throttle<1>, log: &Logger) {
     if let Err(e) = p.publish(m) {
         if let Some(n) = throttle.check(0, Instant::now()) {
@@ -439,13 +455,13 @@ fn serve(plan: Plan, signals: async_signal::Signals, log: &mut Logger) -> Result
                             }
                             let o = &outputs;
                             let th = &mut publish_throttle;
-                            send(&o.link_poses, out.link_poses.clone(), &t_link_poses, th, log_ref);
-                            send(&o.com, out.com.clone(), &t_com, th, log_ref);
+                            send_heard(&node, &o.link_poses, || out.link_poses.clone(), &t_link_poses, th, log_ref);
+                            send_heard(&node, &o.com, || out.com.clone(), &t_com, th, log_ref);
                             if out.has_com_velocity {
-                                send(&o.com_velocity, out.com_velocity.clone(), &t_com_velocity, th, log_ref);
+                                send_heard(&node, &o.com_velocity, || out.com_velocity.clone(), &t_com_velocity, th, log_ref);
                             }
-                            send(&o.pivot, out.pivot.clone(), &t_pivot, th, log_ref);
-                            send(&o.coordinates, out.coordinates.clone(), &t_coordinates, th, log_ref);
+                            send_heard(&node, &o.pivot, || out.pivot.clone(), &t_pivot, th, log_ref);
+                            send_heard(&node, &o.coordinates, || out.coordinates.clone(), &t_coordinates, th, log_ref);
                             if out.stamp_not_increasing {
                                 if let Some(n) = rates_throttle.check(0, Instant::now()) {
                                     log_ref.warn(&format!(
@@ -459,16 +475,16 @@ fn serve(plan: Plan, signals: async_signal::Signals, log: &mut Logger) -> Result
                                 }
                             }
                             if out.has_rates {
-                                send(&o.rates, out.rates.clone(), &t_rates, th, log_ref);
+                                send_heard(&node, &o.rates, || out.rates.clone(), &t_rates, th, log_ref);
                             }
                             if out.has_capture_point {
-                                send(&o.capture_point, out.capture_point.clone(), &t_capture, th, log_ref);
+                                send_heard(&node, &o.capture_point, || out.capture_point.clone(), &t_capture, th, log_ref);
                             }
                             if let Some(mk) = &o.markers {
-                                send(mk, out.markers.clone(), &t_markers, th, log_ref);
+                                send_heard(&node, mk, || out.markers.clone(), &t_markers, th, log_ref);
                             }
                             if let Some(tf) = &o.tf {
-                                send(tf, out.tf.clone(), &t_tf, th, log_ref);
+                                send_heard(&node, tf, || out.tf.clone(), &t_tf, th, log_ref);
                             }
                         }
                         Err(rejected) => {
