@@ -71,7 +71,27 @@ def test_run_node_launcher_with_the_demo(tmp_path):
     assert sum("com=" in line for line in res.stdout.splitlines()) >= 3, res.stdout[-3000:]
 
 
-def test_launch_files_are_valid_python():
-    # `ros2 launch` is not on PyPI, so the launch file is compiled, not executed, here.
+def test_launch_file_commands_run_the_node_and_the_gait(tmp_path):
+    """The argv lists biped_dynamics.launch.py hands to ExecuteProcess, run here as they are
+    (`ros2 launch` itself is not on PyPI)."""
     import py_compile
     py_compile.compile(str(REPO / "launch_scripts" / "biped_dynamics.launch.py"), doraise=True)
+    sys.path.insert(0, str(REPO / "launch_scripts"))
+    import biped_launch_common as common
+    cmds = dict(common.commands(namespace="/launched", demo="true",
+                                config_file=str(REPO / "config" / "small_biped.yaml")))
+    assert set(cmds) == {"biped_dynamics_node", "biped_demo_gait"}
+    assert set(dict(common.commands()).keys()) == {"biped_dynamics_node"}
+    require_loopback_netns()
+    node = subprocess.Popen(cmds["biped_dynamics_node"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        time.sleep(0.5)
+        gait = subprocess.run(cmds["biped_demo_gait"] + ["-p", "duration:=3"], capture_output=True, text=True, timeout=60)
+        assert gait.returncode == 0, gait.stdout + gait.stderr
+        assert sum("com=" in line for line in gait.stdout.splitlines()) >= 3, gait.stdout
+        assert "small_biped" in gait.stdout + gait.stderr
+    finally:
+        node.terminate()
+        out, _ = node.communicate(timeout=10)
+    assert node.returncode == 0, out
+    assert "started /launched/biped_dynamics_node" in out and "robot 'small_biped'" in out, out
