@@ -50,25 +50,61 @@ def split_stamp(ns: int) -> tuple[int, int]:
 # --------------------------------------------------------------------------------------
 
 def proc_sample(pid: int | str = "self") -> dict:
-    """CPU ticks (utime + stime, all threads), VmRSS / VmHWM (kB) and the monotonic time."""
+    """CPU ticks (utime + stime, all threads), VmRSS / VmHWM / RssAnon / RssFile (kB) and the
+    monotonic time."""
     t = _now_ns()
     try:
         with open(f"/proc/{pid}/stat", encoding="ascii") as f:
             stat = f.read()
         # the command name may contain spaces: the fields after ')' are fixed
         fields = stat[stat.rindex(")") + 2:].split()
-        ticks = int(fields[11]) + int(fields[12])  # utime, stime (fields 14, 15)
-        rss = hwm = None
+        utime, stime = int(fields[11]), int(fields[12])  # fields 14, 15 of proc(5)
+        ticks = utime + stime
+        mem = {}
         with open(f"/proc/{pid}/status", encoding="ascii") as f:
             for line in f:
-                if line.startswith("VmRSS:"):
-                    rss = int(line.split()[1])
-                elif line.startswith("VmHWM:"):
-                    hwm = int(line.split()[1])
+                key = line.split(":", 1)[0]
+                if key in ("VmRSS", "VmHWM", "RssAnon", "RssFile", "RssShmem"):
+                    mem[key] = int(line.split()[1])
         threads = len(os.listdir(f"/proc/{pid}/task"))
     except (FileNotFoundError, ProcessLookupError):
         return {"t_ns": t, "alive": False}
-    return {"t_ns": t, "alive": True, "ticks": ticks, "rss_kb": rss, "hwm_kb": hwm, "threads": threads}
+    # RssAnon: heap, stacks, anonymous mappings; RssFile: pages of the binary and the
+    # libraries touched so far (grows in 4 KiB steps as rarely run code is first used)
+    return {"t_ns": t, "alive": True, "ticks": ticks, "utime": utime, "stime": stime,
+            "rss_kb": mem.get("VmRSS"), "hwm_kb": mem.get("VmHWM"), "anon_kb": mem.get("RssAnon"),
+            "file_kb": mem.get("RssFile"), "threads": threads}
+
+
+def thread_ticks(pid: int | str) -> dict[str, list]:
+    """Per thread: tid -> [name, utime, stime] (ticks)."""
+    out = {}
+    try:
+        tids = os.listdir(f"/proc/{pid}/task")
+    except FileNotFoundError:
+        return out
+    for tid in tids:
+        try:
+            with open(f"/proc/{pid}/task/{tid}/stat", encoding="ascii", errors="replace") as f:
+                stat = f.read()
+        except FileNotFoundError:
+            continue
+        name = stat[stat.index("(") + 1:stat.rindex(")")]
+        fields = stat[stat.rindex(")") + 2:].split()
+        out[tid] = [name, int(fields[11]), int(fields[12])]
+    return out
+
+
+def thread_cpu_percent(a: dict, b: dict, seconds: float) -> list[dict]:
+    """CPU (% of one core) of each thread between two thread_ticks samples, busiest first."""
+    rows = []
+    for tid, (name, u1, s1) in b.items():
+        _, u0, s0 = a.get(tid, [name, 0, 0])
+        rows.append({"tid": int(tid), "name": name,
+                     "user": 100.0 * (u1 - u0) / CLK_TCK / seconds,
+                     "sys": 100.0 * (s1 - s0) / CLK_TCK / seconds})
+    rows.sort(key=lambda r: -(r["user"] + r["sys"]))
+    return rows
 
 
 def system_sample() -> dict:
@@ -84,10 +120,19 @@ def system_sample() -> dict:
 
 def cpu_percent(a: dict, b: dict) -> float | None:
     """Share of one core (%) used between two proc samples."""
+    return _share(a, b, "ticks")
+
+
+def _share(a: dict, b: dict, key: str) -> float | None:
     if not (a.get("alive") and b.get("alive")):
         return None
     dt = (b["t_ns"] - a["t_ns"]) * 1e-9
-    return 100.0 * (b["ticks"] - a["ticks"]) / CLK_TCK / dt if dt > 0 else None
+    return 100.0 * (b[key] - a[key]) / CLK_TCK / dt if dt > 0 else None
+
+
+def cpu_split_percent(a: dict, b: dict) -> dict:
+    """User and system shares (% of one core) between two proc samples."""
+    return {"user": _share(a, b, "utime"), "sys": _share(a, b, "stime")}
 
 
 def machine_busy_percent(a: dict, b: dict) -> float | None:

@@ -9,7 +9,7 @@ every target; it records (stamp, CLOCK_MONOTONIC at receipt) of every message. I
 a sample of the raw messages and, after the run, deserializes them and checks their CoM
 against tests/ros/reference_model.py at the joint angles of their stamp.
 
-Creates READY once a writer of the topic is matched, FIRST on the first message; runs
+Creates READY once a writer of the topic is matched (at once with --type joint_state), FIRST on the first message; runs
 until SIGINT/SIGTERM, then writes OUT.npz (stamps, receipt times) and OUT.json.
 """
 
@@ -35,11 +35,15 @@ def main() -> int:
     ap.add_argument("--first-file", required=True)
     ap.add_argument("--out", required=True)
     ap.add_argument("--check-every", type=int, default=500)
+    ap.add_argument("--type", choices=["point", "joint_state"], default="point",
+                    help="point: geometry_msgs/PointStamped (a node's com); joint_state: "
+                         "sensor_msgs/JointState (the publisher's own topic, no node in between)")
     args = ap.parse_args()
     bl.require_netns()
 
     import rclpy
     from geometry_msgs.msg import PointStamped
+    from sensor_msgs.msg import JointState
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rclpy.serialization import deserialize_message
@@ -80,10 +84,15 @@ def main() -> int:
             samples.append(bytes(data))
 
     qos = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
-    sub = node.create_subscription(PointStamped, args.topic, on_msg, qos, raw=True)
+    msg_type = PointStamped if args.type == "point" else JointState
+    sub = node.create_subscription(msg_type, args.topic, on_msg, qos, raw=True)
     ex = SingleThreadedExecutor()
     ex.add_node(node)
-    ready = False
+    # a JointState probe (no node in between) cannot wait for its writer: the publisher
+    # starts after READY
+    ready = args.type == "joint_state"
+    if ready:
+        bl.touch(args.ready)
     self0 = bl.proc_sample()
     while not stop:
         if not ready and sub.get_publisher_count() >= 1:
@@ -97,10 +106,14 @@ def main() -> int:
     max_err = 0.0
     frames = set()
     for data in samples:
-        m = deserialize_message(data, PointStamped)
+        m = deserialize_message(data, msg_type)
         s = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
-        expected = bl.ref.com(robot, bl.joint_angles(s))
-        err = float(np.max(np.abs(np.array([m.point.x, m.point.y, m.point.z]) - expected)))
+        if msg_type is PointStamped:
+            expected = bl.ref.com(robot, bl.joint_angles(s))
+            got = np.array([m.point.x, m.point.y, m.point.z])
+        else:
+            expected, got = bl.joint_angles(s), np.array(m.position)
+        err = float(np.max(np.abs(got - expected)))
         max_err = max(max_err, err)
         frames.add(m.header.frame_id)
     out = Path(args.out)

@@ -108,11 +108,17 @@ def main() -> int:
     summary["warmup_messages"] = warm
 
     stamps = array("q")
-    sys0, node0, self0 = bl.system_sample(), bl.proc_sample(args.pid), bl.proc_sample()
+    target = args.pid if args.pid > 0 else "self"  # --pid 0: no node under test
+    sys0, node0, self0 = bl.system_sample(), bl.proc_sample(target), bl.proc_sample()
+    thr0 = bl.thread_ticks(target)
     w0 = mono()
     n = paced(w0 + int(args.seconds * 1e9), stamps)
     w1 = mono()
-    sys1, node1, self1 = bl.system_sample(), bl.proc_sample(args.pid), bl.proc_sample()
+    sys1, node1, self1 = bl.system_sample(), bl.proc_sample(target), bl.proc_sample()
+    thr1 = bl.thread_ticks(target)
+    if args.pid <= 0:
+        node0 = node1 = {"alive": False}
+        thr0 = thr1 = {}
 
     import numpy as np
 
@@ -122,6 +128,8 @@ def main() -> int:
         "window_s": (w1 - w0) * 1e-9, "achieved_rate": n / ((w1 - w0) * 1e-9),
         "node_before": node0, "node_after": node1,
         "node_cpu_percent": bl.cpu_percent(node0, node1),
+        "node_cpu_split_percent": bl.cpu_split_percent(node0, node1),
+        "node_threads_cpu_percent": bl.thread_cpu_percent(thr0, thr1, (w1 - w0) * 1e-9),
         "publisher_cpu_percent": bl.cpu_percent(self0, self1),
         "system_before": sys0, "system_after": sys1,
         "machine_busy_percent": bl.machine_busy_percent(sys0, sys1),
