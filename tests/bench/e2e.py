@@ -686,10 +686,11 @@ def notes(res: dict) -> list[str]:
         "the reader's keep-last-10 history overwritten before the node takes it) is ever resent. "
         "The output hop (node → com probe) is reliable on both sides (the node: keep last 10, "
         "sample dropped instead of blocking when full; the probe: keep last 1000).",
-        "The Rust node computes and publishes all its outputs for every JointState (this "
-        "version: link_poses, com, com_velocity, pendulum pivot/coordinates/rates, "
-        "capture_point, markers (a MarkerArray), /tf), while the baseline publishes only com; "
-        "only com is subscribed here. The JointState carries positions and velocities "
+        "The Rust node computes all its outputs for every JointState (link_poses, com, "
+        "com_velocity, pendulum pivot/coordinates/rates, capture_point, markers, /tf); only com "
+        "is subscribed here. Nodes from commit a4886f8 on write only to topics with matched "
+        "subscribers (here: com alone); earlier ones wrote all nine every time. The baseline "
+        "computes and publishes only com. The JointState carries positions and velocities "
         f"({'yes' if res['config']['velocities'] else 'no'}).",
         "Transports: the Rust node (RustDDS) talks UDP over lo; rclpy↔rclpy (Fast DDS) uses "
         "shared memory by default, so the plain baseline's two hops skip the network stack; "

@@ -518,3 +518,28 @@ def test_node_serves_again_after_sigstop_sigcont(start_node, probe, executor):
     future = client.call_async(PendulumForces.Request(q=[0.0, 0.0, 0.2, 0.1, 3.0]))
     assert spin_until(executor, future.done, 5.0), "no service response after SIGSTOP/SIGCONT"
     assert future.result().success
+
+
+def test_node_never_stays_deaf_after_sigstop_sigcont(start_node, probe, executor):
+    """Until RustDDS survives an interrupted poll (the xfail above), the node must not linger
+    deaf and mute: it serves again, or it exits non-zero with an error saying why, so that a
+    supervisor (systemd, launch's respawn) restarts it."""
+    node = start_node()
+    inbox = Inbox()
+    com_subscription(probe, inbox)
+    pub = js_publisher(probe)
+    assert wait_for_com(executor, pub, inbox)
+    node.proc.send_signal(signal.SIGSTOP)
+    spin_until(executor, lambda: False, 0.3)
+    node.proc.send_signal(signal.SIGCONT)
+    load = BackgroundStream(pub, 200.0, base_sec=3000)
+    load.start()
+    try:
+        before = com_count_in(inbox, "/com", 3000)
+        outcome = spin_until(executor, lambda: (not node.running()) or com_count_in(inbox, "/com", 3000) >= before + 100, 5.0)
+    finally:
+        load.stop()
+    assert outcome, "after SIGSTOP/SIGCONT the node neither serves nor exits"
+    if not node.running():
+        assert node.proc.returncode != 0
+        assert "DDS" in node.log() and "thread has stopped" in node.log(), node.log()[-2000:]

@@ -46,6 +46,9 @@ impl Logger {
     pub fn warn(&self, msg: &str) {
         self.log(LogLevel::Warn, msg)
     }
+    pub fn error(&self, msg: &str) {
+        self.log(LogLevel::Error, msg)
+    }
 }
 
 /// The `log` records of the libraries underneath (RustDDS, ros2-client), on stderr when

@@ -154,6 +154,10 @@ fn run(argv: &[String]) -> i32 {
     }
     match serve(plan, signals, &mut log) {
         Ok(()) => 0,
+        Err(e) if e.starts_with(STOPPED) => {
+            log.log(LogLevel::Fatal, &e);
+            1
+        }
         Err(e) => {
             log.log(LogLevel::Fatal, &format!("cannot start: {e}"));
             1
@@ -429,6 +433,7 @@ fn serve(plan: Plan, signals: async_signal::Signals, log: &mut Logger) -> Result
     }
 
     let log_ref: &Logger = log;
+    let mut dds_died = false;
     let main_loop = async {
         let mut drop_throttle = Throttle::<NUM_REASONS>::new(THROTTLE_PERIOD);
         let mut read_throttle = Throttle::<3>::new(THROTTLE_PERIOD);
@@ -439,6 +444,7 @@ fn serve(plan: Plan, signals: async_signal::Signals, log: &mut Logger) -> Result
         let pf_stream = pf_server.receive_request_stream();
         let jt_stream = jt_server.receive_request_stream();
         let mut signals = signals.fuse();
+        let mut watchdog = StreamExt::fuse(smol::Timer::interval(WATCHDOG_PERIOD));
         futures::pin_mut!(js_stream, pf_stream, jt_stream);
         loop {
             futures::select! {
@@ -544,6 +550,17 @@ fn serve(plan: Plan, signals: async_signal::Signals, log: &mut Logger) -> Result
                     log_ref.info(&format!("received {name}: shutting down"));
                     break;
                 }
+                _ = watchdog.select_next_some() => {
+                    if let Some(missing) = missing_dds_thread() {
+                        log_ref.error(&format!(
+                            "the DDS '{missing}' thread has stopped (RustDDS ends it on an interrupted poll, e.g. \
+                             after SIGSTOP/SIGCONT or a debugger attach): the node can no longer receive or publish, \
+                             exiting so that it can be restarted"
+                        ));
+                        dds_died = true;
+                        break;
+                    }
+                }
             }
         }
     };
@@ -553,5 +570,22 @@ fn serve(plan: Plan, signals: async_signal::Signals, log: &mut Logger) -> Result
     drop((js_sub, outputs, tf_static, description, pf_server, jt_server));
     drop(node);
     drop(context);
+    if dds_died {
+        return Err(format!("{STOPPED}: RustDDS's threads died (see the error above); restart the node"));
+    }
     Ok(())
+}
+
+const WATCHDOG_PERIOD: Duration = Duration::from_secs(1);
+/// Marks a failure after startup (the others are "cannot start").
+const STOPPED: &str = "stopped";
+
+/// RustDDS runs discovery and the participant's event loop on threads of their own; if
+/// either has exited the node is deaf and mute while looking alive. Linux names them in
+/// /proc; elsewhere nothing is checked.
+fn missing_dds_thread() -> Option<&'static str> {
+    let tasks = std::fs::read_dir("/proc/self/task").ok()?;
+    let names: Vec<String> =
+        tasks.flatten().filter_map(|t| std::fs::read_to_string(t.path().join("comm")).ok()).collect();
+    ["RustDDS Partici", "RustDDS discove"].into_iter().find(|prefix| !names.iter().any(|n| n.starts_with(prefix)))
 }
