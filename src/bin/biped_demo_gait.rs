@@ -34,15 +34,11 @@ use biped_dynamics::gait::{joint_state, GaitParams};
 use biped_dynamics::Model;
 use futures::future::{Either, Fuse, FusedFuture};
 use futures::{FutureExt, StreamExt};
-use ros2_client::dds::rustdds::DomainParticipantBuilder;
 use ros2_client::qos::{Durability, History, Reliability, WhenFull};
 use ros2_client::{
-    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, QosProfile, ServiceMapping, ServiceTypeName,
+    MessageTypeName, Name, Node, QosProfile, ServiceMapping, ServiceTypeName,
     Subscription,
 };
-use std::net::{IpAddr, Ipv4Addr};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 const DEFAULT_NODE_NAME: &str = "biped_demo_gait";
@@ -343,44 +339,8 @@ fn serve(plan: Plan, signals: async_signal::Signals, log: &mut Logger) -> Result
     let s_torques = r(&format!("{}/joint_torques", params.node_name.trim().trim_end_matches('/')))
         .map_err(|e| format!("parameter 'node_name': {e}"))?;
 
-    let domain = environment::domain_id(std::env::var("ROS_DOMAIN_ID").ok().as_deref())?;
-    let (localhost, range, range_warning) = environment::discovery_range(
-        std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE").ok().as_deref(),
-        std::env::var("ROS_LOCALHOST_ONLY").ok().as_deref(),
-    );
-    if let Some(w) = range_warning {
-        log.warn(&w);
-    }
-    let mut builder = DomainParticipantBuilder::new(domain);
-    if localhost {
-        builder = builder.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]);
-    }
-    let participant =
-        builder.build().map_err(|e| format!("cannot create the DDS participant on domain {domain}: {e}"))?;
-    let context =
-        Context::from_domain_participant(participant).map_err(|e| format!("cannot create the ROS context: {e}"))?;
-
-    let running = Arc::new(AtomicBool::new(false));
-    let running_v = Arc::clone(&running);
-    let mut options = NodeOptions::new().enable_rosout(cl.rosout).start_parameter_services(true).parameter_validator(
-        Box::new(move |name, _value| {
-            if running_v.load(Ordering::SeqCst) && name != "use_sim_time" {
-                Err(format!("parameter '{name}' is read-only while the demo runs: restart it to change it"))
-            } else {
-                Ok(())
-            }
-        }),
-    );
-    for (name, value) in params.declared() {
-        options = options.declare_parameter(name, value.to_ros());
-    }
-    let ros_name =
-        NodeName::new(&namespace, &node_name).map_err(|e| format!("node name '{namespace}' '{node_name}': {e}"))?;
-    let mut node = context.new_node(ros_name, options).map_err(|e| format!("cannot create the node: {e}"))?;
-    running.store(true, Ordering::SeqCst);
-    if cl.rosout {
-        log.attach_rosout(node.logging_handle());
-    }
+    let (context, mut node, joined) = environment::join(log, &namespace, &node_name, cl.rosout, params.declared())?;
+    let (domain, range) = (joined.domain, joined.range);
 
     // As rclpy's default publisher: reliable, volatile, keep last 10.
     let js_qos = QosProfile::publisher_default()

@@ -68,3 +68,64 @@ mod tests {
         assert!(!local && warning.unwrap().contains("GALAXY"));
     }
 }
+
+/// Where a node joined: for its startup log line.
+pub struct Joined {
+    pub domain: u16,
+    pub range: String,
+}
+
+/// The ROS context on the domain and discovery range the environment asks for
+/// (ros2-client's `Context::new()` reads neither), and a node on it whose parameters
+/// (`declared`) are listed by the parameter services but read-only once running.
+pub fn join(
+    log: &mut crate::logger::Logger,
+    namespace: &str,
+    node_name: &str,
+    rosout: bool,
+    declared: Vec<(&'static str, crate::params::ParamValue)>,
+) -> Result<(ros2_client::Context, ros2_client::Node, Joined), String> {
+    use std::net::{IpAddr, Ipv4Addr};
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::Arc;
+    let domain = domain_id(std::env::var("ROS_DOMAIN_ID").ok().as_deref())?;
+    let (localhost, range, range_warning) = discovery_range(
+        std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE").ok().as_deref(),
+        std::env::var("ROS_LOCALHOST_ONLY").ok().as_deref(),
+    );
+    if let Some(w) = range_warning {
+        log.warn(&w);
+    }
+    let mut builder = ros2_client::dds::rustdds::DomainParticipantBuilder::new(domain);
+    if localhost {
+        builder = builder.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]);
+    }
+    let participant =
+        builder.build().map_err(|e| format!("cannot create the DDS participant on domain {domain}: {e}"))?;
+    let context = ros2_client::Context::from_domain_participant(participant)
+        .map_err(|e| format!("cannot create the ROS context: {e}"))?;
+    // Parameters are fixed at startup: the validator refuses changes once running.
+    let running = Arc::new(AtomicBool::new(false));
+    let running_v = Arc::clone(&running);
+    let mut options = ros2_client::NodeOptions::new()
+        .enable_rosout(rosout)
+        .start_parameter_services(true)
+        .parameter_validator(Box::new(move |name, _value| {
+            if running_v.load(Ordering::SeqCst) && name != "use_sim_time" {
+                Err(format!("parameter '{name}' is read-only while the node runs: restart the node to change it"))
+            } else {
+                Ok(())
+            }
+        }));
+    for (name, value) in declared {
+        options = options.declare_parameter(name, value.to_ros());
+    }
+    let ros_name = ros2_client::NodeName::new(namespace, node_name)
+        .map_err(|e| format!("node name '{namespace}' '{node_name}': {e}"))?;
+    let node = context.new_node(ros_name, options).map_err(|e| format!("cannot create the node: {e}"))?;
+    running.store(true, Ordering::SeqCst);
+    if rosout {
+        log.attach_rosout(node.logging_handle());
+    }
+    Ok((context, node, Joined { domain, range }))
+}

@@ -46,6 +46,7 @@ impl Logger {
     pub fn warn(&self, msg: &str) {
         self.log(LogLevel::Warn, msg)
     }
+    #[allow(dead_code)] // the demo gait shares this module and logs no errors
     pub fn error(&self, msg: &str) {
         self.log(LogLevel::Error, msg)
     }

@@ -31,15 +31,11 @@ use crate::names::Resolver;
 use crate::params::{params_from_file, parse_override, NodeParams};
 use crate::throttle::Throttle;
 use futures::{FutureExt, StreamExt};
-use ros2_client::dds::rustdds::DomainParticipantBuilder;
 use ros2_client::qos::{Durability, History, Reliability, WhenFull};
 use ros2_client::{
-    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile, ServiceMapping, ServiceTypeName,
+    MessageTypeName, Name, Node, Publisher, QosProfile, ServiceMapping, ServiceTypeName,
 };
 use serde::Serialize;
-use std::net::{IpAddr, Ipv4Addr};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 const DEFAULT_NODE_NAME: &str = "biped_dynamics_node";
@@ -268,45 +264,8 @@ fn serve(plan: Plan, signals: async_signal::Signals, log: &mut Logger) -> Result
     let convention = settings.model.convention.name();
     let mut core = Core::new(settings)?;
 
-    let domain = environment::domain_id(std::env::var("ROS_DOMAIN_ID").ok().as_deref())?;
-    let (localhost, range, range_warning) = environment::discovery_range(
-        std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE").ok().as_deref(),
-        std::env::var("ROS_LOCALHOST_ONLY").ok().as_deref(),
-    );
-    if let Some(w) = range_warning {
-        log.warn(&w);
-    }
-    let mut builder = DomainParticipantBuilder::new(domain);
-    if localhost {
-        builder = builder.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]);
-    }
-    let participant =
-        builder.build().map_err(|e| format!("cannot create the DDS participant on domain {domain}: {e}"))?;
-    let context =
-        Context::from_domain_participant(participant).map_err(|e| format!("cannot create the ROS context: {e}"))?;
-
-    // Parameters are fixed at startup: the validator refuses changes once running.
-    let running = Arc::new(AtomicBool::new(false));
-    let running_v = Arc::clone(&running);
-    let mut options = NodeOptions::new().enable_rosout(cl.rosout).start_parameter_services(true).parameter_validator(
-        Box::new(move |name, _value| {
-            if running_v.load(Ordering::SeqCst) && name != "use_sim_time" {
-                Err(format!("parameter '{name}' is read-only while the node runs: restart the node to change it"))
-            } else {
-                Ok(())
-            }
-        }),
-    );
-    for (name, value) in params.declared() {
-        options = options.declare_parameter(name, value.to_ros());
-    }
-    let ros_name =
-        NodeName::new(&namespace, &node_name).map_err(|e| format!("node name '{namespace}' '{node_name}': {e}"))?;
-    let mut node = context.new_node(ros_name, options).map_err(|e| format!("cannot create the node: {e}"))?;
-    running.store(true, Ordering::SeqCst);
-    if cl.rosout {
-        log.attach_rosout(node.logging_handle());
-    }
+    let (context, mut node, joined) = environment::join(log, &namespace, &node_name, cl.rosout, params.declared())?;
+    let (domain, range) = (joined.domain, joined.range);
 
     // Input: a best-effort reader matches both reliable and best-effort writers.
     let js_qos = QosProfile::subscription_default()
