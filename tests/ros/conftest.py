@@ -118,3 +118,33 @@ def spin_until(executor, done: Callable[[], bool], timeout: float, step: float =
 def spin_until_fixture():
     """The ``spin_until`` helper above, as a fixture."""
     return spin_until
+
+
+@pytest.fixture
+def start_node(tmp_path):
+    """start_node(*ros_args, env=None) -> a running NodeProcess (node_harness.py); every one
+    is stopped afterwards and its log printed (pytest shows it when the test fails)."""
+    import signal
+
+    from node_harness import NodeProcess
+
+    procs = []
+
+    def start(*ros_args: str, env: dict[str, str] | None = None):
+        p = NodeProcess(list(ros_args), tmp_path / f"node{len(procs)}.log", env)
+        procs.append(p)
+        return p
+
+    yield start
+    for p in procs:
+        if p.running():
+            p.stop(signal.SIGTERM, timeout=3.0)
+        print(f"----- node log ({' '.join(p.args[1:])}) -----\n{p.log()}")
+
+
+@pytest.fixture
+def probe(node_factory, executor, request):
+    """An rclpy node spun by ``executor``, named after the test module."""
+    node = node_factory(request.module.__name__.rsplit(".", 1)[-1] + "_probe")
+    executor.add_node(node)
+    return node

@@ -41,32 +41,6 @@ OUTPUT_TOPICS = ["/link_poses", "/com", "/com_velocity", "/pendulum/pivot",
 # fixtures and helpers
 # --------------------------------------------------------------------------------------
 
-@pytest.fixture
-def start_node(tmp_path):
-    """start_node(*ros_args, env=None) -> a running NodeProcess; all stopped afterwards."""
-    procs: list[NodeProcess] = []
-
-    def start(*ros_args: str, env: dict[str, str] | None = None) -> NodeProcess:
-        p = NodeProcess(list(ros_args), tmp_path / f"node{len(procs)}.log", env)
-        procs.append(p)
-        return p
-
-    yield start
-    for p in procs:
-        if p.running():
-            p.stop(signal.SIGTERM, timeout=3.0)
-        # shown by pytest when the test failed
-        print(f"----- node log ({' '.join(p.args[1:])}) -----\n{p.log()}")
-
-
-@pytest.fixture
-def probe(node_factory, executor):
-    """An rclpy node, spun by ``executor``."""
-    node = node_factory("node_test_probe")
-    executor.add_node(node)
-    return node
-
-
 def wait_in_graph(executor, node, name=DEFAULT_NAME, ns="/", timeout=TIMEOUT) -> bool:
     return spin_until(executor, lambda: (name, ns) in node.get_node_names_and_namespaces(), timeout)
 

@@ -47,31 +47,6 @@ QD = np.array([0.5, -0.3, 0.2, 0.1, -0.4, 0.25, -0.6, 0.35])
 # helpers
 # --------------------------------------------------------------------------------------
 
-@pytest.fixture
-def start_node(tmp_path):
-    """start_node(*ros_args) -> a running NodeProcess; every one is stopped afterwards and
-    its log printed (pytest shows it when the test fails)."""
-    procs: list[NodeProcess] = []
-
-    def start(*ros_args: str) -> NodeProcess:
-        p = NodeProcess(list(ros_args), tmp_path / f"node{len(procs)}.log")
-        procs.append(p)
-        return p
-
-    yield start
-    for p in procs:
-        if p.running():
-            p.stop(signal.SIGTERM, timeout=3.0)
-        print(f"----- node log ({' '.join(p.args[1:])}) -----\n{p.log()}")
-
-
-@pytest.fixture
-def probe(node_factory, executor):
-    node = node_factory("robustness_probe")
-    executor.add_node(node)
-    return node
-
-
 def qos(depth=1000, reliable=True):
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 

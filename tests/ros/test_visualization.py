@@ -109,29 +109,6 @@ class DemoProcess:
         return self.proc.returncode, time.monotonic() - t0
 
 
-@pytest.fixture
-def start_node(tmp_path):
-    procs: list[NodeProcess] = []
-
-    def start(*ros_args: str) -> NodeProcess:
-        p = NodeProcess(list(ros_args), tmp_path / f"node{len(procs)}.log")
-        procs.append(p)
-        return p
-
-    yield start
-    for p in procs:
-        if p.running():
-            p.stop(signal.SIGTERM, timeout=3.0)
-        print(f"----- node log ({' '.join(p.args[1:])}) -----\n{p.log()}")
-
-
-@pytest.fixture
-def probe(node_factory, executor):
-    node = node_factory("viz_test_probe")
-    executor.add_node(node)
-    return node
-
-
 def joint_state(q, qd=None, stamp=(1, 0), names=None):
     """A JointState in a shuffled joint order."""
     from sensor_msgs.msg import JointState
