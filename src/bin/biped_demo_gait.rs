@@ -223,27 +223,9 @@ fn fatal(name: &str, msg: &str) -> i32 {
 }
 
 fn run(argv: &[String]) -> i32 {
-    let cl = match args::parse(argv) {
-        Ok(cl) => cl,
-        Err(e) => {
-            eprintln!(
-                "{}",
-                format_line(LogLevel::Fatal, DEFAULT_NODE_NAME, &format!("invalid command line: {e} (see --help)"))
-            );
-            return 2;
-        }
-    };
-    if cl.help {
-        print!("{USAGE}");
-        return 0;
-    }
-    if cl.version {
-        println!("biped_demo_gait {}", env!("CARGO_PKG_VERSION"));
-        return 0;
-    }
-    let signals = match async_signal::Signals::new([async_signal::Signal::Term, async_signal::Signal::Int]) {
-        Ok(s) => s,
-        Err(e) => return fatal(DEFAULT_NODE_NAME, &format!("cannot install the SIGINT/SIGTERM handlers: {e}")),
+    let (cl, signals) = match args::start(argv, DEFAULT_NODE_NAME, USAGE) {
+        Ok(started) => started,
+        Err(code) => return code,
     };
     let plan = match plan(cl) {
         Ok(p) => p,

@@ -121,6 +121,29 @@ fn split_rule<'a>(rule: &'a str, flag: &str) -> Result<(Option<&'a str>, &'a str
     Ok((node, lhs, rhs))
 }
 
+/// The start every binary shares: the command line parsed (`Err(exit code)` after a
+/// one-line error, or after answering --help / --version) and the SIGINT/SIGTERM
+/// handlers installed — before any thread exists, so that every thread inherits them.
+pub fn start(argv: &[String], name: &str, usage: &str) -> Result<(CommandLine, async_signal::Signals), i32> {
+    use crate::logger::format_line;
+    let fatal = |msg: String, code: i32| {
+        eprintln!("{}", format_line(LogLevel::Fatal, name, &msg));
+        code
+    };
+    let cl = parse(argv).map_err(|e| fatal(format!("invalid command line: {e} (see --help)"), 2))?;
+    if cl.help {
+        print!("{usage}");
+        return Err(0);
+    }
+    if cl.version {
+        println!("{name} {}", env!("CARGO_PKG_VERSION"));
+        return Err(0);
+    }
+    let signals = async_signal::Signals::new([async_signal::Signal::Term, async_signal::Signal::Int])
+        .map_err(|e| fatal(format!("cannot install the SIGINT/SIGTERM handlers: {e}"), 1))?;
+    Ok((cl, signals))
+}
+
 /// Parses the whole argv (argv[0] included).
 pub fn parse(argv: &[String]) -> Result<CommandLine, ArgError> {
     let mut cl = CommandLine::default();
