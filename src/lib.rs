@@ -1,40 +1,7 @@
 //! # biped_dynamics
 //!
-//! The kinematics and dynamics of the 7-link, 8-joint biped of the thesis "Desarrollo de
-//! un modelo dinámico de un robot bípedo" (see `SPEC.md`): forward kinematics in both
-//! axis conventions, the whole-body centre of mass and its Jacobian, the inverted
-//! pendulum with the corrected equations, and full-body inverse dynamics.
-//!
-//! The crate is split like Pinocchio: an immutable [`Model`] (the robot description)
-//! and workspaces ([`Kinematics`], [`DynamicsWorkspace`]) that algorithms fill without
-//! allocating. It knows nothing of ROS; the node and the `biped` CLI call into it.
-//!
-//! ```
-//! use biped_dynamics::{chain, Kinematics, Model, JointVector};
-//! let model = Model::thesis();
-//! let mut kin = Kinematics::new();
-//! chain::forward_kinematics(&model, &mut kin, &JointVector::ZERO);
-//! // Thighs at z = −1, shanks at −3, half-mass feet at −4: Σ m z / Σ m = −12 / 6.
-//! assert!((kin.com.z + 2.0).abs() < 1e-12);
-//! ```
+//! The ROS 2 side of the project: the `biped_dynamics_node` and `biped_demo_gait`
+//! binaries and the `biped` CLI. The model itself (kinematics, centre of mass, pendulum,
+//! dynamics, URDF) is the ROS-free crate [`biped_model`], re-exported here as `model`.
 
-pub mod chain;
-pub mod com;
-pub mod description;
-pub mod error;
-pub mod frames;
-pub mod gait;
-pub mod joints;
-pub mod model;
-pub mod pendulum;
-pub mod render;
-pub mod rnea;
-pub mod so3;
-pub mod urdf;
-
-pub use chain::Kinematics;
-pub use description::{Convention, RobotDescription};
-pub use error::Error;
-pub use joints::{JointVector, LegJoint, LegPoint, Link, Side, NUM_JOINTS, NUM_LINKS};
-pub use model::Model;
-pub use rnea::{BaseState, DynamicsWorkspace};
+pub use biped_model as model;

@@ -43,7 +43,7 @@ fn fk_reproduces_gold_in_both_conventions() {
                     common::assert_close(link, &floats(&out["link_coms"][format!("{side}_{link}")]), &floats(&want[side][link]), 1e-12);
                     let quat = floats(&out["link_orientations"][format!("{side}_{link}")]);
                     assert_eq!(quat.len(), 4);
-                    let r = biped_dynamics::so3::matrix_from_xyzw(&quat.try_into().unwrap());
+                    let r = biped_model::so3::matrix_from_xyzw(&quat.try_into().unwrap());
                     for (i, row) in want[side][format!("R_{link}")].as_array().unwrap().iter().enumerate() {
                         common::assert_close("R", &[r[(i, 0)], r[(i, 1)], r[(i, 2)]], &floats(row), 1e-12);
                     }
@@ -95,7 +95,7 @@ fn pendulum_forces_reproduce_gold() {
     let mut with_config = args.to_vec();
     with_config.extend(["--config", config]);
     let out = json_ok(&with_config);
-    let small = biped_dynamics::Model::from_file(std::path::Path::new(config)).unwrap();
+    let small = biped_model::Model::from_file(std::path::Path::new(config)).unwrap();
     assert!((out["F_l"].as_f64().unwrap() - small.total_mass * 9.80665).abs() < 1e-12);
 }
 
@@ -130,6 +130,6 @@ fn help_and_config_print() {
     assert!(out.contains("pendulum-forces") && out.contains("torques"));
     let (code, out, _) = biped(&["config"]);
     assert_eq!(code, 0);
-    let back = biped_dynamics::RobotDescription::from_yaml(&out).unwrap();
-    assert_eq!(back, biped_dynamics::RobotDescription::thesis());
+    let back = biped_model::RobotDescription::from_yaml(&out).unwrap();
+    assert_eq!(back, biped_model::RobotDescription::thesis());
 }

@@ -1,7 +1,7 @@
 //! Robot descriptions: the shipped files load, and every kind of broken file is refused
 //! with a message that names the key and the value.
 
-use biped_dynamics::{Convention, Model, RobotDescription};
+use biped_model::{Convention, Model, RobotDescription};
 
 const THESIS: &str = include_str!("../config/thesis.yaml");
 

@@ -4,9 +4,9 @@
 
 mod common;
 
-use biped_dynamics::pendulum::{self, PendulumCoords, PendulumInputs, PendulumState};
-use biped_dynamics::rnea::{self, DynamicsWorkspace};
-use biped_dynamics::{chain, BaseState, Convention, Error, JointVector, Kinematics, Model};
+use biped_model::pendulum::{self, PendulumCoords, PendulumInputs, PendulumState};
+use biped_model::rnea::{self, DynamicsWorkspace};
+use biped_model::{chain, BaseState, Convention, Error, JointVector, Kinematics, Model};
 use common::Rng;
 use nalgebra::SVector;
 
@@ -125,7 +125,7 @@ fn free_fall_needs_no_forces() {
         let orientation = [0.3, -0.1, 0.2, 0.9];
         let n = orientation.iter().map(|x: &f64| x * x).sum::<f64>().sqrt();
         let orientation = orientation.map(|x| x / n);
-        let r = biped_dynamics::so3::matrix_from_xyzw(&orientation);
+        let r = biped_model::so3::matrix_from_xyzw(&orientation);
         let g_local = r.transpose() * nalgebra::Vector3::new(0.0, 0.0, -model.gravity);
         let base = BaseState { orientation, acceleration: [g_local.x, g_local.y, g_local.z, 0.0, 0.0, 0.0], ..BaseState::default() };
         let (tau, wrench) = rnea::inverse_dynamics_floating(&model, &mut ws, &base, &q, &JointVector::ZERO, &JointVector::ZERO).unwrap();
@@ -292,7 +292,7 @@ fn auto_stance_picks_the_lower_foot() {
     let mut kin = Kinematics::new();
     chain::forward_kinematics(&model, &mut kin, &q);
     let p = pendulum::robot_pendulum(&kin, pendulum::Stance::Auto, pendulum::Pivot::FootCentre).unwrap();
-    assert_eq!(p.stance, biped_dynamics::Side::Left);
+    assert_eq!(p.stance, biped_model::Side::Left);
     // Standing straight, the CoM (x = 0) is above the pelvis centre, P = 1 beside the foot.
     q[2] = 0.0;
     chain::forward_kinematics(&model, &mut kin, &q);

@@ -4,8 +4,8 @@
 
 mod common;
 
-use biped_dynamics::frames::{FramePose, FrameJoint, FrameTree, NUM_FRAMES};
-use biped_dynamics::{chain, so3, Convention, Kinematics, Link, Model};
+use biped_model::frames::{FramePose, FrameJoint, FrameTree, NUM_FRAMES};
+use biped_model::{chain, so3, Convention, Kinematics, Link, Model};
 
 #[test]
 fn chained_transforms_are_urdf_joints() {
@@ -62,7 +62,7 @@ fn composing_the_tree_gives_the_link_poses_in_both_conventions() {
             assert!((absolute[i].rotation - kin.link_rotation[link as usize]).norm() < 1e-13);
         }
         let toe = tree.index("left_toe").unwrap();
-        assert!((absolute[toe].translation - kin.point(biped_dynamics::Side::Left, biped_dynamics::LegPoint::Toe)).norm() < 1e-13);
+        assert!((absolute[toe].translation - kin.point(biped_model::Side::Left, biped_model::LegPoint::Toe)).norm() < 1e-13);
         assert!(tree.is_movable(tree.index("left_knee").unwrap_or(tree.index("left_shank").unwrap())));
         assert!(!tree.is_movable(toe));
     }

@@ -1,11 +1,11 @@
-//! Every case of `../shared/gold/reference.json`, both conventions: points and CoM to
+//! Every case of `tests/data/gold/reference.json`, both conventions: points and CoM to
 //! 1e-12, torques, wrenches and pendulum forces to 1e-9 relative.
 
 mod common;
 
-use biped_dynamics::pendulum::{generalized_forces, PendulumCoords};
-use biped_dynamics::rnea::{inverse_dynamics, inverse_dynamics_floating, DynamicsWorkspace};
-use biped_dynamics::{chain, BaseState, Convention, JointVector, Kinematics, LegPoint, Link, Side};
+use biped_model::pendulum::{generalized_forces, PendulumCoords};
+use biped_model::rnea::{inverse_dynamics, inverse_dynamics_floating, DynamicsWorkspace};
+use biped_model::{chain, BaseState, Convention, JointVector, Kinematics, LegPoint, Link, Side};
 use common::*;
 
 fn side_links(side: Side) -> [(Link, &'static str); 3] {

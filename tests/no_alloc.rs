@@ -1,9 +1,9 @@
 //! The hot paths allocate nothing: a counting global allocator watches this thread while
 //! each algorithm runs on reused workspaces.
 
-use biped_dynamics::pendulum::{self, PendulumCoords, Pivot, Stance};
-use biped_dynamics::rnea::{self, DynamicsWorkspace};
-use biped_dynamics::{chain, com, BaseState, JointVector, Kinematics, Model};
+use biped_model::pendulum::{self, PendulumCoords, Pivot, Stance};
+use biped_model::rnea::{self, DynamicsWorkspace};
+use biped_model::{chain, com, BaseState, JointVector, Kinematics, Model};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 

@@ -12,7 +12,7 @@
 //! Notation: q = (x, y, α, φ, l) with x = x_A, y = y_A; `d` = first, `dd` = second time
 //! derivatives.
 
-use biped_dynamics::pendulum::{generalized_forces, PendulumCoords, PendulumForces};
+use biped_model::pendulum::{generalized_forces, PendulumCoords, PendulumForces};
 use serde_json::Value;
 use std::path::PathBuf;
 
@@ -138,7 +138,7 @@ fn random_states(n: usize) -> Vec<(PendulumCoords, PendulumCoords, PendulumCoord
 }
 
 fn gold() -> Value {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/gold/reference.json");
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/gold/reference.json");
     let text = std::fs::read_to_string(&path)
         .unwrap_or_else(|e| panic!("the gold reference file {} is required: {e}", path.display()));
     serde_json::from_str(&text).expect("gold/reference.json is valid JSON")

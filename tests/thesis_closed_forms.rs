@@ -22,7 +22,7 @@
 //! * eq 82/83: the vector r_Dd is eq 82; its x component Ddx is printed without a number
 //!   and the label `(83)` appears after eq 85; Ddx is taken as eq 83.
 
-use biped_dynamics::{chain, Convention, JointVector, Kinematics, LegPoint, Link, Model, Side};
+use biped_model::{chain, Convention, JointVector, Kinematics, LegPoint, Link, Model, Side};
 use serde_json::Value;
 use std::path::PathBuf;
 
@@ -321,7 +321,7 @@ fn random_angles() -> Vec<[f64; 8]> {
 // ---------------------------------------------------------------------------------------
 
 fn gold() -> Value {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/gold/reference.json");
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/gold/reference.json");
     let text = std::fs::read_to_string(&path)
         .unwrap_or_else(|e| panic!("the gold reference file {} is required: {e}", path.display()));
     serde_json::from_str(&text).expect("gold/reference.json is valid JSON")

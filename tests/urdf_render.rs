@@ -3,10 +3,10 @@
 
 mod common;
 
-use biped_dynamics::frames::{FramePose, FrameTree, NUM_FRAMES};
-use biped_dynamics::pendulum::{robot_pendulum, Pivot, Stance};
-use biped_dynamics::render::{svg, View};
-use biped_dynamics::{chain, so3, Kinematics, LegPoint, Model, Side};
+use biped_model::frames::{FramePose, FrameTree, NUM_FRAMES};
+use biped_model::pendulum::{robot_pendulum, Pivot, Stance};
+use biped_model::render::{svg, View};
+use biped_model::{chain, so3, Kinematics, LegPoint, Model, Side};
 use nalgebra::{Matrix3, Vector3};
 use std::collections::HashMap;
 
@@ -48,7 +48,7 @@ fn urdf_fk(robot: &urdf_rs::Robot, angle_of: &dyn Fn(&str) -> f64) -> HashMap<St
 fn urdf_parsed_independently_gives_the_model_poses_and_com() {
     let mut rng = common::Rng(77);
     for model in models() {
-        let text = biped_dynamics::urdf::urdf(&model, "", "pelvis");
+        let text = biped_model::urdf::urdf(&model, "", "pelvis");
         let robot = urdf_rs::read_from_string(&text).expect("urdf-rs parses our URDF");
         assert_eq!(robot.name, model.description.name);
         let tree = FrameTree::new(&model);
@@ -89,14 +89,14 @@ fn urdf_parsed_independently_gives_the_model_poses_and_com() {
             assert!((total - model.total_mass).abs() < 1e-12);
             assert!((weighted / total - kin.com).norm() < 1e-12);
         }
-        let prefixed = urdf_rs::read_from_string(&biped_dynamics::urdf::urdf(&model, "robot1/", "base_link")).unwrap();
+        let prefixed = urdf_rs::read_from_string(&biped_model::urdf::urdf(&model, "robot1/", "base_link")).unwrap();
         assert!(prefixed.links.iter().all(|l| l.name.starts_with("robot1/")));
         assert_eq!(prefixed.links[0].name, "robot1/base_link");
         assert_eq!(prefixed.links[0].inertial.mass.value, model.link_mass[0]);
         let from_root: Vec<&str> = prefixed.joints.iter().filter(|j| j.parent.link == "robot1/base_link").map(|j| j.name.as_str()).collect();
         assert_eq!(from_root, [model.joint_name(0), model.joint_name(4)]);
         // Names are escaped, so any prefix still gives well-formed XML.
-        assert!(urdf_rs::read_from_string(&biped_dynamics::urdf::urdf(&model, "a<&\"b/", "pelvis")).is_ok());
+        assert!(urdf_rs::read_from_string(&biped_model::urdf::urdf(&model, "a<&\"b/", "pelvis")).is_ok());
     }
 }
 
@@ -125,7 +125,7 @@ fn pictures_draw_the_model_geometry() {
     ];
     for model in models() {
         for q in poses {
-            let q = biped_dynamics::JointVector(q);
+            let q = biped_model::JointVector(q);
             let mut kin = Kinematics::new();
             chain::forward_kinematics(&model, &mut kin, &q);
             let pendulum = robot_pendulum(&kin, Stance::Auto, Pivot::FootCentre).unwrap();

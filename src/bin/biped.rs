@@ -1,10 +1,10 @@
 //! `biped`: the model library on the command line. JSON on stdout; on bad input a
 //! one-line error on stderr and exit status 2.
 
-use biped_dynamics::pendulum::{checked_generalized_forces, robot_pendulum, PendulumCoords, Pivot, Stance};
-use biped_dynamics::{render, urdf};
-use biped_dynamics::rnea::{inverse_dynamics, inverse_dynamics_floating, DynamicsWorkspace};
-use biped_dynamics::{chain, so3, BaseState, Convention, JointVector, Kinematics, LegPoint, Link, Model, Side};
+use biped_model::pendulum::{checked_generalized_forces, robot_pendulum, PendulumCoords, Pivot, Stance};
+use biped_model::{render, urdf};
+use biped_model::rnea::{inverse_dynamics, inverse_dynamics_floating, DynamicsWorkspace};
+use biped_model::{chain, so3, BaseState, Convention, JointVector, Kinematics, LegPoint, Link, Model, Side};
 use serde_json::{json, Map, Value};
 use std::collections::HashMap;
 use std::process::ExitCode;

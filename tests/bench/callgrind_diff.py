@@ -34,7 +34,7 @@ def annotate(path: str, inclusive: bool) -> dict[str, int]:
 
 
 def group(fn: str) -> str:
-    if fn.startswith("biped_dynamics::") or "<biped_dynamics::" in fn:
+    if fn.startswith("biped_model::") or "<biped_model::" in fn:
         return "model library (biped_dynamics)"
     if "biped_dynamics_node" in fn:
         return "node glue (biped_dynamics_node)"

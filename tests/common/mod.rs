@@ -1,13 +1,13 @@
 //! Shared by the integration tests: the gold reference file and model construction.
 #![allow(dead_code)]
 
-use biped_dynamics::{Convention, Model, RobotDescription};
+use biped_model::{Convention, Model, RobotDescription};
 use serde_json::Value;
 
-/// `../shared/gold/reference.json` beside the repository: values computed outside the
+/// `tests/data/gold/reference.json` (a copy of `../shared/gold/reference.json`): values computed outside the
 /// project (numpy, sympy, Pinocchio 4.1). Missing gold is a failure, never a skip.
 pub fn gold() -> Value {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/gold/reference.json");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/gold/reference.json");
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("gold file {}: {e}", path.display()));
     serde_json::from_str(&text).expect("gold reference is JSON")
 }
@@ -66,8 +66,8 @@ impl Rng {
     pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * ((self.next_u64() >> 11) as f64 / (1u64 << 53) as f64)
     }
-    pub fn joints(&mut self, amplitude: f64) -> biped_dynamics::JointVector {
-        let mut q = biped_dynamics::JointVector::ZERO;
+    pub fn joints(&mut self, amplitude: f64) -> biped_model::JointVector {
+        let mut q = biped_model::JointVector::ZERO;
         for i in 0..8 {
             q[i] = self.uniform(-amplitude, amplitude);
         }

@@ -5,7 +5,7 @@ Needs numpy and PyYAML only; no ROS. Run e.g. with::
 
     python -m pytest -q tests/ros/test_reference_model.py
 
-The gold file is ``<repo>/../shared/gold/reference.json``; if it is missing the gold
+The gold file is ``<repo>/tests/data/gold/reference.json``; if it is missing the gold
 tests FAIL (they never skip).
 """
 
@@ -26,7 +26,7 @@ sys.path.insert(0, str(HERE))
 
 import reference_model as rm  # noqa: E402
 
-GOLD_PATH = REPO.parent / "shared" / "gold" / "reference.json"
+GOLD_PATH = REPO / "tests" / "data" / "gold" / "reference.json"
 SIDE_KEYS = ("hip", "knee", "ankle", "toe", "thigh", "shank", "foot")
 
 

@@ -4,17 +4,17 @@
 
 use crate::msgs::*;
 use crate::params::NodeParams;
-use biped_dynamics::chain::{forward_kinematics, Kinematics};
-use biped_dynamics::com::com_velocity;
-use biped_dynamics::frames::{FramePose, FrameTree, NUM_FRAMES};
-use biped_dynamics::pendulum::{
+use biped_model::chain::{forward_kinematics, Kinematics};
+use biped_model::com::com_velocity;
+use biped_model::frames::{FramePose, FrameTree, NUM_FRAMES};
+use biped_model::pendulum::{
     capture_point, checked_generalized_forces, difference_rates, robot_pendulum, robot_pendulum_rates, PendulumCoords, Pivot,
     Stance,
 };
-use biped_dynamics::rnea::{inverse_dynamics, inverse_dynamics_floating, BaseState, DynamicsWorkspace};
-use biped_dynamics::so3::quaternion_xyzw;
-use biped_dynamics::urdf::{urdf, SEGMENT_COLOURS};
-use biped_dynamics::{Convention, Error, JointVector, Link, Model, Side, NUM_JOINTS, NUM_LINKS};
+use biped_model::rnea::{inverse_dynamics, inverse_dynamics_floating, BaseState, DynamicsWorkspace};
+use biped_model::so3::quaternion_xyzw;
+use biped_model::urdf::{urdf, SEGMENT_COLOURS};
+use biped_model::{Convention, Error, JointVector, Link, Model, Side, NUM_JOINTS, NUM_LINKS};
 use nalgebra::Vector3 as V3;
 
 /// Frames that move with a joint (on /tf) and fixed ones (on /tf_static).
@@ -615,7 +615,7 @@ impl Core {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use biped_dynamics::pendulum::generalized_forces;
+    use biped_model::pendulum::generalized_forces;
 
     fn core() -> Core {
         Core::new(Settings::from_params(&NodeParams::default()).unwrap()).unwrap()

@@ -152,7 +152,7 @@ fn output_qos(depth: usize) -> QosProfile {
 }
 
 struct Outputs {
-    link_poses: Publisher<PoseArray<{ biped_dynamics::NUM_LINKS }>>,
+    link_poses: Publisher<PoseArray<{ biped_model::NUM_LINKS }>>,
     com: Publisher<PointStamped>,
     com_velocity: Publisher<Vector3Stamped>,
     pivot: Publisher<PointStamped>,

@@ -282,9 +282,9 @@ pub fn as_bool(name: &str, v: &ParamValue) -> Result<bool, String> {
 
 /// The robot of the `config_file` parameter (empty: the embedded thesis robot), with a
 /// description of where it came from; errors are one line that says what to do.
-pub fn load_robot(config_file: &str) -> Result<(biped_dynamics::Model, String), String> {
+pub fn load_robot(config_file: &str) -> Result<(biped_model::Model, String), String> {
     if config_file.trim().is_empty() {
-        return Ok((biped_dynamics::Model::thesis(), "the embedded thesis robot".to_string()));
+        return Ok((biped_model::Model::thesis(), "the embedded thesis robot".to_string()));
     }
     let path = std::path::Path::new(config_file);
     if !path.is_file() {
@@ -297,7 +297,7 @@ pub fn load_robot(config_file: &str) -> Result<(biped_dynamics::Model, String), 
              robot description YAML (e.g. config/small_biped.yaml), or leave it empty for the embedded thesis robot"
         ));
     }
-    let model = biped_dynamics::Model::from_file(path).map_err(|e| format!("parameter 'config_file': {e}"))?;
+    let model = biped_model::Model::from_file(path).map_err(|e| format!("parameter 'config_file': {e}"))?;
     Ok((model, format!("'{config_file}'")))
 }
 

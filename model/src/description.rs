@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 /// The thesis's example robot (appendix: P = 1, M = L = 2, F = 0.5, half-length CoMs,
 /// feet of half mass), also shipped as `config/thesis.yaml`.
-pub const THESIS_YAML: &str = include_str!("../config/thesis.yaml");
+pub const THESIS_YAML: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/../config/thesis.yaml"));
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
