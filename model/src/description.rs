@@ -5,6 +5,32 @@ use crate::error::Error;
 use crate::joints::{LegJoint, NUM_JOINTS};
 use serde::{Deserialize, Serialize};
 
+/// The largest robot description read (URDF or YAML): the 29-joint humanoid's URDF is
+/// 16 KiB, a URDF with every mesh inlined a few MiB.
+pub const MAX_DESCRIPTION_BYTES: u64 = 16 << 20;
+
+/// A description file's text: a regular file (a FIFO or a device would block or never
+/// end), at most [`MAX_DESCRIPTION_BYTES`], UTF-8.
+pub fn read_text_file(path: &std::path::Path) -> Result<String, Error> {
+    use std::io::Read;
+    let cannot = |e: &dyn std::fmt::Display| Error::Config(format!("cannot read robot description '{}': {e}", path.display()));
+    let meta = std::fs::metadata(path).map_err(|e| cannot(&e))?;
+    if !meta.is_file() {
+        return Err(cannot(&"not a regular file"));
+    }
+    if meta.len() > MAX_DESCRIPTION_BYTES {
+        return Err(cannot(&format!("{} bytes, more than the maximum of {MAX_DESCRIPTION_BYTES}", meta.len())));
+    }
+    let mut text = String::new();
+    let file = std::fs::File::open(path).map_err(|e| cannot(&e))?;
+    // The size was checked, but a file can grow between the check and the read.
+    file.take(MAX_DESCRIPTION_BYTES + 1).read_to_string(&mut text).map_err(|e| cannot(&e))?;
+    if text.len() as u64 > MAX_DESCRIPTION_BYTES {
+        return Err(cannot(&format!("more than the maximum of {MAX_DESCRIPTION_BYTES} bytes")));
+    }
+    Ok(text)
+}
+
 /// The thesis's example robot (appendix: P = 1, M = L = 2, F = 0.5, half-length CoMs,
 /// feet of half mass), also shipped as `config/thesis.yaml`.
 pub const THESIS_YAML: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/../config/thesis.yaml"));
@@ -254,8 +280,7 @@ impl RobotDescription {
     }
 
     pub fn from_file(path: &std::path::Path) -> Result<RobotDescription, Error> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| Error::Config(format!("cannot read robot description '{}': {e}", path.display())))?;
+        let text = read_text_file(path)?;
         RobotDescription::from_yaml(&text)
             .map_err(|e| Error::Config(format!("{}: {e}", path.display())))
     }

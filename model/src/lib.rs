@@ -18,23 +18,35 @@
 //! assert!((kin.com.z + 2.0).abs() < 1e-12);
 //! ```
 
+pub mod centre_of_mass;
 pub mod chain;
 pub mod com;
+pub mod crba;
+pub mod data;
 pub mod description;
 pub mod error;
 pub mod frames;
 pub mod gait;
+pub mod inverse_dynamics;
 pub mod joints;
+pub mod kinematics;
 pub mod model;
 pub mod pendulum;
 pub mod render;
 pub mod rnea;
+pub mod robot;
 pub mod so3;
+pub mod transform;
 pub mod urdf;
+pub mod urdf_import;
 
 pub use chain::Kinematics;
+pub use data::Data;
+pub use inverse_dynamics::BaseState;
+pub use robot::Robot;
+pub use transform::Transform;
 pub use description::{Convention, RobotDescription};
 pub use error::Error;
 pub use joints::{JointVector, LegJoint, LegPoint, Link, Side, NUM_JOINTS, NUM_LINKS};
 pub use model::Model;
-pub use rnea::{BaseState, DynamicsWorkspace};
+pub use rnea::DynamicsWorkspace;

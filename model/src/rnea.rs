@@ -20,39 +20,7 @@ use nalgebra::{Matrix3, SMatrix, Vector3};
 pub type MassMatrix = SMatrix<f64, 8, 8>;
 pub type FloatingMassMatrix = SMatrix<f64, 14, 14>;
 
-/// A spatial vector: linear part first, as Pinocchio prints them.
-pub type Spatial = [f64; 6];
-
-/// The free-flying pelvis: pose in the world (z up), spatial velocity and acceleration
-/// in the pelvis frame.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct BaseState {
-    pub position: [f64; 3],
-    /// Unit quaternion (x, y, z, w); normalised before use.
-    pub orientation: [f64; 4],
-    pub velocity: Spatial,
-    pub acceleration: Spatial,
-}
-
-impl Default for BaseState {
-    fn default() -> Self {
-        BaseState { position: [0.0; 3], orientation: [0.0, 0.0, 0.0, 1.0], velocity: [0.0; 6], acceleration: [0.0; 6] }
-    }
-}
-
-impl BaseState {
-    pub fn check(&self) -> Result<(), Error> {
-        crate::error::check_finite("base position", &self.position)?;
-        crate::error::check_finite("base orientation", &self.orientation)?;
-        crate::error::check_finite("base velocity", &self.velocity)?;
-        crate::error::check_finite("base acceleration", &self.acceleration)?;
-        let n2: f64 = self.orientation.iter().map(|v| v * v).sum();
-        if n2 < 1e-12 {
-            return Err(Error::Domain("base orientation: the quaternion is zero".into()));
-        }
-        Ok(())
-    }
-}
+pub use crate::inverse_dynamics::{BaseState, Spatial};
 
 /// Reusable storage for the dynamics algorithms.
 #[derive(Clone, Debug, Default)]

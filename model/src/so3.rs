@@ -157,6 +157,22 @@ pub fn quaternion_xyzw(r: &Matrix3<f64>) -> [f64; 4] {
 }
 
 /// Rotation matrix of a unit quaternion given as [x, y, z, w] (normalised here).
+/// The unit quaternion of any finite, non-zero (x, y, z, w). Scaled by its largest
+/// component first, so that neither 1e200 (whose squared norm overflows) nor 1e-200
+/// (whose squared norm underflows) loses the direction.
+pub fn normalized_xyzw(q: &[f64; 4]) -> Result<[f64; 4], crate::Error> {
+    let scale = q.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    if !scale.is_finite() {
+        return Err(crate::Error::Domain(format!("base orientation: the quaternion is not finite (got {q:?})")));
+    }
+    if scale == 0.0 {
+        return Err(crate::Error::Domain("base orientation: the quaternion is zero".into()));
+    }
+    let s = q.map(|v| v / scale);
+    let n = (s[0] * s[0] + s[1] * s[1] + s[2] * s[2] + s[3] * s[3]).sqrt();
+    Ok(s.map(|v| v / n))
+}
+
 pub fn matrix_from_xyzw(q: &[f64; 4]) -> Matrix3<f64> {
     let uq = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[3], q[0], q[1], q[2]));
     uq.to_rotation_matrix().into_inner()

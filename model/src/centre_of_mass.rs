@@ -1,0 +1,72 @@
+//! The whole-body centre of mass and its Jacobian on any tree: ċ = J(q) q̇.
+//!
+//! With every axis fixed in its parent link, column j is u_j × (Σ m_k c_k − m_sub p_j) / M
+//! over the bodies below joint j (a revolute joint turns its subtree about the line
+//! through p_j along u_j), or u_j m_sub / M for a prismatic one: one cross product per
+//! joint once the subtrees' first moments are summed.
+
+use crate::data::Data;
+use crate::error::Error;
+use crate::kinematics::{body_poses, check_input};
+use crate::robot::{JointType, Robot};
+use nalgebra::Vector3;
+
+/// Per body, Σ m c over its subtree (root frame), after the body poses.
+#[inline]
+pub(crate) fn subtree_moments(robot: &Robot, data: &mut Data) {
+    for (b, body) in robot.bodies.iter().enumerate() {
+        let pose = &data.body_pose[b];
+        data.subtree_moment[b] =
+            if body.inertial.mass != 0.0 { pose.rotation * body.first_moment + pose.translation * body.inertial.mass } else { Vector3::zeros() };
+    }
+    for (j, joint) in robot.joints.iter().enumerate().rev() {
+        let m = data.subtree_moment[j + 1];
+        data.subtree_moment[joint.parent] += m;
+    }
+}
+
+/// Column j of the CoM Jacobian, times the total mass.
+#[inline(always)]
+fn weighted_column(robot: &Robot, data: &Data, j: usize) -> Vector3<f64> {
+    let joint = &robot.joints[j];
+    let pose = &data.body_pose[j + 1];
+    let m_sub = robot.bodies[j + 1].subtree_mass;
+    let u = pose.rotation * joint.axis;
+    match joint.kind {
+        JointType::Prismatic => u * m_sub,
+        _ => u.cross(&(data.subtree_moment[j + 1] - pose.translation * m_sub)),
+    }
+}
+
+/// Forward kinematics, the CoM and its Jacobian (3 × nq, root frame) into `data`.
+pub fn com_jacobian(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), Error> {
+    check_input(robot, data, "q", q)?;
+    body_poses(robot, data, q);
+    subtree_moments(robot, data);
+    let inv = 1.0 / robot.total_mass;
+    data.com = data.subtree_moment[0] * inv;
+    for j in 0..robot.nq() {
+        let col = weighted_column(robot, data, j) * inv;
+        data.com_jacobian.set_column(j, &col);
+    }
+    Ok(())
+}
+
+/// ċ = J(q) q̇ (also leaves the Jacobian in `data`).
+pub fn com_velocity(robot: &Robot, data: &mut Data, q: &[f64], qd: &[f64]) -> Result<Vector3<f64>, Error> {
+    check_input(robot, data, "qd", qd)?;
+    com_jacobian(robot, data, q)?;
+    let mut v = Vector3::zeros();
+    for (j, &w) in qd.iter().enumerate() {
+        v += data.com_jacobian.column(j) * w;
+    }
+    Ok(v)
+}
+
+/// g(q) = ∂V/∂q with V = M g c_z: the z row of the weighted Jacobian, the fixed root's
+/// gravity torques without a Newton–Euler pass.
+pub(crate) fn gravity_from_moments(robot: &Robot, data: &mut Data) {
+    for j in 0..robot.nq() {
+        data.tau[j] = robot.gravity * weighted_column(robot, data, j).z;
+    }
+}

@@ -1,0 +1,103 @@
+//! The joint-space mass matrix by the composite-rigid-body algorithm (Featherstone, RBDA
+//! table 6.2), fixed root and free-flying root. The composites are summed in root
+//! coordinates about the root origin, where inertias add without transforms; each
+//! column is then F = I_c S_j and M_ij = S_iᵀ F for j and its ancestors i.
+
+use crate::data::{Data, Motion, SpatialInertia};
+use crate::error::Error;
+use crate::kinematics::{body_poses, check_input};
+use crate::robot::{JointType, Robot};
+use nalgebra::Matrix3;
+
+/// Body poses, root-frame composite inertias and motion subspaces.
+fn composites(robot: &Robot, data: &mut Data, q: &[f64]) {
+    body_poses(robot, data, q);
+    for (b, body) in robot.bodies.iter().enumerate() {
+        let pose = &data.body_pose[b];
+        data.composite[b] = if body.massless {
+            SpatialInertia::default()
+        } else {
+            let m = body.inertial.mass;
+            let c = pose.rotation * body.inertial.com + pose.translation;
+            let mut rotational = (Matrix3::identity() * c.norm_squared() - c * c.transpose()) * m;
+            if body.has_rotational_inertia {
+                rotational += pose.rotation * body.inertial.inertia * pose.rotation.transpose();
+            }
+            SpatialInertia { mass: m, first_moment: c * m, rotational }
+        };
+    }
+    for (j, joint) in robot.joints.iter().enumerate().rev() {
+        let child = data.composite[j + 1];
+        data.composite[joint.parent].add(&child);
+    }
+    for (j, joint) in robot.joints.iter().enumerate() {
+        let pose = &data.body_pose[j + 1];
+        let u = pose.rotation * joint.axis;
+        // About the root origin: a turn about the line (p, u) moves the origin with p × u.
+        data.subspace[j] = match joint.kind {
+            JointType::Prismatic => Motion { linear: u, angular: nalgebra::Vector3::zeros() },
+            _ => Motion { linear: pose.translation.cross(&u), angular: u },
+        };
+    }
+}
+
+#[inline(always)]
+fn power(s: &Motion, f: &crate::data::Force) -> f64 {
+    s.linear.dot(&f.linear) + s.angular.dot(&f.angular)
+}
+
+/// M(q) (nq × nq) for the fixed root, into `data.mass_matrix`.
+pub fn crba(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), Error> {
+    check_input(robot, data, "q", q)?;
+    composites(robot, data, q);
+    for j in 0..robot.nq() {
+        let f = data.composite[j + 1].apply(&data.subspace[j]);
+        data.mass_matrix[(j, j)] = power(&data.subspace[j], &f);
+        let mut b = robot.joints[j].parent;
+        while b != 0 {
+            let i = b - 1;
+            let m = power(&data.subspace[i], &f);
+            data.mass_matrix[(i, j)] = m;
+            data.mass_matrix[(j, i)] = m;
+            b = robot.joints[i].parent;
+        }
+    }
+    Ok(())
+}
+
+/// The (6 + nq)² mass matrix of the free-flying root, into `data.mass_matrix_floating`:
+/// root linear velocity, root angular velocity (root frame), then the joints. It does
+/// not depend on the root's pose.
+pub fn crba_floating(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), Error> {
+    crba(robot, data, q)?;
+    let n = robot.nq();
+    let mm = &mut data.mass_matrix_floating;
+    for i in 0..n {
+        for j in 0..n {
+            mm[(6 + i, 6 + j)] = data.mass_matrix[(i, j)];
+        }
+    }
+    // The root's columns: the whole tree's composite inertia about the root origin.
+    let all = &data.composite[0];
+    let s = all.first_moment;
+    let sx = crate::so3::skew(&s);
+    for r in 0..3 {
+        for c in 0..3 {
+            mm[(r, c)] = if r == c { all.mass } else { 0.0 };
+            // f_lin for a unit ω_c is e_c × s = −[s]× e_c.
+            mm[(r, 3 + c)] = -sx[(r, c)];
+            mm[(3 + c, r)] = -sx[(r, c)];
+            mm[(3 + r, 3 + c)] = all.rotational[(r, c)];
+        }
+    }
+    for j in 0..n {
+        let f = data.composite[j + 1].apply(&data.subspace[j]);
+        for r in 0..3 {
+            mm[(r, 6 + j)] = f.linear[r];
+            mm[(6 + j, r)] = f.linear[r];
+            mm[(3 + r, 6 + j)] = f.angular[r];
+            mm[(6 + j, 3 + r)] = f.angular[r];
+        }
+    }
+    Ok(())
+}

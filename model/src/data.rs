@@ -1,0 +1,127 @@
+//! The reusable workspace of the general engine (Pinocchio's `Data`): sized once for a
+//! [`Robot`], filled by the algorithms without allocating.
+
+use crate::robot::Robot;
+use crate::transform::Transform;
+use nalgebra::{DMatrix, DVector, Matrix3, Matrix3xX, Vector3};
+
+/// A spatial motion (velocity or acceleration) in some body's frame: the velocity of the
+/// point at the frame origin and the angular velocity, linear part first (Pinocchio's order).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Motion {
+    pub linear: Vector3<f64>,
+    pub angular: Vector3<f64>,
+}
+
+/// A spatial force (wrench): force and moment about the frame origin.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Force {
+    pub linear: Vector3<f64>,
+    pub angular: Vector3<f64>,
+}
+
+impl Motion {
+    pub fn from_array(v: &[f64; 6]) -> Motion {
+        Motion { linear: Vector3::new(v[0], v[1], v[2]), angular: Vector3::new(v[3], v[4], v[5]) }
+    }
+}
+
+impl Force {
+    pub fn to_array(&self) -> [f64; 6] {
+        [self.linear.x, self.linear.y, self.linear.z, self.angular.x, self.angular.y, self.angular.z]
+    }
+}
+
+/// A spatial inertia about the origin of the frame it is expressed in: mass, first moment
+/// m c, and rotational inertia about the origin. Composites add entry by entry.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpatialInertia {
+    pub mass: f64,
+    pub first_moment: Vector3<f64>,
+    pub rotational: Matrix3<f64>,
+}
+
+impl Default for SpatialInertia {
+    fn default() -> Self {
+        SpatialInertia { mass: 0.0, first_moment: Vector3::zeros(), rotational: Matrix3::zeros() }
+    }
+}
+
+impl SpatialInertia {
+    /// I · v (RBDA eq 2.62, linear part first): the momentum of a body moving with v.
+    #[inline(always)]
+    pub fn apply(&self, v: &Motion) -> Force {
+        Force {
+            linear: v.linear * self.mass + v.angular.cross(&self.first_moment),
+            angular: self.rotational * v.angular + self.first_moment.cross(&v.linear),
+        }
+    }
+
+    #[inline(always)]
+    pub fn add(&mut self, other: &SpatialInertia) {
+        self.mass += other.mass;
+        self.first_moment += other.first_moment;
+        self.rotational += other.rotational;
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct Data {
+    /// Per body, its pose in the root frame (body 0: the root, the identity).
+    pub body_pose: Vec<Transform>,
+    /// Per link (the robot's link order), its pose in the root frame; filled by
+    /// [`update_link_poses`](crate::kinematics::update_link_poses).
+    pub link_pose: Vec<Transform>,
+    /// Whole-body centre of mass in the root frame, every body's mass included.
+    pub com: Vector3<f64>,
+    /// ∂com/∂q, 3 × nq.
+    pub com_jacobian: Matrix3xX<f64>,
+    /// Generalized forces of the last inverse dynamics or gravity call.
+    pub tau: DVector<f64>,
+    /// The base wrench of the last floating-base call (base frame, force first).
+    pub base_wrench: [f64; 6],
+    /// nq × nq joint-space mass matrix (fixed root).
+    pub mass_matrix: DMatrix<f64>,
+    /// (6 + nq)² mass matrix with a free-flying root, Pinocchio's velocity order.
+    pub mass_matrix_floating: DMatrix<f64>,
+    /// Per joint: its transform from the parent body's frame to its body's (liMi).
+    pub(crate) joint_transform: Vec<Transform>,
+    pub(crate) velocity: Vec<Motion>,
+    pub(crate) acceleration: Vec<Motion>,
+    pub(crate) force: Vec<Force>,
+    /// Per body: Σ m c (root frame) over its subtree, or its composite inertia.
+    pub(crate) subtree_moment: Vec<Vector3<f64>>,
+    pub(crate) composite: Vec<SpatialInertia>,
+    /// Per joint, its motion subspace in the root frame (about the root origin).
+    pub(crate) subspace: Vec<Motion>,
+    pub(crate) zeros: Vec<f64>,
+}
+
+impl Data {
+    pub fn new(robot: &Robot) -> Data {
+        let (n, nb, nl) = (robot.nq(), robot.bodies.len(), robot.links.len());
+        Data {
+            body_pose: vec![Transform::IDENTITY; nb],
+            link_pose: vec![Transform::IDENTITY; nl],
+            com: Vector3::zeros(),
+            com_jacobian: Matrix3xX::zeros(n),
+            tau: DVector::zeros(n),
+            base_wrench: [0.0; 6],
+            mass_matrix: DMatrix::zeros(n, n),
+            mass_matrix_floating: DMatrix::zeros(n + 6, n + 6),
+            joint_transform: vec![Transform::IDENTITY; n],
+            velocity: vec![Motion::default(); nb],
+            acceleration: vec![Motion::default(); nb],
+            force: vec![Force::default(); nb],
+            subtree_moment: vec![Vector3::zeros(); nb],
+            composite: vec![SpatialInertia::default(); nb],
+            subspace: vec![Motion::default(); n],
+            zeros: vec![0.0; n],
+        }
+    }
+
+    /// True when this workspace was sized for `robot`.
+    pub fn fits(&self, robot: &Robot) -> bool {
+        self.body_pose.len() == robot.bodies.len() && self.link_pose.len() == robot.links.len() && self.tau.len() == robot.nq()
+    }
+}

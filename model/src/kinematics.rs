@@ -1,0 +1,105 @@
+//! Forward kinematics of any tree (the thesis's sequential rotations, section 6.1, with
+//! every axis fixed in its parent link): each body's pose in the root frame, then the
+//! links fixed to it.
+
+use crate::data::Data;
+use crate::error::Error;
+use crate::robot::{Joint, JointType, Robot};
+use crate::so3;
+use crate::transform::Transform;
+use nalgebra::Vector3;
+
+/// Checks a workspace and a joint vector before an algorithm trusts them.
+pub(crate) fn check_input(robot: &Robot, data: &Data, what: &str, values: &[f64]) -> Result<(), Error> {
+    if !data.fits(robot) {
+        return Err(Error::Domain(format!("the workspace was not made for robot '{}' (use Data::new(&robot))", robot.name)));
+    }
+    if values.len() != robot.nq() {
+        return Err(Error::WrongLength { what: static_name(what), expected: robot.nq(), got: values.len() });
+    }
+    crate::error::check_finite(what, values)
+}
+
+fn static_name(what: &str) -> &'static str {
+    match what {
+        "q" => "q",
+        "qd" => "qd",
+        "qdd" => "qdd",
+        _ => "joint values",
+    }
+}
+
+/// The joint's transform from its parent body to its body at coordinate `q` (liMi).
+#[inline(always)]
+pub(crate) fn joint_transform(joint: &Joint, q: f64) -> Transform {
+    let p = &joint.placement;
+    match joint.kind {
+        JointType::Prismatic => Transform { rotation: p.rotation, translation: p.translation + p.rotation * (joint.axis * q) },
+        _ => {
+            let (s, c) = so3::sin_cos(q);
+            let base = if joint.placement_rotation_free { None } else { Some(&p.rotation) };
+            Transform { rotation: joint.axis_kind.post_rotate(base, s, c), translation: p.translation }
+        }
+    }
+}
+
+/// The pose of joint `joint`'s body in the root frame, given its parent's.
+#[inline(always)]
+fn child_pose(joint: &Joint, parent: &Transform, q: f64) -> Transform {
+    let p = &joint.placement;
+    let translation = parent.rotation * p.translation + parent.translation;
+    // Fold the parent's rotation into the joint's own before turning about the axis:
+    // an aligned axis then costs two columns, not a 3×3 product.
+    let base = if joint.placement_rotation_free { parent.rotation } else { parent.rotation * p.rotation };
+    match joint.kind {
+        JointType::Prismatic => Transform { rotation: base, translation: translation + base * (joint.axis * q) },
+        _ => {
+            let (s, c) = so3::sin_cos(q);
+            Transform { rotation: joint.axis_kind.post_rotate(Some(&base), s, c), translation }
+        }
+    }
+}
+
+/// Every body's pose in the root frame and the whole-body centre of mass (root link
+/// included) at `q`.
+pub fn forward_kinematics(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), Error> {
+    check_input(robot, data, "q", q)?;
+    body_poses(robot, data, q);
+    data.com = weighted_com_sum(robot, data) / robot.total_mass;
+    Ok(())
+}
+
+/// The body poses alone (no checks): the first pass of every algorithm that needs them.
+#[inline]
+pub(crate) fn body_poses(robot: &Robot, data: &mut Data, q: &[f64]) {
+    data.body_pose[0] = Transform::IDENTITY;
+    for (j, joint) in robot.joints.iter().enumerate() {
+        let pose = if joint.parent == 0 {
+            // The root is the identity: the body's pose is the joint transform itself.
+            joint_transform(joint, q[j])
+        } else {
+            child_pose(joint, &data.body_pose[joint.parent], q[j])
+        };
+        data.body_pose[j + 1] = pose;
+    }
+}
+
+/// Σ m_b c_b over the bodies, root frame.
+#[inline]
+pub(crate) fn weighted_com_sum(robot: &Robot, data: &Data) -> Vector3<f64> {
+    let mut sum = Vector3::zeros();
+    for (body, pose) in robot.bodies.iter().zip(&data.body_pose) {
+        if body.inertial.mass != 0.0 {
+            sum += pose.rotation * body.first_moment + pose.translation * body.inertial.mass;
+        }
+    }
+    sum
+}
+
+/// Each link's pose from its body's (after [`forward_kinematics`]).
+pub fn update_link_poses(robot: &Robot, data: &mut Data) {
+    for (l, link) in robot.links.iter().enumerate() {
+        let body = &data.body_pose[link.body];
+        data.link_pose[l] = if robot.link_placement_free[l] { *body } else { body.compose(&link.placement) };
+    }
+}

@@ -1,0 +1,475 @@
+//! The general robot model: a kinematic tree of rigid bodies joined by revolute,
+//! continuous and prismatic joints (the thesis's sequential rotations of sections 6.1–6.2,
+//! on any tree), immutable once built. Links attached by fixed joints are merged into the
+//! moving body that carries them, for the algorithms, and still reported by name.
+//!
+//! Indexing, as in Pinocchio: body 0 is the root; joint j moves body j + 1, whose parent
+//! body has a smaller index, so one forward sweep and one backward sweep visit the tree.
+//! Every algorithm's results live in a [`Data`](crate::data::Data) sized here.
+
+use crate::error::Error;
+use crate::transform::{AxisKind, Transform};
+use nalgebra::{Matrix3, Vector3};
+
+pub const STANDARD_GRAVITY: f64 = 9.80665;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JointType {
+    Revolute,
+    /// A revolute joint without limits; its coordinate is an angle as well.
+    Continuous,
+    Prismatic,
+}
+
+impl JointType {
+    pub fn name(self) -> &'static str {
+        match self {
+            JointType::Revolute => "revolute",
+            JointType::Continuous => "continuous",
+            JointType::Prismatic => "prismatic",
+        }
+    }
+
+    pub fn is_revolute(self) -> bool {
+        !matches!(self, JointType::Prismatic)
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointLimits {
+    pub lower: f64,
+    pub upper: f64,
+    pub effort: f64,
+    pub velocity: f64,
+}
+
+/// Mass properties of a rigid body: mass, centre of mass and rotational inertia about the
+/// centre of mass, both in the body's frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Inertial {
+    pub mass: f64,
+    pub com: Vector3<f64>,
+    pub inertia: Matrix3<f64>,
+}
+
+impl Default for Inertial {
+    fn default() -> Self {
+        Inertial { mass: 0.0, com: Vector3::zeros(), inertia: Matrix3::zeros() }
+    }
+}
+
+impl Inertial {
+    pub fn point(mass: f64, com: Vector3<f64>) -> Inertial {
+        Inertial { mass, com, inertia: Matrix3::zeros() }
+    }
+
+    pub fn is_massless(&self) -> bool {
+        self.mass == 0.0 && self.inertia == Matrix3::zeros()
+    }
+
+    /// This inertial seen from a frame in which its own frame sits at `placement`.
+    pub fn transformed(&self, placement: &Transform) -> Inertial {
+        let r = placement.rotation;
+        Inertial { mass: self.mass, com: placement.act(&self.com), inertia: r * self.inertia * r.transpose() }
+    }
+
+    /// The sum of two bodies rigidly joined, about the common centre of mass (parallel
+    /// axes: I = Σ I_k + m_k ([d_k]×ᵀ[d_k]×), Featherstone RBDA eq 2.63).
+    pub fn merged(&self, other: &Inertial) -> Inertial {
+        let mass = self.mass + other.mass;
+        if mass == 0.0 {
+            return Inertial { mass: 0.0, com: Vector3::zeros(), inertia: self.inertia + other.inertia };
+        }
+        let com = (self.com * self.mass + other.com * other.mass) / mass;
+        let shift = |i: &Inertial| {
+            let d = i.com - com;
+            i.inertia + (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * i.mass
+        };
+        Inertial { mass, com, inertia: shift(self) + shift(other) }
+    }
+}
+
+/// A moving joint of the tree.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Joint {
+    pub name: String,
+    pub kind: JointType,
+    /// Body index of the parent (smaller than this joint's own body, `index + 1`).
+    pub parent: usize,
+    /// The joint frame at q = 0 in the parent body's frame (the URDF origin, composed with
+    /// the fixed joints merged above it).
+    pub placement: Transform,
+    /// Unit axis in the joint (= child body) frame.
+    pub axis: Vector3<f64>,
+    pub limits: Option<JointLimits>,
+    /// The URDF links it joins.
+    pub parent_link: String,
+    pub child_link: String,
+    pub(crate) axis_kind: AxisKind,
+    /// No rotation in the placement: the joint rotation is the body's whole rotation.
+    pub(crate) placement_rotation_free: bool,
+}
+
+/// A rigid body: one moving link and every link fixed to it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Body {
+    /// Name of the moving link (the root's for body 0).
+    pub name: String,
+    pub inertial: Inertial,
+    /// Mass of this body and everything below it.
+    pub subtree_mass: f64,
+    /// Spatial inertia about the body origin: mass, first moment m c and rotational
+    /// inertia about the origin, the form the recursions multiply with.
+    pub(crate) first_moment: Vector3<f64>,
+    pub(crate) inertia_origin: Matrix3<f64>,
+    pub(crate) massless: bool,
+    pub(crate) has_rotational_inertia: bool,
+}
+
+/// A URDF link as reported: the body carrying it and where it sits on that body.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LinkFrame {
+    pub name: String,
+    pub body: usize,
+    pub placement: Transform,
+    /// Attached by a fixed joint (so merged into `body`).
+    pub merged: bool,
+    /// The link's own mass (before merging).
+    pub mass: f64,
+    /// The joint whose child this link is (None for the root), and its parent link.
+    pub parent_joint: Option<String>,
+    pub parent_link: Option<String>,
+}
+
+/// A fixed joint as the URDF gives it (for TF's static transforms).
+#[derive(Clone, Debug, PartialEq)]
+pub struct FixedJoint {
+    pub name: String,
+    pub parent_link: String,
+    pub child_link: String,
+    pub origin: Transform,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Robot {
+    pub name: String,
+    pub joints: Vec<Joint>,
+    pub bodies: Vec<Body>,
+    /// Every link, in the description's order.
+    pub links: Vec<LinkFrame>,
+    pub fixed_joints: Vec<FixedJoint>,
+    pub total_mass: f64,
+    /// Along −z of the root frame, m/s².
+    pub gravity: f64,
+    /// Bodies whose placement on their body is the identity need no product in FK.
+    pub(crate) link_placement_free: Vec<bool>,
+}
+
+impl Robot {
+    /// Number of joint coordinates (= velocities: a continuous joint takes an angle).
+    pub fn nq(&self) -> usize {
+        self.joints.len()
+    }
+
+    pub fn root_link(&self) -> &str {
+        &self.bodies[0].name
+    }
+
+    pub fn joint_index(&self, name: &str) -> Option<usize> {
+        self.joints.iter().position(|j| j.name == name)
+    }
+
+    pub fn link_index(&self, name: &str) -> Option<usize> {
+        self.links.iter().position(|l| l.name == name)
+    }
+
+    pub fn joint_names(&self) -> impl Iterator<Item = &str> {
+        self.joints.iter().map(|j| j.name.as_str())
+    }
+
+    /// The merged links: those attached by a fixed joint, with the moving link that carries them.
+    pub fn merged_links(&self) -> impl Iterator<Item = (&str, &str)> {
+        self.links.iter().filter(|l| l.merged).map(|l| (l.name.as_str(), self.bodies[l.body].name.as_str()))
+    }
+
+    /// Reads NAME=VALUE pairs (or, with no names, values in model order) into `out`;
+    /// joints not named stay 0.
+    pub fn joint_values_from_pairs(&self, pairs: &[(&str, f64)], what: &str, out: &mut [f64]) -> Result<(), Error> {
+        out.iter_mut().for_each(|v| *v = 0.0);
+        let mut seen = vec![false; self.nq()];
+        for &(name, v) in pairs {
+            let i = self.joint_index(name).ok_or_else(|| Error::UnknownJoint(name.to_string()))?;
+            if seen[i] {
+                return Err(Error::DuplicateJoint(name.to_string()));
+            }
+            if !v.is_finite() {
+                return Err(Error::InvalidValue { key: format!("{what} of '{name}'"), value: format!("{v}"), reason: "must be a finite number".into() });
+            }
+            seen[i] = true;
+            out[i] = v;
+        }
+        Ok(())
+    }
+
+    pub fn with_gravity(mut self, gravity: f64) -> Robot {
+        self.gravity = gravity;
+        self
+    }
+}
+
+/// What a description (URDF, YAML, the thesis robot) says, before it becomes a tree.
+#[derive(Clone, Debug, Default)]
+pub struct RobotBuilder {
+    pub name: String,
+    pub links: Vec<(String, Inertial)>,
+    pub joints: Vec<JointSpec>,
+}
+
+#[derive(Clone, Debug)]
+pub struct JointSpec {
+    pub name: String,
+    /// None: a fixed joint.
+    pub kind: Option<JointType>,
+    pub parent: String,
+    pub child: String,
+    pub origin: Transform,
+    pub axis: Vector3<f64>,
+    pub limits: Option<JointLimits>,
+}
+
+fn invalid(what: String, reason: &str) -> Error {
+    Error::Config(format!("{what}: {reason}"))
+}
+
+fn check_vector(what: &str, v: &[f64]) -> Result<(), Error> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(Error::Config(format!("{what}: must be finite numbers (got {v:?})")))
+    }
+}
+
+impl RobotBuilder {
+    pub fn new(name: &str) -> RobotBuilder {
+        RobotBuilder { name: name.to_string(), ..RobotBuilder::default() }
+    }
+
+    pub fn link(&mut self, name: &str, inertial: Inertial) -> &mut Self {
+        self.links.push((name.to_string(), inertial));
+        self
+    }
+
+    pub fn joint(&mut self, spec: JointSpec) -> &mut Self {
+        self.joints.push(spec);
+        self
+    }
+
+    fn check_inertial(name: &str, i: &Inertial) -> Result<(), Error> {
+        let what = format!("link '{name}': inertial");
+        check_vector(&format!("{what} mass"), &[i.mass])?;
+        check_vector(&format!("{what} origin"), i.com.as_slice())?;
+        check_vector(&format!("{what} inertia"), i.inertia.as_slice())?;
+        if i.is_massless() {
+            return Ok(());
+        }
+        // Zero is a massless link (Bolt's feet carry a rotational inertia with mass 0,
+        // which Pinocchio keeps, and so do we); below zero is no body.
+        if i.mass < 0.0 {
+            return Err(invalid(what, &format!("mass must not be negative (got {})", i.mass)));
+        }
+        let sym = i.inertia;
+        // The smallest eigenvalue, relative to the largest entry: rounding in a file's
+        // decimals must not refuse a real robot.
+        let scale = sym.abs().max().max(f64::MIN_POSITIVE);
+        let eig = nalgebra::SymmetricEigen::new(sym / scale).eigenvalues;
+        if eig.min() < -1e-9 {
+            return Err(invalid(
+                what,
+                &format!("inertia is not positive semi-definite (eigenvalues {:?})", (eig * scale).as_slice()),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The tree, checked: one root, every link reached once, no cycle, every joint's links
+    /// present, finite numbers, positive masses, positive semi-definite inertias, non-zero
+    /// axes. Each refusal names the element.
+    pub fn build(&self) -> Result<Robot, Error> {
+        use std::collections::HashMap;
+        if self.links.is_empty() {
+            return Err(Error::Config(format!("robot '{}': no links", self.name)));
+        }
+        let mut link_of: HashMap<&str, usize> = HashMap::new();
+        for (i, (name, inertial)) in self.links.iter().enumerate() {
+            if link_of.insert(name.as_str(), i).is_some() {
+                return Err(Error::Config(format!("link '{name}': defined more than once")));
+            }
+            Self::check_inertial(name, inertial)?;
+        }
+        let mut parent_joint: Vec<Option<usize>> = vec![None; self.links.len()];
+        let mut joint_names = std::collections::HashSet::new();
+        let mut children: Vec<Vec<usize>> = vec![Vec::new(); self.links.len()];
+        for (j, spec) in self.joints.iter().enumerate() {
+            let what = format!("joint '{}'", spec.name);
+            if !joint_names.insert(spec.name.as_str()) {
+                return Err(invalid(what, "defined more than once"));
+            }
+            let p = *link_of.get(spec.parent.as_str()).ok_or_else(|| invalid(what.clone(), &format!("parent link '{}' does not exist", spec.parent)))?;
+            let c = *link_of.get(spec.child.as_str()).ok_or_else(|| invalid(what.clone(), &format!("child link '{}' does not exist", spec.child)))?;
+            if p == c {
+                return Err(invalid(what, &format!("link '{}' is its own parent", spec.parent)));
+            }
+            if let Some(other) = parent_joint[c] {
+                return Err(invalid(
+                    what,
+                    &format!("link '{}' is already the child of joint '{}' (a link has one parent; a closed loop is not a tree)", spec.child, self.joints[other].name),
+                ));
+            }
+            check_vector(&format!("{what} origin xyz"), spec.origin.translation.as_slice())?;
+            check_vector(&format!("{what} origin rpy"), spec.origin.rotation.as_slice())?;
+            if spec.kind.is_some() {
+                check_vector(&format!("{what} axis"), spec.axis.as_slice())?;
+                let n = spec.axis.norm();
+                if n == 0.0 || !n.is_finite() {
+                    return Err(invalid(what, "axis is zero (got [0, 0, 0])"));
+                }
+            }
+            if let Some(l) = &spec.limits {
+                check_vector(&format!("{what} limit"), &[l.lower, l.upper, l.effort, l.velocity])?;
+            }
+            parent_joint[c] = Some(j);
+            children[p].push(j);
+        }
+        let roots: Vec<usize> = (0..self.links.len()).filter(|&l| parent_joint[l].is_none()).collect();
+        let root = match roots.as_slice() {
+            [r] => *r,
+            [] => return Err(Error::Config(format!("robot '{}': no root link (every link is a joint's child: the joints form a cycle)", self.name))),
+            many => {
+                let names: Vec<&str> = many.iter().map(|&l| self.links[l].0.as_str()).collect();
+                return Err(Error::Config(format!(
+                    "robot '{}': several root links ({}); a tree has one root, connect them with joints",
+                    self.name,
+                    names.join(", ")
+                )));
+            }
+        };
+
+        // Depth-first from the root, children in the description's order: bodies get
+        // indices parent-first, and fixed links fall into the body that carries them.
+        let mut joints = Vec::new();
+        let mut bodies = vec![Body::new(&self.links[root].0, self.links[root].1)];
+        let mut link_frames: Vec<Option<LinkFrame>> = vec![None; self.links.len()];
+        let mut fixed_joints = Vec::new();
+        link_frames[root] = Some(LinkFrame {
+            name: self.links[root].0.clone(),
+            body: 0,
+            placement: Transform::IDENTITY,
+            merged: false,
+            mass: self.links[root].1.mass,
+            parent_joint: None,
+            parent_link: None,
+        });
+        let mut stack: Vec<usize> = children[root].iter().rev().copied().collect();
+        let mut visited = 1usize;
+        while let Some(j) = stack.pop() {
+            let spec = &self.joints[j];
+            let p = link_of[spec.parent.as_str()];
+            let c = link_of[spec.child.as_str()];
+            let parent_frame = link_frames[p].clone().expect("parents are placed before their children");
+            let placement = parent_frame.placement.compose(&spec.origin);
+            let (inertial, name) = (&self.links[c].1, &self.links[c].0);
+            visited += 1;
+            let frame = match spec.kind {
+                None => {
+                    fixed_joints.push(FixedJoint { name: spec.name.clone(), parent_link: spec.parent.clone(), child_link: spec.child.clone(), origin: spec.origin });
+                    let b = parent_frame.body;
+                    bodies[b].inertial = bodies[b].inertial.merged(&inertial.transformed(&placement));
+                    LinkFrame { name: name.clone(), body: b, placement, merged: true, mass: inertial.mass, parent_joint: Some(spec.name.clone()), parent_link: Some(spec.parent.clone()) }
+                }
+                Some(kind) => {
+                    let axis = spec.axis / spec.axis.norm();
+                    let axis = if spec.axis.norm() == 1.0 { spec.axis } else { axis };
+                    joints.push(Joint {
+                        name: spec.name.clone(),
+                        kind,
+                        parent: parent_frame.body,
+                        placement,
+                        axis,
+                        limits: spec.limits,
+                        parent_link: spec.parent.clone(),
+                        child_link: spec.child.clone(),
+                        axis_kind: AxisKind::classify(&axis),
+                        placement_rotation_free: placement.rotation == Matrix3::identity(),
+                    });
+                    bodies.push(Body::new(name, *inertial));
+                    LinkFrame {
+                        name: name.clone(),
+                        body: bodies.len() - 1,
+                        placement: Transform::IDENTITY,
+                        merged: false,
+                        mass: inertial.mass,
+                        parent_joint: Some(spec.name.clone()),
+                        parent_link: Some(spec.parent.clone()),
+                    }
+                }
+            };
+            link_frames[c] = Some(frame);
+            stack.extend(children[c].iter().rev().copied());
+        }
+        if visited != self.links.len() {
+            let lost: Vec<&str> = (0..self.links.len()).filter(|&l| link_frames[l].is_none()).map(|l| self.links[l].0.as_str()).collect();
+            return Err(Error::Config(format!(
+                "robot '{}': links {} are not reachable from the root '{}' (their joints form a cycle)",
+                self.name,
+                lost.join(", "),
+                self.links[root].0
+            )));
+        }
+        for b in bodies.iter_mut() {
+            b.finish();
+        }
+        for b in (1..bodies.len()).rev() {
+            let p = joints[b - 1].parent;
+            let m = bodies[b].subtree_mass;
+            bodies[p].subtree_mass += m;
+        }
+        let total_mass = bodies[0].subtree_mass;
+        if !(total_mass > 0.0) || !total_mass.is_finite() {
+            return Err(Error::Config(format!("robot '{}': total mass must be positive and finite (got {total_mass})", self.name)));
+        }
+        let links: Vec<LinkFrame> = link_frames.into_iter().map(|l| l.expect("every link was placed")).collect();
+        let link_placement_free = links.iter().map(|l| l.placement.is_identity()).collect();
+        Ok(Robot { name: self.name.clone(), joints, bodies, links, fixed_joints, total_mass, gravity: STANDARD_GRAVITY, link_placement_free })
+    }
+}
+
+impl Body {
+    /// The spatial inertia about the body origin, body frame.
+    #[inline(always)]
+    pub(crate) fn spatial(&self) -> crate::data::SpatialInertia {
+        crate::data::SpatialInertia { mass: self.inertial.mass, first_moment: self.first_moment, rotational: self.inertia_origin }
+    }
+
+    fn new(name: &str, inertial: Inertial) -> Body {
+        Body {
+            name: name.to_string(),
+            inertial,
+            subtree_mass: 0.0,
+            first_moment: Vector3::zeros(),
+            inertia_origin: Matrix3::zeros(),
+            massless: true,
+            has_rotational_inertia: false,
+        }
+    }
+
+    fn finish(&mut self) {
+        let i = &self.inertial;
+        let c = i.com;
+        self.first_moment = c * i.mass;
+        // About the body origin: I_o = I_c + m [c]×ᵀ[c]× (RBDA eq 2.63).
+        self.inertia_origin = i.inertia + (Matrix3::identity() * c.norm_squared() - c * c.transpose()) * i.mass;
+        self.massless = i.is_massless();
+        self.has_rotational_inertia = i.inertia != Matrix3::zeros();
+        self.subtree_mass = i.mass;
+    }
+}
