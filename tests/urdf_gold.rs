@@ -48,11 +48,8 @@ fn every_robot_matches_pinocchio() {
         let robot = robot_from_urdf_file(&gold_dir().join(g["file"].as_str().unwrap())).unwrap_or_else(|e| panic!("{name}: {e}"));
         assert_eq!(robot.root_link(), g["root"].as_str().unwrap(), "{name}: root link");
         let joints: Vec<&str> = g["joints"].as_array().unwrap().iter().map(|j| j.as_str().unwrap()).collect();
-        let mut ours: Vec<&str> = robot.joint_names().collect();
-        let mut theirs = joints.clone();
-        ours.sort();
-        theirs.sort();
-        assert_eq!(ours, theirs, "{name}: the movable joints");
+        let ours: Vec<&str> = robot.joint_names().collect();
+        assert_eq!(ours, joints, "{name}: the movable joints, in Pinocchio's order");
         assert!((robot.total_mass - g["mass"].as_f64().unwrap()).abs() < 1e-12, "{name}: mass {}", robot.total_mass);
         let mut data = Data::new(&robot);
         for (k, case) in g["cases"].as_array().unwrap().iter().enumerate() {

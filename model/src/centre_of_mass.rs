@@ -27,7 +27,7 @@ pub(crate) fn subtree_moments(robot: &Robot, data: &mut Data) {
 
 /// Column j of the CoM Jacobian, times the total mass.
 #[inline(always)]
-fn weighted_column(robot: &Robot, data: &Data, j: usize) -> Vector3<f64> {
+pub(crate) fn weighted_column(robot: &Robot, data: &Data, j: usize) -> Vector3<f64> {
     let joint = &robot.joints[j];
     let pose = &data.body_pose[j + 1];
     let m_sub = robot.bodies[j + 1].subtree_mass;
@@ -65,8 +65,8 @@ pub fn com_velocity(robot: &Robot, data: &mut Data, q: &[f64], qd: &[f64]) -> Re
 
 /// g(q) = ∂V/∂q with V = M g c_z: the z row of the weighted Jacobian, the fixed root's
 /// gravity torques without a Newton–Euler pass.
-pub(crate) fn gravity_from_moments(robot: &Robot, data: &mut Data) {
+pub(crate) fn gravity_from_moments(robot: &Robot, data: &mut Data, gravity: f64) {
     for j in 0..robot.nq() {
-        data.tau[j] = robot.gravity * weighted_column(robot, data, j).z;
+        data.tau[j] = gravity * weighted_column(robot, data, j).z;
     }
 }

@@ -4,7 +4,9 @@
 use crate::description::Convention;
 use crate::joints::{JointVector, LegPoint, Link, Side, NUM_JOINTS, NUM_LINKS};
 use crate::model::Model;
-use crate::so3;
+use crate::data::Data;
+use crate::frames::NUM_FRAMES;
+use crate::{centre_of_mass, kinematics, so3};
 use nalgebra::{Matrix3, Vector3};
 
 /// Reusable results of forward kinematics, all in the pelvis frame (x right, y forward,
@@ -29,6 +31,9 @@ pub struct Kinematics {
     pub hip_rotation: [Matrix3<f64>; 2],
     /// Whole-body centre of mass (eq 28).
     pub com: Vector3<f64>,
+    /// The general engine's workspace on the model's tree (`chained` only): body poses
+    /// and subtree moments, which the CoM Jacobian and the dynamics read.
+    pub data: Data,
 }
 
 impl Default for Kinematics {
@@ -44,9 +49,13 @@ impl Default for Kinematics {
             sin_cos: [(0.0, 1.0); NUM_JOINTS],
             hip_rotation: [Matrix3::identity(); 2],
             com: Vector3::zeros(),
+            data: Data::with_sizes(NUM_JOINTS, NUM_BODIES, NUM_FRAMES),
         }
     }
 }
+
+/// The pelvis and one body per joint.
+const NUM_BODIES: usize = NUM_JOINTS + 1;
 
 impl Kinematics {
     pub fn new() -> Kinematics {
@@ -100,45 +109,51 @@ impl Kinematics {
 pub fn forward_kinematics(model: &Model, kin: &mut Kinematics, q: &JointVector) {
     kin.convention = model.convention;
     kin.q = *q;
-    for side in Side::BOTH {
-        match model.convention {
-            Convention::Chained => chained_leg(model, kin, side),
-            Convention::Thesis => thesis_leg(model, kin, side),
+    match model.convention {
+        Convention::Chained => chained(model, kin),
+        Convention::Thesis => {
+            for side in Side::BOTH {
+                thesis_leg(model, kin, side);
+                leg_points(model, kin, side);
+            }
+            let mut weighted = Vector3::zeros();
+            for i in 1..NUM_LINKS {
+                weighted += kin.link_com[i] * model.link_mass[i];
+            }
+            kin.com = weighted / model.total_mass;
         }
-        leg_points(model, kin, side);
     }
     kin.link_com[Link::Pelvis as usize] = Vector3::zeros();
     kin.link_rotation[Link::Pelvis as usize] = Matrix3::identity();
-    let mut weighted = Vector3::zeros();
-    for i in 1..NUM_LINKS {
-        weighted += kin.link_com[i] * model.link_mass[i];
-    }
-    kin.com = weighted / model.total_mass;
 }
 
-/// Orientations O_j = O_(j−1) · R(x_j, θ_j): each axis fixed in its parent link.
-#[inline]
-fn chained_leg(model: &Model, kin: &mut Kinematics, side: Side) {
-    let j0 = side.first_joint();
-    let mut sc = [(0.0, 1.0); 4];
-    for (k, v) in sc.iter_mut().enumerate() {
-        *v = so3::sin_cos(kin.q[j0 + k]);
-        kin.sin_cos[j0 + k] = *v;
+/// Each axis fixed in its parent link, O_j = O_(j−1) · R(x_j, θ_j): the general engine on
+/// the model's tree, read back as the thesis's points (eqs 9–16) and link CoMs (17–23).
+fn chained(model: &Model, kin: &mut Kinematics) {
+    let robot = &model.robot;
+    kinematics::body_poses(robot, &mut kin.data, &kin.q.0);
+    centre_of_mass::subtree_moments(robot, &mut kin.data);
+    kin.com = kin.data.subtree_moment[0] / robot.total_mass;
+    let foot_length = model.description.geometry.foot_length;
+    for side in Side::BOTH {
+        let j0 = side.first_joint();
+        let l = Link::of_leg(side, 0) as usize;
+        // Body j + 1 moves with joint j: the hip's massless link, thigh, shank, foot.
+        let pose = |k: usize| &kin.data.body_pose[j0 + k + 1];
+        let (hip, thigh, shank, foot) = (*pose(0), *pose(1), *pose(2), *pose(3));
+        for k in 0..4 {
+            kin.joint_axis[j0 + k] = kin.data.body_pose[j0 + k + 1].rotation * robot.joints[j0 + k].axis;
+        }
+        kin.hip_rotation[side as usize] = hip.rotation;
+        kin.link_rotation[l] = thigh.rotation;
+        kin.link_rotation[l + 1] = shank.rotation;
+        kin.link_rotation[l + 2] = foot.rotation;
+        let toe = foot.translation + foot.rotation.column(1) * foot_length;
+        kin.points[side as usize] = [thigh.translation, shank.translation, foot.translation, toe];
+        for (seg, body) in [thigh, shank, foot].iter().enumerate() {
+            kin.link_com[l + seg] = body.act(&model.com_offset[seg]);
+        }
     }
-    let ax = &model.axes;
-    let o1 = ax[0].rotation(sc[0].0, sc[0].1);
-    let o2 = ax[1].post_multiply(&o1, sc[1].0, sc[1].1);
-    let o3 = ax[2].post_multiply(&o2, sc[2].0, sc[2].1);
-    let o4 = ax[3].post_multiply(&o3, sc[3].0, sc[3].1);
-    kin.joint_axis[j0] = ax[0].unit();
-    kin.joint_axis[j0 + 1] = ax[1].rotated_by(&o1);
-    kin.joint_axis[j0 + 2] = ax[2].rotated_by(&o2);
-    kin.joint_axis[j0 + 3] = ax[3].rotated_by(&o3);
-    let l = Link::of_leg(side, 0) as usize;
-    kin.hip_rotation[side as usize] = o1;
-    kin.link_rotation[l] = o2;
-    kin.link_rotation[l + 1] = o3;
-    kin.link_rotation[l + 2] = o4;
 }
 
 /// The appendix algorithm: u(i+1) = R_i x(i+1), R(i+1) = R(u(i+1), θ(i+1)); link

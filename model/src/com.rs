@@ -3,6 +3,7 @@
 use crate::chain::{leg_differentials, Kinematics};
 use crate::description::Convention;
 use crate::joints::{JointVector, Link, Side};
+use crate::centre_of_mass::weighted_column;
 use crate::model::Model;
 use nalgebra::{Matrix3x4, SMatrix, Vector3};
 
@@ -26,23 +27,17 @@ pub fn com_velocity(model: &Model, kin: &Kinematics, qd: &JointVector) -> Vector
     com_jacobian(model, kin) * nalgebra::SVector::<f64, 8>::from(qd.0)
 }
 
-/// With each axis fixed in its parent link, column k is u_k × (Σ m_i c_i − m_sub p_k) / M
-/// over the links below joint k: one cross product per joint.
+/// The general engine's columns on the tree (body poses and subtree moments were left in
+/// `kin.data` by the forward kinematics).
 #[inline]
 fn chained_leg_com_jacobian(model: &Model, kin: &Kinematics, side: Side) -> Matrix3x4<f64> {
     let j0 = side.first_joint();
-    let l = Link::of_leg(side, 0) as usize;
-    let m = &model.link_mass;
-    let p = &kin.points[side as usize];
-    let foot = kin.link_com[l + 2] * m[l + 2];
-    let shank = foot + kin.link_com[l + 1] * m[l + 1];
-    let thigh = shank + kin.link_com[l] * m[l];
-    let sub = &model.subtree_mass;
-    let inv = 1.0 / model.total_mass;
-    let col = |k: usize, weighted: Vector3<f64>, pivot: &Vector3<f64>| {
-        kin.joint_axis[j0 + k].cross(&(weighted - pivot * sub[k])) * inv
-    };
-    Matrix3x4::from_columns(&[col(0, thigh, &p[0]), col(1, thigh, &p[0]), col(2, shank, &p[1]), col(3, foot, &p[2])])
+    let inv = 1.0 / model.robot.total_mass;
+    let mut out = Matrix3x4::zeros();
+    for k in 0..4 {
+        out.set_column(k, &(weighted_column(&model.robot, &kin.data, j0 + k) * inv));
+    }
+    out
 }
 
 /// Any convention, from the links' angular differentials.

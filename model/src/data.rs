@@ -99,7 +99,11 @@ pub struct Data {
 
 impl Data {
     pub fn new(robot: &Robot) -> Data {
-        let (n, nb, nl) = (robot.nq(), robot.bodies.len(), robot.links.len());
+        Data::with_sizes(robot.nq(), robot.bodies.len(), robot.links.len())
+    }
+
+    /// A workspace for any robot of `n` joints, `nb` bodies and `nl` links.
+    pub fn with_sizes(n: usize, nb: usize, nl: usize) -> Data {
         Data {
             body_pose: vec![Transform::IDENTITY; nb],
             link_pose: vec![Transform::IDENTITY; nl],

@@ -61,18 +61,25 @@ pub struct FrameTree {
 
 impl FrameTree {
     pub fn new(model: &Model) -> FrameTree {
-        let g = &model.description.geometry;
+        FrameTree::from_parts(&model.description, &model.axes)
+    }
+
+    /// The tree of a description whose joint axes are already classified (the model
+    /// builds its rigid-body tree from this before it exists itself).
+    pub fn from_parts(description: &crate::description::RobotDescription, axes: &[crate::so3::Axis; 4]) -> FrameTree {
+        let g = &description.geometry;
+        let hip = |side: Side| Vector3::new(side.sign() * g.pelvis_half_width, 0.0, 0.0);
         let mut frames = vec![Frame { name: Link::Pelvis.name().into(), parent: None, joint: FrameJoint::Root }];
         for side in Side::BOTH {
             let base = frames.len();
             let s = side.name();
             let revolute = |j: LegJoint, origin: Vector3<f64>| FrameJoint::Revolute {
-                name: model.joint_name(j.index(side)).to_string(),
+                name: description.joints[j.index(side)].clone(),
                 index: j.index(side),
-                axis: model.axes[j as usize].unit(),
+                axis: axes[j as usize].unit(),
                 origin,
             };
-            frames.push(Frame { name: format!("{s}_hip"), parent: Some(0), joint: revolute(LegJoint::HipPitch, model.hip(side)) });
+            frames.push(Frame { name: format!("{s}_hip"), parent: Some(0), joint: revolute(LegJoint::HipPitch, hip(side)) });
             frames.push(Frame {
                 name: Link::of_leg(side, 0).name().into(),
                 parent: Some(base),

@@ -136,8 +136,13 @@ fn check_output(what: &str, values: &[f64]) -> Result<(), Error> {
 
 /// τ (into `data.tau`) for a root fixed in the world, the world's z up.
 pub fn rnea(robot: &Robot, data: &mut Data, q: &[f64], qd: &[f64], qdd: &[f64]) -> Result<(), Error> {
+    rnea_in_gravity(robot, data, robot.gravity, q, qd, qdd)
+}
+
+/// [`rnea`] with another gravity than the robot's (the thesis model carries its own).
+pub(crate) fn rnea_in_gravity(robot: &Robot, data: &mut Data, gravity: f64, q: &[f64], qd: &[f64], qdd: &[f64]) -> Result<(), Error> {
     check_all(robot, data, q, qd, qdd)?;
-    let a0 = Motion { linear: Vector3::new(0.0, 0.0, robot.gravity), angular: Vector3::zeros() };
+    let a0 = Motion { linear: Vector3::new(0.0, 0.0, gravity), angular: Vector3::zeros() };
     newton_euler(robot, data, q, qd, qdd, Motion::default(), a0, false);
     check_output("joint torques", data.tau.as_slice())
 }
@@ -145,11 +150,23 @@ pub fn rnea(robot: &Robot, data: &mut Data, q: &[f64], qd: &[f64], qdd: &[f64]) 
 /// τ (into `data.tau`) and the base wrench (returned, also in `data.base_wrench`) for a
 /// free-flying root.
 pub fn rnea_floating(robot: &Robot, data: &mut Data, base: &BaseState, q: &[f64], qd: &[f64], qdd: &[f64]) -> Result<Spatial, Error> {
+    rnea_floating_in_gravity(robot, data, robot.gravity, base, q, qd, qdd)
+}
+
+pub(crate) fn rnea_floating_in_gravity(
+    robot: &Robot,
+    data: &mut Data,
+    gravity: f64,
+    base: &BaseState,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+) -> Result<Spatial, Error> {
     check_all(robot, data, q, qd, qdd)?;
     base.check()?;
     let v0 = Motion::from_array(&base.velocity);
     let mut a0 = Motion::from_array(&base.acceleration);
-    a0.linear += base.gravity_up(robot.gravity)?;
+    a0.linear += base.gravity_up(gravity)?;
     let wrench = newton_euler(robot, data, q, qd, qdd, v0, a0, true).to_array();
     data.base_wrench = wrench;
     check_output("joint torques", data.tau.as_slice())?;
@@ -159,10 +176,14 @@ pub fn rnea_floating(robot: &Robot, data: &mut Data, base: &BaseState, q: &[f64]
 
 /// g(q) (into `data.tau`) for the fixed root: the torques that hold the robot at rest.
 pub fn gravity_torques(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), Error> {
+    gravity_torques_in_gravity(robot, data, robot.gravity, q)
+}
+
+pub(crate) fn gravity_torques_in_gravity(robot: &Robot, data: &mut Data, gravity: f64, q: &[f64]) -> Result<(), Error> {
     check_input(robot, data, "q", q)?;
     body_poses(robot, data, q);
     subtree_moments(robot, data);
-    gravity_from_moments(robot, data);
+    gravity_from_moments(robot, data, gravity);
     check_output("gravity torques", data.tau.as_slice())
 }
 

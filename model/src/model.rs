@@ -6,7 +6,45 @@ use crate::description::{Convention, RobotDescription};
 use crate::error::Error;
 use crate::joints::{LegJoint, Link, Side, JOINTS_PER_LEG, NUM_JOINTS, NUM_LINKS};
 use crate::so3::Axis;
+use crate::frames::{FrameJoint, FrameTree};
+use crate::robot::{Inertial, JointSpec, JointType, Robot, RobotBuilder};
+use crate::transform::Transform;
 use nalgebra::{Matrix3, Vector3};
+
+/// The thesis robot's frame tree as a rigid-body tree: the frames are its links, the
+/// revolute frames its joints in θ order, the toe and sole fixed links of the feet.
+fn tree_of(
+    d: &RobotDescription,
+    axes: &[Axis; JOINTS_PER_LEG],
+    link_mass: &[f64; NUM_LINKS],
+    link_inertia: &[Matrix3<f64>; NUM_LINKS],
+    com_offset: &[Vector3<f64>; 3],
+) -> Result<Robot, Error> {
+    let frames = FrameTree::from_parts(d, axes);
+    let mut b = RobotBuilder::new(&d.name);
+    for frame in &frames.frames {
+        let inertial = match Link::ALL.iter().find(|l| l.name() == frame.name || (frame.parent.is_none() && **l == Link::Pelvis)) {
+            Some(&link) => {
+                let i = link as usize;
+                let com = if link == Link::Pelvis { Vector3::zeros() } else { com_offset[(i - 1) % 3] };
+                Inertial { mass: link_mass[i], com, inertia: link_inertia[i] }
+            }
+            None => Inertial::default(),
+        };
+        b.link(&frame.name, inertial);
+        let parent = match frame.parent {
+            Some(p) => frames.frames[p].name.clone(),
+            None => continue,
+        };
+        let (name, kind, origin, axis) = match &frame.joint {
+            FrameJoint::Root => continue,
+            FrameJoint::Revolute { name, axis, origin, .. } => (name.clone(), Some(JointType::Revolute), *origin, *axis),
+            FrameJoint::Fixed { name, origin } => (name.clone(), None, *origin, Vector3::x()),
+        };
+        b.joint(JointSpec { name, kind, parent, child: frame.name.clone(), origin: Transform::from_translation(origin), axis, limits: None });
+    }
+    Ok(b.build()?.with_gravity(d.gravity))
+}
 
 #[derive(Clone, Debug)]
 pub struct Model {
@@ -16,8 +54,6 @@ pub struct Model {
     pub axes: [Axis; JOINTS_PER_LEG],
     /// Hip positions in the pelvis frame: (±P, 0, 0), right first.
     pub hips: [Vector3<f64>; 2],
-    /// Link vectors in their link frame at zero angle: thigh (0,0,−M), shank (0,0,−L), foot (0,F,0).
-    pub segment: [Vector3<f64>; 3],
     /// Link CoM offsets from the proximal joint, in the link frame.
     pub com_offset: [Vector3<f64>; 3],
     /// Per link (`Link` order).
@@ -27,8 +63,9 @@ pub struct Model {
     pub has_inertia: bool,
     pub total_mass: f64,
     pub gravity: f64,
-    /// Mass of the leg below joint j (j = 0 and 1: whole leg; 2: shank + foot; 3: foot).
-    pub subtree_mass: [f64; JOINTS_PER_LEG],
+    /// The same robot as a rigid-body tree for the general engine (body j + 1 moves with
+    /// θ(j+1); links in frame-tree order). Every `chained` algorithm runs on it.
+    pub robot: Robot,
 }
 
 impl Model {
@@ -56,27 +93,23 @@ impl Model {
             }
         };
         let has_inertia = link_inertia.iter().any(|i| i.norm() > 0.0);
-        let leg = m.thigh + m.shank + m.foot;
+        let com_offset = [
+            Vector3::new(0.0, 0.0, -g.thigh_com),
+            Vector3::new(0.0, 0.0, -g.shank_com),
+            Vector3::new(0.0, g.foot_com, 0.0),
+        ];
+        let robot = tree_of(d, &axes, &link_mass, &link_inertia, &com_offset)?;
         Ok(Model {
             convention: d.axis_convention,
             axes,
             hips: [Vector3::new(g.pelvis_half_width, 0.0, 0.0), Vector3::new(-g.pelvis_half_width, 0.0, 0.0)],
-            segment: [
-                Vector3::new(0.0, 0.0, -g.thigh_length),
-                Vector3::new(0.0, 0.0, -g.shank_length),
-                Vector3::new(0.0, g.foot_length, 0.0),
-            ],
-            com_offset: [
-                Vector3::new(0.0, 0.0, -g.thigh_com),
-                Vector3::new(0.0, 0.0, -g.shank_com),
-                Vector3::new(0.0, g.foot_com, 0.0),
-            ],
+            com_offset,
             link_mass,
             link_inertia,
             has_inertia,
             total_mass: d.total_mass(),
             gravity: d.gravity,
-            subtree_mass: [leg, leg, m.shank + m.foot, m.foot],
+            robot,
             description,
         })
     }

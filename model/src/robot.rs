@@ -223,6 +223,19 @@ pub struct RobotBuilder {
     pub name: String,
     pub links: Vec<(String, Inertial)>,
     pub joints: Vec<JointSpec>,
+    pub order: ChildOrder,
+}
+
+/// The order in which a link's children are numbered (the model's joint order is the
+/// depth-first order of the tree).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ChildOrder {
+    /// As the description lists the joints (the thesis robot: θ1…θ8).
+    #[default]
+    Declaration,
+    /// By joint name, byte order: urdfdom keeps joints in a sorted map, so this is the
+    /// order of Pinocchio's and KDL's URDF models.
+    JointName,
 }
 
 #[derive(Clone, Debug)]
@@ -339,6 +352,11 @@ impl RobotBuilder {
             }
             parent_joint[c] = Some(j);
             children[p].push(j);
+        }
+        if self.order == ChildOrder::JointName {
+            for c in children.iter_mut() {
+                c.sort_by(|&a, &b| self.joints[a].name.cmp(&self.joints[b].name));
+            }
         }
         let roots: Vec<usize> = (0..self.links.len()).filter(|&l| parent_joint[l].is_none()).collect();
         let root = match roots.as_slice() {

@@ -2,7 +2,7 @@
 //! engine cannot model is refused with one line naming the element.
 
 use crate::error::Error;
-use crate::robot::{Inertial, JointLimits, JointSpec, JointType, Robot, RobotBuilder};
+use crate::robot::{ChildOrder, Inertial, JointLimits, JointSpec, JointType, Robot, RobotBuilder};
 use crate::transform::Transform;
 use nalgebra::{Matrix3, Vector3};
 
@@ -11,6 +11,7 @@ pub fn robot_from_urdf(text: &str) -> Result<Robot, Error> {
     let urdf = urdf_rs::read_from_string(text).map_err(|e| Error::Config(format!("not a valid URDF: {}", one_line(&e.to_string()))))?;
     let name = if urdf.name.is_empty() { "robot".to_string() } else { urdf.name.clone() };
     let mut b = RobotBuilder::new(&name);
+    b.order = ChildOrder::JointName;
     for link in &urdf.links {
         let i = &link.inertial;
         let t = Transform::from_xyz_rpy(i.origin.xyz.0, i.origin.rpy.0);
