@@ -133,3 +133,149 @@ fn help_and_config_print() {
     let back = biped_model::RobotDescription::from_yaml(&out).unwrap();
     assert_eq!(back, biped_model::RobotDescription::thesis());
 }
+
+fn urdf_gold() -> (std::path::PathBuf, Value) {
+    let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/gold/urdf");
+    let text = std::fs::read_to_string(dir.join("gold.json")).expect("tests/data/gold/urdf/gold.json");
+    (dir, serde_json::from_str(&text).unwrap())
+}
+
+fn pairs(v: &Value) -> String {
+    v.as_object().unwrap().iter().map(|(k, x)| format!("{k}={:?}", x.as_f64().unwrap())).collect::<Vec<_>>().join(",")
+}
+
+/// `biped fk` and `biped torques` on every URDF robot of the gold set reproduce
+/// Pinocchio 4.1 to 1e-9: every link's pose, the CoM with the root link's mass, the mass,
+/// RNEA with the root fixed and free-flying.
+#[test]
+fn fk_and_torques_on_urdf_robots_reproduce_pinocchio() {
+    let (dir, gold) = urdf_gold();
+    for (name, g) in gold.as_object().unwrap() {
+        let file = dir.join(g["file"].as_str().unwrap());
+        let file = file.to_str().unwrap();
+        for (k, case) in g["cases"].as_array().unwrap().iter().enumerate() {
+            let what = format!("{name} case {k}");
+            let out = json_ok(&["fk", "--config", file, "--q", &pairs(&case["q"])]);
+            common::assert_close(&format!("{what} mass"), &[out["mass"].as_f64().unwrap()], &[g["mass"].as_f64().unwrap()], 1e-12);
+            common::assert_close(&format!("{what} com"), &floats(&out["com"]), &floats(&case["com"]), 1e-9);
+            let links = case["links"].as_object().unwrap();
+            assert_eq!(out["links"].as_object().unwrap().len(), links.len(), "{what}: every link");
+            for (link, want) in links {
+                let got = &out["links"][link];
+                common::assert_close(&format!("{what} {link}"), &floats(&got["position"]), &floats(&want["position"]), 1e-9);
+                let (mut qg, qw) = (floats(&got["orientation"]), floats(&want["orientation"]));
+                if qg.iter().zip(&qw).map(|(a, b)| a * b).sum::<f64>() < 0.0 {
+                    qg.iter_mut().for_each(|x| *x = -*x);
+                }
+                common::assert_close(&format!("{what} {link} orientation"), &qg, &qw, 1e-9);
+            }
+            let (q, qd, qdd) = (pairs(&case["q"]), pairs(&case["qd"]), pairs(&case["qdd"]));
+            let fixed = json_ok(&["torques", "--config", file, "--q", &q, "--qd", &qd, "--qdd", &qdd]);
+            assert!(fixed.get("base_wrench").is_none(), "{what}: no wrench with a fixed root");
+            for (joint, want) in case["tau_fixed"].as_object().unwrap() {
+                common::assert_rel(&format!("{what} tau_fixed {joint}"), &[fixed["tau"][joint].as_f64().unwrap()], &[want.as_f64().unwrap()], 1e-9);
+            }
+            let floating = json_ok(&[
+                "torques", "--config", file, "--q", &q, "--qd", &qd, "--qdd", &qdd, "--floating",
+                "--base-pose", &csv(&floats(&case["base_pose"])),
+                "--base-velocity", &csv(&floats(&case["base_velocity"])),
+                "--base-acceleration", &csv(&floats(&case["base_acceleration"])),
+            ]);
+            for (joint, want) in case["tau_floating"].as_object().unwrap() {
+                common::assert_rel(&format!("{what} tau_floating {joint}"), &[floating["tau"][joint].as_f64().unwrap()], &[want.as_f64().unwrap()], 1e-9);
+            }
+            common::assert_rel(&format!("{what} base_wrench"), &floats(&floating["base_wrench"]), &floats(&case["base_wrench"]), 1e-9);
+        }
+    }
+}
+
+/// `biped info` lists the joints in Pinocchio's model order with their types, the links
+/// with their masses, and which links are merged; bare `--q` values follow that order.
+#[test]
+fn info_lists_the_tree_and_bare_values_follow_its_order() {
+    let (dir, gold) = urdf_gold();
+    let g = &gold["random_tree_2"];
+    let file = dir.join(g["file"].as_str().unwrap());
+    let file = file.to_str().unwrap();
+    let info = json_ok(&["info", "--config", file]);
+    let names: Vec<&str> = info["joints"].as_array().unwrap().iter().map(|j| j["name"].as_str().unwrap()).collect();
+    let want: Vec<&str> = g["joints"].as_array().unwrap().iter().map(|j| j.as_str().unwrap()).collect();
+    assert_eq!(names, want);
+    let text = std::fs::read_to_string(file).unwrap();
+    for j in info["joints"].as_array().unwrap() {
+        let decl = format!("<joint name=\"{}\" type=\"{}\"", j["name"].as_str().unwrap(), j["type"].as_str().unwrap());
+        assert!(text.contains(&decl), "the URDF declares {decl}");
+    }
+    let types: std::collections::HashSet<&str> = info["joints"].as_array().unwrap().iter().map(|j| j["type"].as_str().unwrap()).collect();
+    assert!(types.contains("prismatic") && types.contains("continuous") && types.contains("revolute"), "{types:?}");
+    // Every link is listed; those hanging on fixed joints name their carrier.
+    assert_eq!(info["links"].as_array().unwrap().len(), text.matches("<link ").count());
+    let fixed = text.matches("type=\"fixed\"").count();
+    assert_eq!(info["merged"].as_object().unwrap().len(), fixed, "one merged link per fixed joint");
+    assert!((info["total_mass"].as_f64().unwrap() - g["mass"].as_f64().unwrap()).abs() < 1e-12);
+    // The same case by name and by bare values in the listed order.
+    let case = &g["cases"][0];
+    let bare: Vec<f64> = names.iter().map(|n| case["q"][*n].as_f64().unwrap()).collect();
+    let by_name = json_ok(&["fk", "--config", file, "--q", &pairs(&case["q"])]);
+    let by_order = json_ok(&["fk", "--config", file, "--q", &csv(&bare)]);
+    assert_eq!(by_name, by_order);
+}
+
+/// What the engine cannot model, and malformed input, get one line naming it and exit 2.
+#[test]
+fn bad_urdfs_and_joint_values_are_refused_by_name() {
+    let dir = std::env::temp_dir().join(format!("biped-cli-bad-urdf-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let link = |n: &str| format!("<link name=\"{n}\"/>");
+    let joint = |n: &str, t: &str, p: &str, c: &str, extra: &str| {
+        format!("<joint name=\"{n}\" type=\"{t}\"><parent link=\"{p}\"/><child link=\"{c}\"/>{extra}<limit lower=\"-1\" upper=\"1\" effort=\"1\" velocity=\"1\"/></joint>")
+    };
+    let robot = |body: String| format!("<?xml version=\"1.0\"?><robot name=\"bad\">{body}</robot>");
+    let mass = |n: &str, m: &str, i: &str| format!("<link name=\"{n}\"><inertial><mass value=\"{m}\"/><inertia {i}/></inertial></link>");
+    let cases: Vec<(&str, String, &str)> = vec![
+        ("floating", robot(format!("{}{}{}", link("a"), link("b"), joint("j", "floating", "a", "b", ""))), "joint 'j': type 'floating'"),
+        ("planar", robot(format!("{}{}{}", link("a"), link("b"), joint("j", "planar", "a", "b", ""))), "joint 'j': type 'planar'"),
+        ("mimic", robot(format!("{}{}{}{}{}", link("a"), link("b"), link("c"), joint("j", "revolute", "a", "b", ""), joint("k", "revolute", "b", "c", "<mimic joint=\"j\"/>"))), "joint 'k': mimic"),
+        ("two roots", robot(format!("{}{}{}{}", link("a"), link("b"), link("c"), joint("j", "revolute", "a", "b", ""))), "several root links (a, c)"),
+        ("cycle", robot(format!("{}{}{}{}{}", link("a"), link("b"), link("c"), joint("j", "revolute", "a", "b", ""), joint("k", "revolute", "c", "b", ""))), "link 'b' is already the child of joint 'j'"),
+        ("loop", robot(format!("{}{}{}{}{}{}", link("r"), link("a"), link("b"), joint("j0", "revolute", "r", "a", ""), joint("j", "revolute", "a", "b", ""), joint("k", "revolute", "b", "a", ""))), "link 'a' is already the child of joint"),
+        ("missing link", robot(format!("{}{}", link("a"), joint("j", "revolute", "a", "nowhere", ""))), "joint 'j': child link 'nowhere' does not exist"),
+        ("negative mass", robot(mass("a", "-1", "ixx=\"1\" iyy=\"1\" izz=\"1\" ixy=\"0\" ixz=\"0\" iyz=\"0\"")), "link 'a': inertial: mass must not be negative (got -1)"),
+        ("inertia", robot(mass("a", "1", "ixx=\"1\" iyy=\"1\" izz=\"-1\" ixy=\"0\" ixz=\"0\" iyz=\"0\"")), "link 'a': inertial: inertia is not positive semi-definite"),
+        ("zero axis", robot(format!("{}{}{}", mass("a", "1", "ixx=\"1\" iyy=\"1\" izz=\"1\" ixy=\"0\" ixz=\"0\" iyz=\"0\""), link("b"), joint("j", "revolute", "a", "b", "<axis xyz=\"0 0 0\"/>"))), "joint 'j': axis is zero"),
+        ("not xml", "this is not a robot".to_string(), "not a valid URDF"),
+    ];
+    for (what, text, expect) in cases {
+        let path = dir.join(format!("{}.urdf", what.replace(' ', "_")));
+        std::fs::write(&path, text).unwrap();
+        let (code, out, err) = biped(&["fk", "--config", path.to_str().unwrap(), "--q", ""]);
+        assert_eq!(code, 2, "{what}: exit status ({err})");
+        assert!(out.is_empty(), "{what}: nothing on stdout");
+        assert_eq!(err.lines().count(), 1, "{what}: one line: {err}");
+        assert!(err.contains(expect), "{what}: '{err}' should say '{expect}'");
+    }
+    let bolt = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/gold/urdf/bolt.urdf");
+    let bolt = bolt.to_str().unwrap();
+    for (args, expect) in [
+        (vec!["fk", "--config", bolt, "--q", "NOPE=1"], "unknown joint name 'NOPE'"),
+        (vec!["fk", "--config", bolt, "--q", "FL_HAA=one"], "'one' is not a number (joint 'FL_HAA')"),
+        (vec!["torques", "--config", bolt, "--q", "FL_HAA=1,FL_HAA=2"], "joint 'FL_HAA' is given more than once"),
+        (vec!["fk", "--config", bolt, "--q", "1,2"], "expected 6 values, got 2 (in model order"),
+        (vec!["torques", "--config", bolt, "--q", "FL_HAA=1", "--qd", "FL_HFE=nan"], "'nan' is not finite"),
+        (vec!["info", "--config", "/dev/zero"], "not a regular file"),
+    ] {
+        let (code, _, err) = biped(&args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert_eq!(err.lines().count(), 1, "{args:?}: one line: {err}");
+        assert!(err.contains(expect), "{args:?}: '{err}' should say '{expect}'");
+    }
+}
+
+/// A write error is an error (a closed pipe is not): `biped urdf > /dev/full` fails.
+#[test]
+fn write_errors_are_reported() {
+    let full = std::fs::OpenOptions::new().write(true).open("/dev/full").expect("/dev/full");
+    let out = Command::new(env!("CARGO_BIN_EXE_biped")).arg("urdf").stdout(full).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot write the output"));
+}

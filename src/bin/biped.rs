@@ -3,8 +3,8 @@
 
 use biped_model::pendulum::{checked_generalized_forces, robot_pendulum, PendulumCoords, Pivot, Stance};
 use biped_model::{render, urdf};
-use biped_model::rnea::{inverse_dynamics, inverse_dynamics_floating, DynamicsWorkspace};
-use biped_model::{chain, so3, BaseState, Convention, JointVector, Kinematics, LegPoint, Link, Model, Side};
+use biped_model::urdf_import::robot_from_urdf_file;
+use biped_model::{chain, inverse_dynamics, kinematics, so3, BaseState, Convention, Data, JointVector, Kinematics, LegPoint, Link, Model, Robot, Side};
 use serde_json::{json, Map, Value};
 use std::collections::HashMap;
 use std::process::ExitCode;
@@ -15,9 +15,14 @@ usage: biped <command> [options]
 commands:
   fk               --q Q1,...,Q8 [--config FILE] [--convention thesis|chained]
                    joint points, link CoMs and orientations, whole-body CoM (pelvis frame)
+  fk               --config ROBOT.urdf --q NAME=VALUE,...
+                   every URDF link's position and orientation (x,y,z,w), the CoM (root link
+                   included) and the mass, in the root link's frame
+  info             [--config FILE]   joints in model order (type, axis, limits), links with
+                   masses, total mass, links merged into their moving parent
   pendulum-forces  --q x,y,alpha,phi,l --qd ... --qdd ... [--mass M] [--g G] [--config FILE]
                    generalized forces F_x, F_y, Q_alpha, Q_phi, F_l (corrected eqs 107-111)
-  torques          --q Q1,...,Q8 [--qd ...] [--qdd ...] [--config FILE]
+  torques          --q Q1,...,Q8 [--qd ...] [--qdd ...] [--config FILE|ROBOT.urdf]
                    [--floating --base-pose x,y,z,qx,qy,qz,qw --base-velocity vx,vy,vz,wx,wy,wz
                     --base-acceleration ax,ay,az,alx,aly,alz]
                    joint torques by recursive Newton-Euler (pelvis fixed, or floating)
@@ -28,9 +33,12 @@ commands:
                    front and side views: links, joints, CoM (red), pendulum pivot and leg
   config           [--config FILE]   print the (validated) robot description as YAML
 
-Joint values are in the model order θ1..θ8 (the config's `joints` list; default
-right_hip_pitch, right_hip_roll, right_knee, right_ankle, left_...). Angles in rad.
-Without --config the embedded thesis robot is used.";
+Joint values: NAME=VALUE,... (joints not named are 0), or bare values in the model order
+(`biped info`; for the thesis robot θ1..θ8: right_hip_pitch, right_hip_roll, right_knee,
+right_ankle, left_...). Angles in rad (a continuous joint too), prismatic joints in m.
+--config takes a URDF (*.urdf, or text starting with '<') or a YAML robot description;
+without it the embedded thesis robot is used. Gravity 9.80665 m/s^2 along -z of the root
+unless the description says otherwise.";
 
 struct Args {
     command: String,
@@ -87,6 +95,67 @@ impl Args {
         }
     }
 
+    /// The URDF robot of `--config`, if it names one.
+    fn urdf_robot(&self) -> Result<Option<Robot>, String> {
+        let Some(path) = self.values.get("config") else { return Ok(None) };
+        if !is_urdf(std::path::Path::new(path)) {
+            return Ok(None);
+        }
+        if self.values.contains_key("convention") {
+            return Err("--convention applies to the thesis robot's YAML descriptions, not to a URDF".into());
+        }
+        robot_from_urdf_file(std::path::Path::new(path)).map(Some).map_err(|e| e.to_string())
+    }
+
+    /// The general tree of any `--config` (a YAML description's tree in the chained convention).
+    fn robot(&self) -> Result<Robot, String> {
+        match self.urdf_robot()? {
+            Some(r) => Ok(r),
+            None => {
+                let model = self.model()?;
+                if model.convention == Convention::Thesis {
+                    return Err(biped_model::Error::NeedsChainedConvention.to_string());
+                }
+                Ok(model.robot)
+            }
+        }
+    }
+
+    /// Joint values by name (NAME=VALUE,...) or in model order (bare values).
+    fn joint_values(&self, robot: &Robot, key: &str) -> Result<Option<Vec<f64>>, String> {
+        let Some(text) = self.values.get(key) else { return Ok(None) };
+        let mut out = vec![0.0; robot.nq()];
+        let items: Vec<&str> = text.split(',').map(str::trim).filter(|s| !s.is_empty()).collect();
+        let number = |s: &str, what: &str| -> Result<f64, String> {
+            let v = s.parse::<f64>().map_err(|_| format!("--{key}: '{s}' is not a number ({what})"))?;
+            if v.is_finite() {
+                Ok(v)
+            } else {
+                Err(format!("--{key}: '{s}' is not finite ({what})"))
+            }
+        };
+        if items.iter().any(|s| s.contains('=')) {
+            let mut pairs = Vec::new();
+            for item in &items {
+                let (name, value) = item.split_once('=').ok_or_else(|| format!("--{key}: '{item}' is not NAME=VALUE (do not mix names and bare values)"))?;
+                let name = name.trim();
+                let v = number(value.trim(), &format!("joint '{name}'"))?;
+                pairs.push((name, v));
+            }
+            robot.joint_values_from_pairs(&pairs, &format!("--{key}"), &mut out).map_err(|e| format!("--{key}: {e}"))?;
+        } else {
+            let values = self.list(key, robot.nq()).map_err(|e| {
+                if e.contains("expected") {
+                    format!("{e} (in model order, see biped info; or NAME=VALUE pairs)")
+                } else {
+                    e
+                }
+            })?;
+            out = values.expect("the key is present");
+        }
+        Ok(Some(out))
+    }
+
     fn model(&self) -> Result<Model, String> {
         let model = match self.values.get("config") {
             None => Model::thesis(),
@@ -98,9 +167,9 @@ impl Args {
         })
     }
 
+    /// θ1…θ8 of the thesis robot: bare values in θ order or NAME=VALUE pairs.
     fn joints(&self, model: &Model, key: &str) -> Result<Option<JointVector>, String> {
-        let _ = model;
-        Ok(self.list(key, 8)?.map(|v| JointVector::from_slice(&v).expect("length checked")))
+        Ok(self.joint_values(&model.robot, key)?.map(|v| JointVector::from_slice(&v).expect("the thesis tree has 8 joints")))
     }
 
     fn check_known(&self, allowed: &[&str]) -> Result<(), String> {
@@ -117,8 +186,69 @@ fn point(v: &nalgebra::Vector3<f64>) -> Value {
     json!([v.x, v.y, v.z])
 }
 
+fn is_urdf(path: &std::path::Path) -> bool {
+    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("urdf")) {
+        return true;
+    }
+    // Anything else is YAML unless it opens like XML; read no more than a few bytes (the
+    // file may be a FIFO or huge: the reader proper checks that).
+    use std::io::Read;
+    let mut head = [0u8; 64];
+    let n = std::fs::File::open(path).ok().filter(|f| f.metadata().is_ok_and(|m| m.is_file())).and_then(|mut f| f.read(&mut head).ok()).unwrap_or(0);
+    head[..n].iter().find(|b| !b.is_ascii_whitespace()) == Some(&b'<')
+}
+
+fn transform_json(t: &biped_model::Transform) -> Value {
+    json!({"position": [t.translation.x, t.translation.y, t.translation.z], "orientation": t.quaternion_xyzw()})
+}
+
+/// Every link's pose, the CoM and the mass of any tree (root link frame).
+fn fk_tree(args: &Args, robot: &Robot) -> Result<Value, String> {
+    let q = args.joint_values(robot, "q")?.ok_or("--q is required (NAME=VALUE,... or values in model order)")?;
+    let mut data = Data::new(robot);
+    kinematics::forward_kinematics(robot, &mut data, &q).map_err(|e| e.to_string())?;
+    kinematics::update_link_poses(robot, &mut data);
+    let mut links = Map::new();
+    for (link, pose) in robot.links.iter().zip(&data.link_pose) {
+        links.insert(link.name.clone(), transform_json(pose));
+    }
+    Ok(json!({"links": links, "com": point(&data.com), "mass": robot.total_mass}))
+}
+
+fn info(args: &Args) -> Result<Value, String> {
+    args.check_known(&["config", "convention"])?;
+    let robot = args.robot()?;
+    let joints: Vec<Value> = robot
+        .joints
+        .iter()
+        .map(|j| {
+            let limits = j.limits.map(|l| json!({"lower": l.lower, "upper": l.upper, "effort": l.effort, "velocity": l.velocity}));
+            json!({"name": j.name, "type": j.kind.name(), "axis": [j.axis.x, j.axis.y, j.axis.z], "limits": limits,
+                   "parent": j.parent_link, "child": j.child_link})
+        })
+        .collect();
+    let links: Vec<Value> = robot
+        .links
+        .iter()
+        .map(|l| json!({"name": l.name, "mass": l.mass, "merged_into": if l.merged { Some(robot.bodies[l.body].name.clone()) } else { None }}))
+        .collect();
+    let merged: Map<String, Value> = robot.merged_links().map(|(l, b)| (l.to_string(), json!(b))).collect();
+    Ok(json!({
+        "name": robot.name,
+        "root": robot.root_link(),
+        "joints": joints,
+        "links": links,
+        "total_mass": robot.total_mass,
+        "merged": merged,
+        "gravity": robot.gravity,
+    }))
+}
+
 fn fk(args: &Args) -> Result<Value, String> {
     args.check_known(&["q", "config", "convention"])?;
+    if let Some(robot) = args.urdf_robot()? {
+        return fk_tree(args, &robot);
+    }
     let model = args.model()?;
     let q = args.joints(&model, "q")?.ok_or("--q is required (8 comma-separated joint angles)")?;
     let mut kin = Kinematics::new();
@@ -160,20 +290,21 @@ fn pendulum_forces(args: &Args) -> Result<Value, String> {
 
 fn torques(args: &Args) -> Result<Value, String> {
     args.check_known(&["q", "qd", "qdd", "config", "convention", "floating", "base-pose", "base-velocity", "base-acceleration"])?;
-    let model = args.model()?;
-    let q = args.joints(&model, "q")?.ok_or("--q is required (8 comma-separated joint angles)")?;
-    let qd = args.joints(&model, "qd")?.unwrap_or(JointVector::ZERO);
-    let qdd = args.joints(&model, "qdd")?.unwrap_or(JointVector::ZERO);
-    let mut ws = DynamicsWorkspace::new();
+    let robot = args.robot()?;
+    let q = args.joint_values(&robot, "q")?.ok_or("--q is required (NAME=VALUE,... or values in model order)")?;
+    let zeros = vec![0.0; robot.nq()];
+    let qd = args.joint_values(&robot, "qd")?.unwrap_or_else(|| zeros.clone());
+    let qdd = args.joint_values(&robot, "qdd")?.unwrap_or_else(|| zeros.clone());
+    let mut data = Data::new(&robot);
     let floating = args.flags.iter().any(|f| f == "floating");
     let base_given = ["base-pose", "base-velocity", "base-acceleration"].iter().find(|k| args.values.contains_key(**k));
     if let (false, Some(k)) = (floating, base_given) {
         return Err(format!("--{k} needs --floating"));
     }
-    let named = |tau: &JointVector| {
+    let named = |data: &Data| {
         let mut m = Map::new();
-        for (i, name) in model.joint_names().iter().enumerate() {
-            m.insert(name.clone(), json!(tau[i]));
+        for (j, tau) in robot.joints.iter().zip(data.tau.iter()) {
+            m.insert(j.name.clone(), json!(tau));
         }
         Value::Object(m)
     };
@@ -185,11 +316,11 @@ fn torques(args: &Args) -> Result<Value, String> {
             velocity: args.list("base-velocity", 6)?.map(|v| v.try_into().unwrap()).unwrap_or([0.0; 6]),
             acceleration: args.list("base-acceleration", 6)?.map(|v| v.try_into().unwrap()).unwrap_or([0.0; 6]),
         };
-        let (tau, wrench) = inverse_dynamics_floating(&model, &mut ws, &base, &q, &qd, &qdd).map_err(|e| e.to_string())?;
-        Ok(json!({"tau": named(&tau), "base_wrench": wrench}))
+        let wrench = inverse_dynamics::rnea_floating(&robot, &mut data, &base, &q, &qd, &qdd).map_err(|e| e.to_string())?;
+        Ok(json!({"tau": named(&data), "base_wrench": wrench}))
     } else {
-        let tau = inverse_dynamics(&model, &mut ws, &q, &qd, &qdd).map_err(|e| e.to_string())?;
-        Ok(json!({"tau": named(&tau)}))
+        inverse_dynamics::rnea(&robot, &mut data, &q, &qd, &qdd).map_err(|e| e.to_string())?;
+        Ok(json!({"tau": named(&data)}))
     }
 }
 
@@ -220,6 +351,7 @@ fn run(raw: Vec<String>) -> Result<String, String> {
         "fk" => fk(&args)?,
         "pendulum-forces" => pendulum_forces(&args)?,
         "torques" => torques(&args)?,
+        "info" => info(&args)?,
         "urdf" => {
             args.check_known(&["config", "frame-prefix", "base-frame"])?;
             let prefix = args.values.get("frame-prefix").map(String::as_str).unwrap_or("");
@@ -231,7 +363,7 @@ fn run(raw: Vec<String>) -> Result<String, String> {
             args.check_known(&["config", "convention"])?;
             return Ok(args.model()?.description.to_yaml());
         }
-        other => return Err(format!("unknown command '{other}' (commands: fk, pendulum-forces, torques, urdf, render, config; see biped --help)")),
+        other => return Err(format!("unknown command '{other}' (commands: fk, info, pendulum-forces, torques, urdf, render, config; see biped --help)")),
     };
     Ok(serde_json::to_string_pretty(&out).expect("JSON values serialise"))
 }
@@ -240,10 +372,17 @@ fn main() -> ExitCode {
     match run(std::env::args().skip(1).collect()) {
         Ok(text) => {
             use std::io::Write;
-            // A closed pipe (`biped fk … | head`) is the reader's choice, not an error.
             let mut out = std::io::stdout().lock();
-            let _ = writeln!(out, "{text}").and_then(|_| out.flush());
-            ExitCode::SUCCESS
+            match writeln!(out, "{text}").and_then(|_| out.flush()) {
+                Ok(()) => ExitCode::SUCCESS,
+                // A closed pipe (`biped fk … | head`) is the reader's choice, not an error.
+                Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => ExitCode::SUCCESS,
+                // A full disk is: the output is incomplete.
+                Err(e) => {
+                    eprintln!("biped: error: cannot write the output: {e}");
+                    ExitCode::from(1)
+                }
+            }
         }
         Err(e) => {
             eprintln!("biped: error: {e}");
