@@ -72,3 +72,34 @@ fn hot_paths_do_not_allocate() {
         assert_eq!(n, 0, "{} allocations on the hot paths of {}", n, model.description.name);
     }
 }
+
+/// The general engine on the URDF robots: workspaces sized when the model is built, then
+/// no allocation on any algorithm, fixed or floating.
+#[test]
+fn general_engine_does_not_allocate() {
+    use biped_model::urdf_import::robot_from_urdf_file;
+    use biped_model::{centre_of_mass, crba, inverse_dynamics, kinematics, Data};
+    let dir = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/gold/urdf"));
+    for file in ["bolt.urdf", "simple_humanoid_classical.urdf", "random_tree_2.urdf"] {
+        let robot = robot_from_urdf_file(&dir.join(file)).unwrap();
+        let mut data = Data::new(&robot);
+        let q: Vec<f64> = (0..robot.nq()).map(|i| 0.1 * i as f64 - 0.5).collect();
+        let qd: Vec<f64> = (0..robot.nq()).map(|i| 0.05 * i as f64).collect();
+        let base = BaseState { orientation: [0.1, 0.2, 0.3, 0.9], velocity: [0.1; 6], acceleration: [0.2; 6], ..BaseState::default() };
+        let n = allocations(|| {
+            for _ in 0..100 {
+                kinematics::forward_kinematics(&robot, &mut data, &q).unwrap();
+                kinematics::update_link_poses(&robot, &mut data);
+                centre_of_mass::com_jacobian(&robot, &mut data, &q).unwrap();
+                std::hint::black_box(centre_of_mass::com_velocity(&robot, &mut data, &q, &qd).unwrap());
+                inverse_dynamics::rnea(&robot, &mut data, &q, &qd, &qd).unwrap();
+                std::hint::black_box(inverse_dynamics::rnea_floating(&robot, &mut data, &base, &q, &qd, &qd).unwrap());
+                inverse_dynamics::gravity_torques(&robot, &mut data, &q).unwrap();
+                std::hint::black_box(inverse_dynamics::gravity_torques_floating(&robot, &mut data, &base, &q).unwrap());
+                crba::crba(&robot, &mut data, &q).unwrap();
+                crba::crba_floating(&robot, &mut data, &q).unwrap();
+            }
+        });
+        assert_eq!(n, 0, "{n} allocations on the general engine's hot paths for {file}");
+    }
+}
