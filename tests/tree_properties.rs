@@ -296,3 +296,53 @@ fn the_thesis_robot_read_back_from_its_urdf_agrees() {
         }
     }
 }
+
+/// A free-flying root: FK in the world is the root pose composed with the root-frame FK,
+/// and the floating CoM Jacobian (local base twist first, as Pinocchio's free-flyer) is
+/// the derivative of the world CoM under each base motion and each joint.
+#[test]
+fn floating_fk_and_com_jacobian_match_differences() {
+    use biped_model::Transform;
+    let mut rng = Rng(10);
+    for (tree, robot) in trees().into_iter().take(15) {
+        let n = robot.nq();
+        let mut data = Data::new(&robot);
+        let q = random_values(&mut rng, n, 3.0);
+        let rot = UnitQuaternion::from_euler_angles(rng.uniform(-3.0, 3.0), rng.uniform(-1.5, 1.5), rng.uniform(-3.0, 3.0));
+        let base = Transform::new(rot.to_rotation_matrix().into_inner(), Vector3::new(0.4, -0.3, 1.2));
+        kinematics::forward_kinematics_floating(&robot, &mut data, &base, &q).unwrap();
+        kinematics::update_link_poses(&robot, &mut data);
+        let base_iso = Isometry3::from_parts(Translation3::from(base.translation), rot);
+        for l in 0..tree.joints.len() {
+            let want = base_iso * reference_pose(&tree, &robot, &q, l);
+            let got = &data.link_pose[robot.link_index(&format!("l{l}")).unwrap()];
+            assert!((got.translation - want.translation.vector).norm() < 1e-12, "world link l{l}");
+        }
+        centre_of_mass::com_jacobian_floating(&robot, &mut data, &base, &q).unwrap();
+        let jac = data.com_jacobian_floating.clone();
+        let world_com = |data: &mut Data, b: &Transform, q: &[f64]| {
+            kinematics::forward_kinematics_floating(&robot, data, b, q).unwrap();
+            data.com
+        };
+        let h = 1e-6;
+        for col in 0..6 + n {
+            let moved = |s: f64| -> (Transform, Vec<f64>) {
+                let mut b = base;
+                let mut qs = q.clone();
+                match col {
+                    0..=2 => b.translation += base.rotation.column(col) * s,
+                    3..=5 => {
+                        let axis = nalgebra::Unit::new_normalize(Vector3::ith(col - 3, 1.0));
+                        b.rotation = base.rotation * UnitQuaternion::from_axis_angle(&axis, s).to_rotation_matrix().into_inner();
+                    }
+                    _ => qs[col - 6] += s,
+                }
+                (b, qs)
+            };
+            let (bp, qp) = moved(h);
+            let (bm, qm) = moved(-h);
+            let fd = (world_com(&mut data, &bp, &qp) - world_com(&mut data, &bm, &qm)) / (2.0 * h);
+            assert!((jac.column(col) - fd).norm() < 1e-8, "column {col}: {} vs {fd}", jac.column(col));
+        }
+    }
+}

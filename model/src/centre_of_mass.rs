@@ -52,6 +52,28 @@ pub fn com_jacobian(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), Err
     Ok(())
 }
 
+/// The CoM Jacobian of a free-flying root at `base` (world frame, 3 × (6 + nq), into
+/// `data.com_jacobian_floating`): the root's local linear and angular velocity first, as
+/// Pinocchio's free-flyer orders them, then the joints.
+pub fn com_jacobian_floating(robot: &Robot, data: &mut Data, base: &crate::transform::Transform, q: &[f64]) -> Result<(), Error> {
+    com_jacobian(robot, data, q)?;
+    let r = base.rotation;
+    crate::error::check_finite("base pose", r.as_slice())?;
+    // ċ = R (v + ω × c + J q̇) with c in the root frame: the base columns are R and −R[c]×.
+    let rc = r * crate::so3::skew(&data.com);
+    let jac = &mut data.com_jacobian_floating;
+    for k in 0..3 {
+        jac.set_column(k, &r.column(k));
+        jac.set_column(3 + k, &(-rc.column(k)));
+    }
+    for j in 0..robot.nq() {
+        let col = r * data.com_jacobian.column(j);
+        jac.set_column(6 + j, &col);
+    }
+    data.com = base.act(&data.com);
+    Ok(())
+}
+
 /// ċ = J(q) q̇ (also leaves the Jacobian in `data`).
 pub fn com_velocity(robot: &Robot, data: &mut Data, q: &[f64], qd: &[f64]) -> Result<Vector3<f64>, Error> {
     check_input(robot, data, "qd", qd)?;

@@ -76,6 +76,8 @@ pub struct Data {
     pub com: Vector3<f64>,
     /// ∂com/∂q, 3 × nq.
     pub com_jacobian: Matrix3xX<f64>,
+    /// The same with a free-flying root, world frame, 3 × (6 + nq).
+    pub com_jacobian_floating: Matrix3xX<f64>,
     /// Generalized forces of the last inverse dynamics or gravity call.
     pub tau: DVector<f64>,
     /// The base wrench of the last floating-base call (base frame, force first).
@@ -109,6 +111,7 @@ impl Data {
             link_pose: vec![Transform::IDENTITY; nl],
             com: Vector3::zeros(),
             com_jacobian: Matrix3xX::zeros(n),
+            com_jacobian_floating: Matrix3xX::zeros(n + 6),
             tau: DVector::zeros(n),
             base_wrench: [0.0; 6],
             mass_matrix: DMatrix::zeros(n, n),

@@ -69,12 +69,29 @@ pub fn forward_kinematics(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(
     Ok(())
 }
 
+/// Forward kinematics of a free-flying root at `base` (the world pose of the root link):
+/// body poses and CoM in the world frame, as Pinocchio's free-flyer model gives them.
+pub fn forward_kinematics_floating(robot: &Robot, data: &mut Data, base: &Transform, q: &[f64]) -> Result<(), Error> {
+    check_input(robot, data, "q", q)?;
+    crate::error::check_finite("base pose", base.rotation.as_slice())?;
+    crate::error::check_finite("base pose", base.translation.as_slice())?;
+    body_poses_from(robot, data, base, q);
+    data.com = weighted_com_sum(robot, data) / robot.total_mass;
+    Ok(())
+}
+
 /// The body poses alone (no checks): the first pass of every algorithm that needs them.
 #[inline]
 pub(crate) fn body_poses(robot: &Robot, data: &mut Data, q: &[f64]) {
-    data.body_pose[0] = Transform::IDENTITY;
+    body_poses_from(robot, data, &Transform::IDENTITY, q)
+}
+
+#[inline]
+fn body_poses_from(robot: &Robot, data: &mut Data, root: &Transform, q: &[f64]) {
+    data.body_pose[0] = *root;
+    let root_is_identity = root == &Transform::IDENTITY;
     for (j, joint) in robot.joints.iter().enumerate() {
-        let pose = if joint.parent == 0 {
+        let pose = if joint.parent == 0 && root_is_identity {
             // The root is the identity: the body's pose is the joint transform itself.
             joint_transform(joint, q[j])
         } else {
