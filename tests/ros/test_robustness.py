@@ -460,11 +460,6 @@ def test_two_instances_in_two_namespaces_do_not_interfere(start_node, probe, exe
 # stopped and continued
 # --------------------------------------------------------------------------------------
 
-@pytest.mark.xfail(strict=True, reason=(
-    "rustdds 0.15.1 ends its event loop threads on any poll error, EINTR included "
-    "(src/rtps/dp_event_loop.rs: `Err(e) => { error!(\"dp_event_loop poll failed\"); break; }`, "
-    "src/discovery/discovery.rs likewise); epoll_wait returns EINTR after SIGSTOP/SIGCONT "
-    "(signal(7)), so the node goes deaf and silent while still running"))
 def test_node_serves_again_after_sigstop_sigcont(start_node, probe, executor):
     from biped_dynamics_interfaces.srv import PendulumForces
 
@@ -496,7 +491,7 @@ def test_node_serves_again_after_sigstop_sigcont(start_node, probe, executor):
 
 
 def test_node_never_stays_deaf_after_sigstop_sigcont(start_node, probe, executor):
-    """Until RustDDS survives an interrupted poll (the xfail above), the node must not linger
+    """The watchdog's contract, whatever stops RustDDS's threads: the node must not linger
     deaf and mute: it serves again, or it exits non-zero with an error saying why, so that a
     supervisor (systemd, launch's respawn) restarts it."""
     node = start_node()

@@ -493,8 +493,8 @@ fn serve(plan: Plan, signals: async_signal::Signals, log: &mut Logger) -> Result
                 _ = watchdog.select_next_some() => {
                     if let Some(missing) = missing_dds_thread() {
                         log_ref.error(&format!(
-                            "the DDS '{missing}' thread has stopped (RustDDS ends it on an interrupted poll, e.g. \
-                             after SIGSTOP/SIGCONT or a debugger attach): the node can no longer receive or publish, \
+                            "the DDS '{missing}' thread has stopped (RustDDS ends it on a failed poll or a panic): \
+                             the node can no longer receive or publish, \
                              exiting so that it can be restarted"
                         ));
                         dds_died = true;
