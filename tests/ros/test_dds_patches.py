@@ -1,0 +1,64 @@
+"""The node against real rclpy (Fast DDS) where stock rustdds 0.15.1 failed; each test
+fails with the unpatched crate and passes with vendor/rustdds (see its PATCHES.md).
+
+* Service replies larger than one UDP datagram (~64 KiB) reach the rclpy client, and the
+  same client's next call still works.
+
+The node binary is target/release/biped_dynamics_node (or $BIPED_NODE_BIN).
+"""
+
+from __future__ import annotations
+
+import pytest
+
+import reference_model as ref
+from conftest import spin_until
+from node_harness import DEFAULT_NAME
+
+TIMEOUT = 15.0
+
+
+def call(executor, client, request, timeout=TIMEOUT):
+    assert spin_until(executor, client.service_is_ready, TIMEOUT), f"service {client.srv_name} never appeared"
+    future = client.call_async(request)
+    assert spin_until(executor, future.done, timeout), f"no response from {client.srv_name}"
+    return future.result()
+
+
+def valid_torques_request():
+    from biped_dynamics_interfaces.srv import JointTorques
+
+    return JointTorques.Request(name=list(ref.JOINT_NAMES), position=[0.1] * 8)
+
+
+# 70_001 and 300_003: a sample size that is not a multiple of 4 (an unaligned last fragment)
+@pytest.mark.parametrize("name_bytes", [70_000, 70_001, 300_003])
+def test_large_service_reply_arrives_and_the_client_keeps_working(start_node, probe, executor, name_bytes):
+    from biped_dynamics_interfaces.srv import JointTorques
+
+    start_node()
+    client = probe.create_client(JointTorques, f"/{DEFAULT_NAME}/joint_torques")
+    assert call(executor, client, valid_torques_request()).success
+    huge = "j" * name_bytes
+    resp = call(executor, client, JointTorques.Request(name=[huge, *ref.JOINT_NAMES[1:]], position=[0.1] * 8))
+    assert not resp.success
+    assert "unknown joint name" in resp.message, resp.message[:200]
+    for _ in range(3):
+        resp = call(executor, client, valid_torques_request())
+        assert resp.success, resp.message[:200]
+        assert list(resp.name) == list(ref.JOINT_NAMES)
+
+
+def test_get_parameters_with_2000_names_gets_a_reply(start_node, probe, executor):
+    from rcl_interfaces.msg import ParameterType
+    from rcl_interfaces.srv import GetParameters
+
+    start_node()
+    client = probe.create_client(GetParameters, f"/{DEFAULT_NAME}/get_parameters")
+    names = [f"no_such_parameter_{i:05d}_{'x' * 40}" for i in range(2000)] + ["pivot"]
+    resp = call(executor, client, GetParameters.Request(names=names))
+    assert len(resp.values) == len(names)
+    assert all(v.type == ParameterType.PARAMETER_NOT_SET for v in resp.values[:-1])
+    assert resp.values[-1].string_value == "foot_centre"
+    resp = call(executor, client, GetParameters.Request(names=["pivot"]))
+    assert [v.string_value for v in resp.values] == ["foot_centre"]
