@@ -3,17 +3,21 @@ fails with the unpatched crate and passes with vendor/rustdds (see its PATCHES.m
 
 * Service replies larger than one UDP datagram (~64 KiB) reach the rclpy client, and the
   same client's next call still works.
+* Stopped and continued (SIGSTOP/SIGCONT: Ctrl-Z and fg, a debugger attaching) again and
+  again, the node keeps serving topics and services without a restart.
 
 The node binary is target/release/biped_dynamics_node (or $BIPED_NODE_BIN).
 """
 
 from __future__ import annotations
 
+import signal
+
 import pytest
 
 import reference_model as ref
 from conftest import spin_until
-from node_harness import DEFAULT_NAME
+from node_harness import DEFAULT_NAME, Inbox, stamp_of
 
 TIMEOUT = 15.0
 
@@ -62,3 +66,48 @@ def test_get_parameters_with_2000_names_gets_a_reply(start_node, probe, executor
     assert resp.values[-1].string_value == "foot_centre"
     resp = call(executor, client, GetParameters.Request(names=["pivot"]))
     assert [v.string_value for v in resp.values] == ["foot_centre"]
+
+
+def joint_state(stamp):
+    from sensor_msgs.msg import JointState
+
+    msg = JointState()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = stamp
+    msg.name = list(ref.JOINT_NAMES)
+    msg.position = [0.1] * len(ref.JOINT_NAMES)
+    return msg
+
+
+def test_repeated_sigstop_sigcont_while_serving(start_node, probe, executor):
+    from biped_dynamics_interfaces.srv import JointTorques
+    from geometry_msgs.msg import PointStamped
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+
+    node = start_node()
+    inbox = Inbox()
+    qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+    probe.create_subscription(PointStamped, "/com", inbox.callback("/com"), qos)
+    pub = probe.create_publisher(JointState, "/joint_states", qos)
+    client = probe.create_client(JointTorques, f"/{DEFAULT_NAME}/joint_torques")
+    counter = iter(range(10**6))
+
+    def com_from(sec):
+        return any(stamp_of(m)[0] == sec for m in inbox["/com"])
+
+    def publish(sec):
+        pub.publish(joint_state((sec, next(counter))))
+
+    assert spin_until(executor, lambda: com_from(1), TIMEOUT, every=lambda: publish(1), every_period=0.05)
+    for cycle in range(2, 8):
+        node.proc.send_signal(signal.SIGSTOP)
+        spin_until(executor, lambda: False, 0.2, every=lambda: publish(cycle), every_period=0.02)
+        node.proc.send_signal(signal.SIGCONT)
+        assert spin_until(executor, lambda: com_from(cycle), TIMEOUT, every=lambda: publish(cycle),
+                          every_period=0.05), f"no /com after SIGSTOP/SIGCONT number {cycle - 1}"
+        assert node.running(), node.log()[-2000:]
+    huge = call(executor, client, JointTorques.Request(name=["k" * 70_000, *ref.JOINT_NAMES[1:]], position=[0.1] * 8))
+    assert not huge.success
+    assert call(executor, client, valid_torques_request()).success
+    assert node.running()
+    assert "thread has stopped" not in node.log()
