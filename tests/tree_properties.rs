@@ -39,7 +39,7 @@ struct Tree {
 fn random_tree(rng: &mut Rng, n_links: usize) -> Tree {
     let mut joints: Vec<Option<Spec>> = vec![None];
     let mut urdf = String::from("<?xml version=\"1.0\"?>\n<robot name=\"random\">\n");
-    let mut inertial = |rng: &mut Rng, massless: bool| -> String {
+    let inertial = |rng: &mut Rng, massless: bool| -> String {
         if massless {
             return String::new();
         }
