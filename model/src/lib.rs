@@ -22,6 +22,7 @@ pub mod chain;
 pub mod com;
 pub mod description;
 pub mod error;
+pub mod estimate;
 pub mod frames;
 pub mod gait;
 pub mod joints;

@@ -5,17 +5,19 @@
 #   $CACHE = ${BIPED_ROS_CACHE:-${XDG_CACHE_HOME:-$HOME/.cache}/biped_dynamics/ros}
 #   $CACHE/venv      CPython 3.11 venv with tests/ros/requirements.txt (the ROS wheels'
 #                    prefix is the venv itself: venv/share/<pkg>, venv/lib/lib*.so)
-#   $CACHE/install   biped_dynamics_interfaces (msg/) and tf2_msgs (tests/ros/tf2_msgs/),
+#   $CACHE/install   biped_dynamics_interfaces (msg/), tf2_msgs (tests/ros/tf2_msgs/) and
+#                    composition_interfaces (tests/ros/composition_interfaces/),
 #                    built with cmake against the venv
 #   $CACHE/logs      logs of pip and of each cmake step
 #
-# Idempotent: stamp files keyed by hashes of requirements.txt, msg/, tests/ros/tf2_msgs/
-# and this script make a repeated run a no-op that takes a fraction of a second.
+# Idempotent: stamp files keyed by hashes of requirements.txt, the ros2 tool wheels
+# (../shared/ros2-tools/*.whl), msg/, tests/ros/tf2_msgs/ and this script make a repeated run a no-op that takes a fraction of a second.
 # Then: `. tests/ros/env.sh`, or `bash tests/ros/netns.sh CMD...` for anything that
 # speaks DDS.
 #
 # Environment: BIPED_ROS_CACHE (see above), BIPED_ROS_PYTHON (default python3.11),
-# BIPED_ROS_FORCE=1 (redo everything but the venv's creation).
+# BIPED_ROS_FORCE=1 (redo everything but the venv's creation), BIPED_ROS2_TOOLS (the
+# folder of the ros2 tool wheels, default <repo>/../shared/ros2-tools).
 set -euo pipefail
 
 HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -31,6 +33,9 @@ LOGS="$CACHE/logs"
 PYTHON="${BIPED_ROS_PYTHON:-python3.11}"
 PYVER=3.11
 REQ="$HERE/requirements.txt"
+# The real ros2 CLI, ros2 launch and launch_testing: wheels that are not on PyPI, in the
+# shared folder beside the repo (a clone and CI both have <repo>/../shared/).
+TOOLS="${BIPED_ROS2_TOOLS:-$REPO/../shared/ros2-tools}"
 VENV_STAMP="$CACHE/.venv.stamp"
 BUILD_STAMP="$CACHE/.build.stamp"
 T0=$SECONDS
@@ -57,9 +62,13 @@ run() {
 hash_files() { sha256sum "$@" | sed "s|  $REPO/|  |" | sha256sum | cut -c1-64; }
 
 # ---- inputs and stamps ----------------------------------------------------------------
-mapfile -t MSG_FILES < <(find "$REPO/msg" "$HERE/tf2_msgs" -type f | LC_ALL=C sort)
+mapfile -t MSG_FILES < <(find "$REPO/msg" "$HERE/tf2_msgs" "$HERE/composition_interfaces" -type f | LC_ALL=C sort)
 [ "${#MSG_FILES[@]}" -gt 0 ] || fail "no interface sources under $REPO/msg"
-VENV_KEY="$(printf '%s\n' "$(hash_files "$REQ" "$SELF")" "$PYTHON" | sha256sum | cut -c1-64)"
+mapfile -t TOOL_WHEELS < <(find "$TOOLS" -maxdepth 1 -name '*.whl' 2>/dev/null | LC_ALL=C sort)
+[ "${#TOOL_WHEELS[@]}" -gt 0 ] ||
+    fail "no ros2 tool wheels in $TOOLS (expected ../shared/ros2-tools/*.whl beside the repo; or set BIPED_ROS2_TOOLS)"
+# The wheels are hashed by content: a rebuilt wheel with the same name reinstalls.
+VENV_KEY="$(printf '%s\n' "$(hash_files "$REQ" "$SELF")" "$(sha256sum "${TOOL_WHEELS[@]}" | sed 's|  .*/|  |' | sha256sum)" "$PYTHON" | sha256sum | cut -c1-64)"
 BUILD_KEY="$(printf '%s\n' "$VENV_KEY" "$(hash_files "${MSG_FILES[@]}")" | sha256sum | cut -c1-64)"
 
 up_to_date() {
@@ -67,7 +76,8 @@ up_to_date() {
         [ -x "$VENV/bin/python" ] &&
         [ "$(cat "$BUILD_STAMP" 2>/dev/null)" = "$BUILD_KEY" ] &&
         [ -f "$INSTALL/share/biped_dynamics_interfaces/package.xml" ] &&
-        [ -f "$INSTALL/share/tf2_msgs/package.xml" ]
+        [ -f "$INSTALL/share/tf2_msgs/package.xml" ] &&
+        [ -f "$INSTALL/share/composition_interfaces/package.xml" ]
 }
 if up_to_date; then
     say "up to date ($CACHE)"
@@ -130,7 +140,30 @@ if [ "${BIPED_ROS_FORCE:-0}" = 1 ] || [ "$(cat "$VENV_STAMP" 2>/dev/null)" != "$
     say "installing tests/ros/requirements.txt into the venv (log: $LOGS/pip.log)"
     run "$LOGS/pip.log" "$VENV/bin/python" -m pip install --disable-pip-version-check \
         --no-input -r "$REQ"
-    run "$LOGS/pip-check.log" "$VENV/bin/python" -m pip check --disable-pip-version-check
+    say "installing the ros2 tool wheels from $TOOLS (no dependencies: requirements.txt pins them)"
+    run "$LOGS/pip-tools.log" "$VENV/bin/python" -m pip install --disable-pip-version-check \
+        --no-input --no-deps --force-reinstall "${TOOL_WHEELS[@]}"
+    # The tool wheels name their ROS dependencies as ROS does (ament-index-python), which
+    # PyPI's ROS wheels call ros-ament-index-python: `pip check` may report only those,
+    # and only when the ros- distribution is installed.
+    run "$LOGS/pip-check.log" "$VENV/bin/python" - <<'PY'
+import re, subprocess, sys
+from importlib.metadata import PackageNotFoundError, version
+out = subprocess.run([sys.executable, "-m", "pip", "check", "--disable-pip-version-check"],
+                     capture_output=True, text=True).stdout
+left = []
+for line in out.splitlines():
+    m = re.match(r"\S+ \S+ requires ([A-Za-z0-9_.-]+), which is not installed\.$", line)
+    try:
+        if m and version("ros-" + m.group(1).lower().replace("_", "-")):
+            continue
+    except PackageNotFoundError:
+        pass
+    if line.strip() and line.strip() != "No broken requirements found.":
+        left.append(line)
+print("\n".join(left) or "ok")
+sys.exit(1 if left else 0)
+PY
     echo "$VENV_KEY" >"$VENV_STAMP"
 else
     say "venv packages up to date"
@@ -193,7 +226,8 @@ JOBS="$(nproc 2>/dev/null || echo 2)"
 
 if [ "$(cat "$BUILD_STAMP" 2>/dev/null)" != "$BUILD_KEY" ] ||
     [ ! -f "$INSTALL/share/biped_dynamics_interfaces/package.xml" ] ||
-    [ ! -f "$INSTALL/share/tf2_msgs/package.xml" ]; then
+    [ ! -f "$INSTALL/share/tf2_msgs/package.xml" ] ||
+    [ ! -f "$INSTALL/share/composition_interfaces/package.xml" ]; then
     rm -f "$BUILD_STAMP"
     rm -rf "$BUILD" "$INSTALL"
     mkdir -p "$BUILD" "$INSTALL"
@@ -211,6 +245,8 @@ if [ "$(cat "$BUILD_STAMP" 2>/dev/null)" != "$BUILD_KEY" ] ||
     }
     build_pkg biped_dynamics_interfaces "$REPO/msg"
     build_pkg tf2_msgs "$HERE/tf2_msgs"
+    # launch_ros imports it (for composable nodes, which we do not use); no wheel on PyPI
+    build_pkg composition_interfaces "$HERE/composition_interfaces"
 else
     say "interfaces up to date"
 fi
@@ -230,7 +266,9 @@ from tf2_msgs.srv import FrameGraph
 from tf2_msgs.action import LookupTransform
 for t in (PendulumForces, JointTorques, TFMessage, FrameGraph, LookupTransform):
     t.__class__.__import_type_support__()
+import ros2cli, ros2topic, ros2service, ros2param, launch, launch_ros, ros2launch, launch_testing
 print("ok")
 '
+run "$LOGS/check-ros2.log" bash "$HERE/netns.sh" ros2 launch --help
 echo "$BUILD_KEY" >"$BUILD_STAMP"
 say "done: . tests/ros/env.sh  (venv $VENV, interfaces $INSTALL)"

@@ -3,35 +3,23 @@
 //! ones use fixed-size arrays and shared frame names so that filling and publishing them
 //! does not allocate.
 
+pub use ros2_client::builtin_interfaces::{Duration, Time};
 use ros2_client::Message;
 use serde::ser::{SerializeSeq, Serializer};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
-/// builtin_interfaces/Time
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Time {
-    pub sec: i32,
-    pub nanosec: u32,
-}
-
-impl Time {
-    /// The system clock.
-    pub fn now() -> Time {
-        let d = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
-        Time { sec: d.as_secs().min(i32::MAX as u64) as i32, nanosec: d.subsec_nanos() }
-    }
-    /// Nanoseconds since the epoch (exact, for differences).
-    pub fn as_nanos(self) -> i64 {
-        self.sec as i64 * 1_000_000_000 + self.nanosec as i64
-    }
-}
-
 /// std_msgs/Header, as received.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Header {
     pub stamp: Time,
     pub frame_id: String,
+}
+
+impl Default for Header {
+    fn default() -> Self {
+        Header { stamp: Time::ZERO, frame_id: String::new() }
+    }
 }
 
 /// A frame name shared by every message that carries it: cloning it does not allocate.
@@ -61,10 +49,16 @@ impl Serialize for FrameId {
 }
 
 /// std_msgs/Header, as published.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct OutHeader {
     pub stamp: Time,
     pub frame_id: FrameId,
+}
+
+impl Default for OutHeader {
+    fn default() -> Self {
+        OutHeader { stamp: Time::ZERO, frame_id: FrameId::default() }
+    }
 }
 
 /// A CDR sequence (`T[]`) of exactly N elements held inline: serialised with its length
@@ -171,6 +165,16 @@ pub struct JointState {
 }
 impl Message for JointState {}
 
+/// A nalgebra vector as a message point.
+pub fn point(v: &nalgebra::Vector3<f64>) -> Point {
+    Point { x: v.x, y: v.y, z: v.z }
+}
+
+/// A nalgebra vector as a message vector.
+pub fn vector(v: &nalgebra::Vector3<f64>) -> Vector3 {
+    Vector3 { x: v.x, y: v.y, z: v.z }
+}
+
 /// geometry_msgs/PoseArray with one pose per link.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct PoseArray<const N: usize> {
@@ -235,6 +239,13 @@ pub struct InVector3Stamped {
 }
 impl Message for InVector3Stamped {}
 
+/// rosgraph_msgs/Clock: the simulated time on /clock.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ClockMsg {
+    pub clock: Time,
+}
+impl Message for ClockMsg {}
+
 /// A CDR sequence (`T[]`) of at most N elements held inline: serialised with its length
 /// prefix like a `Vec<T>` of its first `len` elements, filled in place.
 #[derive(Clone, Debug, PartialEq)]
@@ -264,13 +275,6 @@ impl<T: Serialize, const N: usize> Serialize for BoundedSeq<T, N> {
         }
         seq.end()
     }
-}
-
-/// builtin_interfaces/Duration
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Duration {
-    pub sec: i32,
-    pub nanosec: u32,
 }
 
 /// std_msgs/ColorRGBA
@@ -315,7 +319,7 @@ pub const MARKER_POINTS: usize = 2;
 
 /// visualization_msgs/Marker (Jazzy field list), with at most MARKER_POINTS points and
 /// no per-point colours, texture, UVs or mesh.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, Serialize)]
 pub struct Marker {
     pub header: OutHeader,
     pub ns: FrameId,
@@ -339,6 +343,33 @@ pub struct Marker {
     pub mesh_use_embedded_materials: bool,
 }
 
+// By hand: builtin_interfaces' Duration has no Default.
+impl Default for Marker {
+    fn default() -> Self {
+        Marker {
+            header: OutHeader::default(),
+            ns: FrameId::default(),
+            id: 0,
+            kind: 0,
+            action: 0,
+            pose: Pose::default(),
+            scale: Vector3::default(),
+            color: ColorRgba::default(),
+            lifetime: Duration::zero(),
+            frame_locked: false,
+            points: BoundedSeq::default(),
+            colors: InlineSeq::default(),
+            texture_resource: FrameId::default(),
+            texture: CompressedImage::default(),
+            uv_coordinates: InlineSeq::default(),
+            text: FrameId::default(),
+            mesh_resource: FrameId::default(),
+            mesh_file: MeshFile::default(),
+            mesh_use_embedded_materials: false,
+        }
+    }
+}
+
 /// visualization_msgs/Marker type and action constants.
 pub mod marker {
     pub const CUBE: i32 = 1;
@@ -351,7 +382,7 @@ pub mod marker {
 }
 
 /// visualization_msgs/MarkerArray with a fixed number of markers.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, Serialize)]
 pub struct MarkerArray<const N: usize> {
     pub markers: InlineSeq<Marker, N>,
 }
@@ -436,8 +467,8 @@ mod tests {
 
     #[test]
     fn frame_id_serialises_like_a_string() {
-        let h = OutHeader { stamp: Time { sec: 3, nanosec: 4 }, frame_id: FrameId::new("robot1/pelvis") };
-        let g = Header { stamp: Time { sec: 3, nanosec: 4 }, frame_id: "robot1/pelvis".into() };
+        let h = OutHeader { stamp: Time::new(3, 4), frame_id: FrameId::new("robot1/pelvis") };
+        let g = Header { stamp: Time::new(3, 4), frame_id: "robot1/pelvis".into() };
         assert_eq!(cdr(&h), cdr(&g));
     }
 
@@ -480,14 +511,14 @@ mod tests {
     #[test]
     fn marker_layout() {
         let mut m = Marker {
-            header: OutHeader { stamp: Time { sec: 1, nanosec: 2 }, frame_id: FrameId::new("pelvis") },
+            header: OutHeader { stamp: Time::new(1, 2), frame_id: FrameId::new("pelvis") },
             ns: FrameId::new("links"),
             id: 3,
             kind: marker::LINE_STRIP,
             action: marker::ADD,
             scale: Vector3 { x: 0.1, y: 0.0, z: 0.0 },
             color: ColorRgba { r: 0.2, g: 0.45, b: 0.85, a: 1.0 },
-            lifetime: Duration { sec: 0, nanosec: 5 },
+            lifetime: Duration::from_nanos(5),
             frame_locked: true,
             mesh_use_embedded_materials: true,
             ..Default::default()
@@ -495,7 +526,7 @@ mod tests {
         m.points.items = [Point { x: 1.0, y: 2.0, z: 3.0 }, Point { x: -1.0, y: 0.5, z: 0.0 }];
         m.points.len = 2;
         let g = GrowableMarker {
-            header: Header { stamp: Time { sec: 1, nanosec: 2 }, frame_id: "pelvis".into() },
+            header: Header { stamp: Time::new(1, 2), frame_id: "pelvis".into() },
             ns: "links".into(),
             id: 3,
             kind: 4,
@@ -503,7 +534,7 @@ mod tests {
             pose: Pose::default(),
             scale: Vector3 { x: 0.1, y: 0.0, z: 0.0 },
             color: ColorRgba { r: 0.2, g: 0.45, b: 0.85, a: 1.0 },
-            lifetime: Duration { sec: 0, nanosec: 5 },
+            lifetime: Duration::from_nanos(5),
             frame_locked: true,
             points: m.points.items.to_vec(),
             colors: vec![],

@@ -1,157 +1,34 @@
-//! The node without DDS: settings from parameters, a JointState in → the output messages
-//! out, and the two services' answers. Every number comes from the library; this only
-//! maps messages onto library calls and back.
+//! A JointState in, every output message out: kinematics, CoM, pendulum, TF and markers,
+//! filled in place so that the hot path does not allocate.
 
+use super::input::{classify, classify_joint_state, Rejected};
+use super::markers::{init_markers, update_markers, NUM_MARKERS};
+use super::settings::Settings;
 use crate::msgs::*;
-use crate::params::NodeParams;
 use biped_model::chain::{forward_kinematics, Kinematics};
 use biped_model::com::com_velocity;
+use biped_model::estimate::{FiniteDifferences, NoRates, Rates, Sample as Differenced};
 use biped_model::frames::{FramePose, FrameTree, NUM_FRAMES};
-use biped_model::pendulum::{
-    capture_point, checked_generalized_forces, difference_rates, robot_pendulum, robot_pendulum_rates, PendulumCoords, Pivot,
-    Stance,
-};
-use biped_model::rnea::{inverse_dynamics, inverse_dynamics_floating, BaseState, DynamicsWorkspace};
+use biped_model::pendulum::{capture_point, robot_pendulum, robot_pendulum_rates, PendulumCoords};
+use biped_model::rnea::DynamicsWorkspace;
 use biped_model::so3::quaternion_xyzw;
-use biped_model::urdf::{urdf, SEGMENT_COLOURS};
-use biped_model::{Convention, Error, JointVector, Link, Model, Side, NUM_JOINTS, NUM_LINKS};
-use nalgebra::Vector3 as V3;
+use biped_model::urdf::urdf;
+use biped_model::{JointVector, Link, Model, NUM_LINKS};
 
 /// Frames that move with a joint (on /tf) and fixed ones (on /tf_static).
 pub const NUM_MOVABLE: usize = 8;
 pub const NUM_FIXED: usize = NUM_FRAMES - 1 - NUM_MOVABLE;
 
-/// The markers on `markers`, in message order: one LINE_STRIP per link (ns `links`,
-/// id = link index), the CoM (ns `com`), the pendulum's pivot and leg (ns `pendulum`, ids 0
-/// and 1) and the capture point (ns `capture_point`).
-pub const NUM_MARKERS: usize = NUM_LINKS + 4;
-pub const MARKER_COM: usize = NUM_LINKS;
-pub const MARKER_PIVOT: usize = NUM_LINKS + 1;
-pub const MARKER_LEG: usize = NUM_LINKS + 2;
-pub const MARKER_CAPTURE: usize = NUM_LINKS + 3;
-
-/// Marker colours besides the links' (`urdf::SEGMENT_COLOURS`).
-pub const COM_COLOUR: [f64; 4] = [1.0, 0.0, 0.0, 1.0];
-pub const PIVOT_COLOUR: [f64; 4] = [1.0, 0.85, 0.1, 1.0];
-pub const LEG_COLOUR: [f64; 4] = [0.9, 0.9, 0.9, 0.9];
-pub const CAPTURE_COLOUR: [f64; 4] = [0.85, 0.2, 0.85, 1.0];
-
-/// What the parameters select.
-#[derive(Clone, Debug)]
-pub struct Settings {
-    pub model: Model,
-    /// "embedded thesis robot" or the file's path.
-    pub model_source: String,
-    pub stance: Stance,
-    pub pivot: Pivot,
-    pub base_frame: String,
-    pub frame_prefix: String,
-    pub publish_tf: bool,
-    pub publish_robot_description: bool,
-    pub publish_markers: bool,
-}
-
-impl Settings {
-    pub fn from_params(p: &NodeParams) -> Result<Settings, String> {
-        let (model, model_source) = crate::params::load_robot(&p.config_file)?;
-        let model = if p.axis_convention.trim().is_empty() {
-            model
-        } else {
-            let c = Convention::parse(p.axis_convention.trim()).map_err(|e| format!("parameter {e}"))?;
-            model.with_convention(c)
-        };
-        let stance = Stance::parse(&p.stance_side).map_err(|e| format!("parameter {e}"))?;
-        let pivot = Pivot::parse(&p.pivot).map_err(|e| format!("parameter {e}"))?;
-        Ok(Settings {
-            model,
-            model_source,
-            stance,
-            pivot,
-            base_frame: p.base_frame.clone(),
-            frame_prefix: p.frame_prefix.clone(),
-            publish_tf: p.publish_tf,
-            publish_robot_description: p.publish_robot_description,
-            publish_markers: p.publish_markers,
-        })
-    }
-}
-
-/// Why a JointState was dropped (one throttle slot each).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Reason {
-    Lengths = 0,
-    NonFinite = 1,
-    MissingJoint = 2,
-    DuplicateJoint = 3,
-    Pendulum = 4,
-    /// Not one of the names is a configured joint: most likely the wrong robot description.
-    NoKnownJoint = 5,
-}
-
-pub const NUM_REASONS: usize = 6;
-
-#[derive(Clone, Debug, PartialEq)]
-pub struct Rejected {
-    pub reason: Reason,
-    pub message: String,
-}
-
-fn classify(e: Error) -> Rejected {
-    let reason = match &e {
-        Error::WrongLength { .. } => Reason::Lengths,
-        // joint_vector_from_names reports a non-finite value as InvalidValue (older
-        // versions: NonFinite); it has no other InvalidValue.
-        Error::NonFinite { .. } | Error::InvalidValue { .. } => Reason::NonFinite,
-        Error::MissingJoint(_) | Error::UnknownJoint(_) => Reason::MissingJoint,
-        Error::DuplicateJoint(_) => Reason::DuplicateJoint,
-        _ => Reason::Pendulum,
-    };
-    let message = match &e {
-        Error::WrongLength { what, expected, got } => {
-            format!("{what} has {got} values but name has {expected} (the arrays must match)")
-        }
-        _ => e.to_string(),
-    };
-    Rejected { reason, message }
-}
-
-/// As `classify`, but a JointState none of whose names is a configured joint gets a
-/// message saying what to do.
-fn classify_joint_state(e: Error, model: &Model, names: &[String]) -> Rejected {
-    if matches!(e, Error::MissingJoint(_)) && !names.is_empty() && names.iter().all(|n| model.joint_index(n).is_none())
-    {
-        const SHOWN: usize = 12;
-        let given: Vec<&str> = names.iter().take(SHOWN).map(String::as_str).collect();
-        let more = names.len().saturating_sub(SHOWN);
-        let more = if more > 0 { format!(", ... ({more} more)") } else { String::new() };
-        return Rejected {
-            reason: Reason::NoKnownJoint,
-            message: format!(
-                "none of the {} configured joints ({}) is in this JointState (names: {}{more}): set config_file to \
-                 a description whose `joints` list your robot's names",
-                model.joint_names().len(),
-                model.joint_names().join(", "),
-                given.join(", "),
-            ),
-        };
-    }
-    classify(e)
-}
-
 /// The last JointState that was processed, with everything the services and the
 /// finite differences need.
 #[derive(Clone, Copy, Debug)]
-struct Sample {
-    stamp_ns: i64,
-    q: JointVector,
+pub(super) struct Sample {
+    pub q: JointVector,
     /// Measured, or estimated by finite differences; None when unknown.
-    qd: Option<JointVector>,
-    com: V3<f64>,
-    com_velocity: Option<V3<f64>>,
-    stance: Side,
+    pub qd: Option<JointVector>,
     /// (x_A, y_A, α, φ, l)
-    coords: PendulumCoords,
-    rates: Option<PendulumCoords>,
+    pub coords: PendulumCoords,
+    pub rates: Option<PendulumCoords>,
 }
 
 /// Every message one JointState produces (rates only when known).
@@ -179,7 +56,7 @@ pub struct Outputs {
 }
 
 pub struct Core {
-    settings: Settings,
+    pub(super) settings: Settings,
     kin: Kinematics,
     tree: FrameTree,
     /// Published name of every frame (prefix applied; the root renamed to base_frame).
@@ -188,81 +65,13 @@ pub struct Core {
     fixed: [usize; NUM_FIXED],
     relative: [FramePose; NUM_FRAMES],
     out: Outputs,
-    latest: Option<Sample>,
-    ws: DynamicsWorkspace,
-}
-
-fn point(v: &V3<f64>) -> Point {
-    Point { x: v.x, y: v.y, z: v.z }
-}
-
-fn vector(v: &V3<f64>) -> Vector3 {
-    Vector3 { x: v.x, y: v.y, z: v.z }
+    pub(super) latest: Option<Sample>,
+    differences: FiniteDifferences,
+    pub(super) ws: DynamicsWorkspace,
 }
 
 fn transform(p: &FramePose) -> Transform {
     Transform { translation: vector(&p.translation), rotation: Quaternion::from_xyzw(quaternion_xyzw(&p.rotation)) }
-}
-
-/// A marker's points (at most MARKER_POINTS).
-fn set_points(m: &mut Marker, pts: &[V3<f64>]) {
-    let n = pts.len().min(MARKER_POINTS);
-    for (slot, p) in m.points.items.iter_mut().zip(&pts[..n]) {
-        *slot = point(p);
-    }
-    m.points.len = n;
-}
-
-/// Everything in the markers that does not change from one JointState to the next.
-fn init_markers(markers: &mut MarkerArray<NUM_MARKERS>, header: &OutHeader, model: &Model) {
-    let g = &model.description.geometry;
-    let size = g.thigh_length.max(g.shank_length);
-    let ns_links = FrameId::new("links");
-    let ns_pendulum = FrameId::new("pendulum");
-    let m = &mut markers.markers.0;
-    for (k, mk) in m.iter_mut().enumerate() {
-        mk.header = header.clone();
-        mk.action = marker::ADD;
-        mk.pose = Pose::default();
-        if k < NUM_LINKS {
-            let segment = if k == 0 { 0 } else { 1 + (k - 1) % 3 };
-            mk.ns = ns_links.clone();
-            mk.id = k as i32;
-            mk.kind = marker::LINE_STRIP;
-            mk.scale = Vector3 { x: 0.04 * size, y: 0.0, z: 0.0 };
-            mk.color = ColorRgba::from_rgba(SEGMENT_COLOURS[segment].1);
-        }
-    }
-    let com = &mut m[MARKER_COM];
-    com.ns = FrameId::new("com");
-    com.kind = marker::SPHERE;
-    com.scale = Vector3 { x: 0.15 * size, y: 0.15 * size, z: 0.15 * size };
-    com.color = ColorRgba::from_rgba(COM_COLOUR);
-    let pivot = &mut m[MARKER_PIVOT];
-    pivot.ns = ns_pendulum.clone();
-    pivot.kind = marker::CUBE;
-    pivot.scale = Vector3 { x: 0.08 * size, y: 0.08 * size, z: 0.08 * size };
-    pivot.color = ColorRgba::from_rgba(PIVOT_COLOUR);
-    let leg = &mut m[MARKER_LEG];
-    leg.ns = ns_pendulum;
-    leg.id = 1;
-    leg.kind = marker::LINE_STRIP;
-    leg.scale = Vector3 { x: 0.015 * size, y: 0.0, z: 0.0 };
-    leg.color = ColorRgba::from_rgba(LEG_COLOUR);
-    let capture = &mut m[MARKER_CAPTURE];
-    capture.ns = FrameId::new("capture_point");
-    capture.kind = marker::CYLINDER;
-    capture.action = marker::DELETE;
-    capture.scale = Vector3 { x: 0.15 * size, y: 0.15 * size, z: 0.01 * size };
-    capture.color = ColorRgba::from_rgba(CAPTURE_COLOUR);
-}
-
-fn fail_pendulum(message: String, q: [f64; 5], qd: [f64; 5]) -> PendulumForcesResponse {
-    PendulumForcesResponse { q_used: q, q_dot_used: qd, success: false, message, ..Default::default() }
-}
-
-fn fail_torques(message: String) -> JointTorquesResponse {
-    JointTorquesResponse { success: false, message, ..Default::default() }
 }
 
 impl Core {
@@ -287,7 +96,7 @@ impl Core {
         })?;
 
         let mut out = Outputs::default();
-        let base = OutHeader { stamp: Time::default(), frame_id: frame_ids[0].clone() };
+        let base = OutHeader { stamp: Time::ZERO, frame_id: frame_ids[0].clone() };
         out.link_poses.header = base.clone();
         out.com.header = base.clone();
         out.com_velocity.header = base.clone();
@@ -312,6 +121,7 @@ impl Core {
             relative: [FramePose::default(); NUM_FRAMES],
             out,
             latest: None,
+            differences: FiniteDifferences::new(),
             ws: DynamicsWorkspace::new(),
         })
     }
@@ -367,45 +177,37 @@ impl Core {
         };
         forward_kinematics(model, &mut self.kin, &q);
         let pendulum = robot_pendulum(&self.kin, self.settings.stance, self.settings.pivot).map_err(classify)?;
-        let stamp_ns = js.header.stamp.as_nanos();
         let com = self.kin.com;
-        let mut stamp_not_increasing = false;
-
-        let (qd, com_vel, rates) = match (&measured, &self.latest) {
-            (Some(qd), _) => (
-                Some(*qd),
-                Some(com_velocity(model, &self.kin, qd)),
-                Some(robot_pendulum_rates(model, &self.kin, &pendulum, qd)),
-            ),
-            // Finite differences with the previous sample.
-            (None, Some(prev)) if stamp_ns > prev.stamp_ns => {
-                let dt = (stamp_ns - prev.stamp_ns) as f64 * 1e-9;
-                let mut qd = JointVector::ZERO;
-                for i in 0..NUM_JOINTS {
-                    qd[i] = (q[i] - prev.q[i]) / dt;
-                }
-                // Across a change of stance foot the pendulum jumps: no rates there.
-                let rates = (prev.stance == pendulum.stance).then(|| difference_rates(&prev.coords, &pendulum.coords, dt));
-                (Some(qd), Some((com - prev.com) / dt), rates)
-            }
-            // The same sample again (e.g. from two publishers): keep its rates.
-            (None, Some(prev)) if stamp_ns == prev.stamp_ns && q == prev.q => (prev.qd, prev.com_velocity, prev.rates),
-            (None, Some(_)) => {
-                stamp_not_increasing = true;
-                (None, None, None)
-            }
-            (None, None) => (None, None, None),
-        };
-        self.latest = Some(Sample {
-            stamp_ns,
+        let sample = Differenced {
+            stamp_ns: js.header.stamp.to_nanos(),
             q,
-            qd,
             com,
-            com_velocity: com_vel,
             stance: pendulum.stance,
             coords: pendulum.coords,
-            rates,
-        });
+        };
+        let mut stamp_not_increasing = false;
+        let rates = match &measured {
+            Some(qd) => {
+                let rates = Rates {
+                    qd: Some(*qd),
+                    com_velocity: Some(com_velocity(model, &self.kin, qd)),
+                    pendulum: Some(robot_pendulum_rates(model, &self.kin, &pendulum, qd)),
+                };
+                self.differences.record(&sample, rates);
+                rates
+            }
+            None => match self.differences.update(&sample) {
+                Ok(r) => r,
+                Err(NoRates::StampNotIncreasing) => {
+                    stamp_not_increasing = true;
+                    Rates::default()
+                }
+                Err(NoRates::First) => Rates::default(),
+            },
+        };
+        let (com_vel, rates_p) = (rates.com_velocity, rates.pendulum);
+        self.latest = Some(Sample { q, qd: rates.qd, coords: pendulum.coords, rates: rates_p });
+        let rates = rates_p;
 
         let stamp = js.header.stamp;
         let out = &mut self.out;
@@ -436,28 +238,7 @@ impl Core {
         out.capture_point.header.stamp = stamp;
         out.capture_point.point = point(&xi.unwrap_or_default());
         if self.settings.publish_markers {
-            let m = &mut out.markers.markers.0;
-            for mk in m.iter_mut() {
-                mk.header.stamp = stamp;
-            }
-            let p = &self.kin.points;
-            set_points(&mut m[0], &[p[0][0], p[1][0]]);
-            for side in 0..2 {
-                for seg in 0..3 {
-                    set_points(&mut m[1 + 3 * side + seg], &[p[side][seg], p[side][seg + 1]]);
-                }
-            }
-            m[MARKER_COM].pose.position = point(&com);
-            m[MARKER_PIVOT].pose.position = point(&pendulum.pivot);
-            set_points(&mut m[MARKER_LEG], &[pendulum.pivot, com]);
-            let c = &mut m[MARKER_CAPTURE];
-            match xi {
-                Some(x) => {
-                    c.action = marker::ADD;
-                    c.pose.position = point(&x);
-                }
-                None => c.action = marker::DELETE,
-            }
+            update_markers(&mut out.markers, stamp, &self.kin, &com, &pendulum.pivot, xi);
         }
         if self.settings.publish_tf {
             self.tree.relative_poses(&self.kin, &mut self.relative);
@@ -482,140 +263,18 @@ impl Core {
         self.latest.is_some()
     }
 
-    /// PendulumForces: q, q̇ from the request or from the current state; q̈ from the
-    /// request; mass/gravity 0 = the robot's.
-    pub fn pendulum_forces(&self, req: &PendulumForcesRequest) -> PendulumForcesResponse {
-        let model = &self.settings.model;
-        let (q, qd) = if req.use_current_state {
-            let Some(s) = &self.latest else {
-                return fail_pendulum(
-                    "use_current_state: no valid JointState has been received yet".into(),
-                    [0.0; 5],
-                    [0.0; 5],
-                );
-            };
-            let Some(rates) = s.rates else {
-                return fail_pendulum(
-                    "use_current_state: the pendulum rates are not known yet (the JointStates carry no \
-                     velocities, and rates need two samples with increasing stamps on the same stance foot)"
-                        .into(),
-                    s.coords.to_array(),
-                    [0.0; 5],
-                );
-            };
-            (s.coords, rates)
-        } else {
-            (PendulumCoords::from_array(req.q), PendulumCoords::from_array(req.q_dot))
-        };
-        let qdd = PendulumCoords::from_array(req.q_ddot);
-        let mass = if req.mass == 0.0 { model.total_mass } else { req.mass };
-        let gravity = if req.gravity == 0.0 { model.gravity } else { req.gravity };
-        match checked_generalized_forces(&q, &qd, &qdd, mass, gravity) {
-            Ok(f) => PendulumForcesResponse {
-                f_x: f.f_x,
-                f_y: f.f_y,
-                q_alpha: f.q_alpha,
-                q_phi: f.q_phi,
-                f_l: f.f_l,
-                q_used: q.to_array(),
-                q_dot_used: qd.to_array(),
-                success: true,
-                message: format!("ok (mass {mass} kg, gravity {gravity} m/s^2)"),
-            },
-            Err(e) => fail_pendulum(format!("rejected: {e}"), q.to_array(), qd.to_array()),
-        }
-    }
-
-    /// JointTorques: inverse dynamics with the pelvis fixed or floating.
-    pub fn joint_torques(&mut self, req: &JointTorquesRequest) -> JointTorquesResponse {
-        let model = &self.settings.model;
-        let names: Vec<String>;
-        let (q, qd, qdd) = if req.use_current_state {
-            let Some(s) = &self.latest else {
-                return fail_torques("use_current_state: no valid JointState has been received yet".into());
-            };
-            let Some(qd) = s.qd else {
-                return fail_torques(
-                    "use_current_state: the joint velocities are not known yet (the JointStates carry no \
-                     velocities, and estimating them needs two samples with increasing stamps)"
-                        .into(),
-                );
-            };
-            let qdd = if req.acceleration.is_empty() {
-                JointVector::ZERO
-            } else {
-                match JointVector::from_slice(&req.acceleration) {
-                    Ok(v) => v,
-                    Err(_) => {
-                        return fail_torques(format!(
-                            "rejected: with use_current_state, acceleration must be empty or hold {NUM_JOINTS} values \
-                             in the configured joint order ({}), got {}",
-                            model.joint_names().join(", "),
-                            req.acceleration.len()
-                        ))
-                    }
-                }
-            };
-            names = model.joint_names().to_vec();
-            (s.q, qd, qdd)
-        } else {
-            let by_name = |values: &[f64], what: &'static str, optional: bool| -> Result<JointVector, String> {
-                if optional && values.is_empty() {
-                    return Ok(JointVector::ZERO);
-                }
-                model.joint_vector_from_names(&req.name, values, what, false).map_err(|e| format!("rejected: {e}"))
-            };
-            let parsed = by_name(&req.position, "position", false)
-                .and_then(|q| Ok((q, by_name(&req.velocity, "velocity", true)?)))
-                .and_then(|(q, qd)| Ok((q, qd, by_name(&req.acceleration, "acceleration", true)?)));
-            match parsed {
-                Ok(v) => {
-                    names = req.name.clone();
-                    v
-                }
-                Err(m) => return fail_torques(m),
-            }
-        };
-        let result = if req.floating_base {
-            let (p, o) = (&req.base_pose.position, &req.base_pose.orientation);
-            let (v, a) = (&req.base_velocity, &req.base_acceleration);
-            let base = BaseState {
-                position: [p.x, p.y, p.z],
-                orientation: [o.x, o.y, o.z, o.w],
-                velocity: [v.linear.x, v.linear.y, v.linear.z, v.angular.x, v.angular.y, v.angular.z],
-                acceleration: [a.linear.x, a.linear.y, a.linear.z, a.angular.x, a.angular.y, a.angular.z],
-            };
-            inverse_dynamics_floating(model, &mut self.ws, &base, &q, &qd, &qdd).map(|(t, w)| (t, Some(w)))
-        } else {
-            inverse_dynamics(model, &mut self.ws, &q, &qd, &qdd).map(|t| (t, None))
-        };
-        match result {
-            Ok((tau, wrench)) => {
-                // Every name is a configured joint here (checked above).
-                let effort = names.iter().map(|n| model.joint_index(n).map_or(f64::NAN, |i| tau[i])).collect();
-                let base_wrench = wrench
-                    .map(|w| Wrench {
-                        force: Vector3 { x: w[0], y: w[1], z: w[2] },
-                        torque: Vector3 { x: w[3], y: w[4], z: w[5] },
-                    })
-                    .unwrap_or_default();
-                JointTorquesResponse {
-                    name: names,
-                    effort,
-                    base_wrench,
-                    success: true,
-                    message: format!("ok ({} base)", if req.floating_base { "floating" } else { "fixed" }),
-                }
-            }
-            Err(e) => fail_torques(format!("rejected: {e}")),
-        }
-    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use biped_model::pendulum::generalized_forces;
+    use crate::node::input::Reason;
+    use crate::node::markers::*;
+    use crate::node::settings::NodeParams;
+    use biped_model::pendulum::{generalized_forces, Pivot, Stance};
+    use biped_model::rnea::{inverse_dynamics, inverse_dynamics_floating, BaseState};
+    use biped_model::urdf::SEGMENT_COLOURS;
+    use nalgebra::Vector3 as V3;
 
     fn core() -> Core {
         Core::new(Settings::from_params(&NodeParams::default()).unwrap()).unwrap()
@@ -629,7 +288,7 @@ mod tests {
         let model = Model::thesis();
         let order = [5usize, 2, 7, 0, 3, 6, 1, 4];
         let mut js = JointState::default();
-        js.header.stamp = Time { sec, nanosec };
+        js.header.stamp = Time::new(sec, nanosec);
         js.name.push("gripper".into());
         js.position.push(f64::NAN); // unknown joints are ignored, even when not finite
         if qd.is_some() {
@@ -653,7 +312,7 @@ mod tests {
         let mut kin = Kinematics::new();
         forward_kinematics(&model, &mut kin, &JointVector(Q));
         assert_eq!(out.com.point, point(&kin.com));
-        assert_eq!(out.com.header.stamp, Time { sec: 12, nanosec: 345 });
+        assert_eq!(out.com.header.stamp, Time::new(12, 345));
         assert_eq!(out.com.header.frame_id.as_str(), "pelvis");
         for (k, link) in Link::ALL.iter().enumerate() {
             assert_eq!(out.link_poses.poses.0[k].position, point(&kin.link_origin(*link)));
@@ -673,7 +332,7 @@ mod tests {
         assert_eq!(frames[1], ("right_hip".to_string(), "right_thigh".to_string()));
         assert_eq!(frames[3], ("right_shank".to_string(), "right_foot".to_string()));
         assert_eq!(frames[4], ("pelvis".to_string(), "left_hip".to_string()));
-        assert_eq!(out.tf.transforms.0[0].header.stamp, Time { sec: 12, nanosec: 345 });
+        assert_eq!(out.tf.transforms.0[0].header.stamp, Time::new(12, 345));
         assert_eq!(out.tf.transforms.0[0].transform.translation, Vector3 { x: 1.0, y: 0.0, z: 0.0 });
     }
 
@@ -681,7 +340,7 @@ mod tests {
     fn static_transforms_and_prefix() {
         let p = NodeParams { frame_prefix: "robot1/".into(), base_frame: "base_link".into(), ..NodeParams::default() };
         let mut c = Core::new(Settings::from_params(&p).unwrap()).unwrap();
-        let s = c.static_transforms(Time { sec: 1, nanosec: 2 });
+        let s = c.static_transforms(Time::new(1, 2));
         let names: Vec<(&str, &str)> =
             s.transforms.0.iter().map(|t| (t.header.frame_id.as_str(), t.child_frame_id.as_str())).collect();
         assert_eq!(
@@ -1008,7 +667,7 @@ mod tests {
             ]
         );
         for mk in m {
-            assert_eq!(mk.header.stamp, Time { sec: 5, nanosec: 6 });
+            assert_eq!(mk.header.stamp, Time::new(5, 6));
             assert_eq!(mk.header.frame_id.as_str(), "pelvis");
             assert_eq!(mk.action, marker::ADD);
         }
@@ -1034,7 +693,7 @@ mod tests {
         assert!((xi.x - (kin.com.x + v.x / w)).abs() < 1e-12 && (xi.y - (kin.com.y + v.y / w)).abs() < 1e-12);
         assert_eq!(xi.z, out.pivot.point.z);
         assert_eq!(m[MARKER_CAPTURE].pose.position, xi);
-        assert_eq!(out.capture_point.header.stamp, Time { sec: 5, nanosec: 6 });
+        assert_eq!(out.capture_point.header.stamp, Time::new(5, 6));
     }
 
     #[test]
@@ -1081,17 +740,5 @@ mod tests {
         // with the default names it is the library's URDF
         let c = core();
         assert_eq!(c.robot_description(), urdf(c.model(), "", "pelvis"));
-    }
-
-    #[test]
-    fn settings_errors_are_clear() {
-        let bad = |p: NodeParams| Settings::from_params(&p).unwrap_err();
-        assert!(bad(NodeParams { axis_convention: "weird".into(), ..Default::default() }).contains("axis_convention"));
-        assert!(bad(NodeParams { stance_side: "middle".into(), ..Default::default() }).contains("stance_side"));
-        assert!(bad(NodeParams { pivot: "heel".into(), ..Default::default() }).contains("pivot"));
-        let e = bad(NodeParams { config_file: "/nonexistent/robot.yaml".into(), ..Default::default() });
-        assert!(e.contains("config_file") && e.contains("/nonexistent/robot.yaml"), "{e}");
-        let s = Settings::from_params(&NodeParams { axis_convention: "thesis".into(), ..Default::default() }).unwrap();
-        assert_eq!(s.model.convention, Convention::Thesis);
     }
 }

@@ -1,6 +1,6 @@
 //! Log lines to stderr (ROS console format) and to /rosout.
 
-use crate::args::LogLevel;
+pub use ros2_client::log::LogLevel;
 use ros2_client::rosout::{NodeLoggingHandle, RosoutRaw};
 use std::time::{SystemTime, UNIX_EPOCH};
 
@@ -29,14 +29,8 @@ impl Logger {
             eprintln!("{}", format_line(level, &self.name, msg));
         }
         if let Some(h) = &self.rosout {
-            let lvl = match level {
-                LogLevel::Debug => ros2_client::log::LogLevel::Debug,
-                LogLevel::Info => ros2_client::log::LogLevel::Info,
-                LogLevel::Warn => ros2_client::log::LogLevel::Warn,
-                LogLevel::Error => ros2_client::log::LogLevel::Error,
-                LogLevel::Fatal => ros2_client::log::LogLevel::Fatal,
-            };
-            h.rosout_raw(ros2_client::builtin_interfaces::Time::now(), lvl, &self.name, msg, file!(), "main", line!());
+            // rcl stamps /rosout with the system clock even with use_sim_time.
+            h.rosout_raw(ros2_client::builtin_interfaces::Time::now(), level, &self.name, msg, file!(), "main", line!());
         }
     }
 
@@ -46,7 +40,6 @@ impl Logger {
     pub fn warn(&self, msg: &str) {
         self.log(LogLevel::Warn, msg)
     }
-    #[allow(dead_code)] // the demo gait shares this module and logs no errors
     pub fn error(&self, msg: &str) {
         self.log(LogLevel::Error, msg)
     }
@@ -99,10 +92,21 @@ pub fn init_library_logging() -> Option<String> {
     None
 }
 
+/// rcutils's severity label.
+pub fn label(level: LogLevel) -> &'static str {
+    match level {
+        LogLevel::Debug => "DEBUG",
+        LogLevel::Info => "INFO",
+        LogLevel::Warn => "WARN",
+        LogLevel::Error => "ERROR",
+        LogLevel::Fatal => "FATAL",
+    }
+}
+
 /// `[LEVEL] [seconds.nanoseconds] [logger]: message`, as rcutils prints it.
 pub fn format_line(level: LogLevel, name: &str, msg: &str) -> String {
     let now = SystemTime::now().duration_since(UNIX_EPOCH).unwrap_or_default();
-    format!("[{}] [{}.{:09}] [{}]: {}", level.label(), now.as_secs(), now.subsec_nanos(), name, msg)
+    format!("[{}] [{}.{:09}] [{}]: {}", label(level), now.as_secs(), now.subsec_nanos(), name, msg)
 }
 
 /// The logger name of a node: "/robot1/dyn" → "robot1.dyn".

@@ -3,6 +3,8 @@
 //! and name, then the first matching remapping rule.
 
 use crate::args::Remap;
+use ros2_client::names::NameError;
+use ros2_client::NodeName;
 
 #[derive(Clone, Debug)]
 pub struct Resolver {
@@ -87,24 +89,16 @@ fn validate(name: &str) -> Result<(), &'static str> {
     Ok(())
 }
 
-/// A valid ROS node name.
-pub fn validate_node_name(name: &str) -> Result<(), String> {
-    let ok = !name.is_empty()
-        && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
-        && !name.starts_with(|c: char| c.is_ascii_digit());
-    if ok {
-        Ok(())
-    } else {
-        Err(format!("invalid node name '{name}': use letters, digits and '_', not starting with a digit"))
+/// The node's name, checked by ros2-client's own rules (which rcl shares for base names)
+/// and the namespace by rcl's token rules, which ros2-client's check is looser about.
+pub fn node_name(namespace: &str, name: &str) -> Result<NodeName, String> {
+    if namespace != "/" {
+        validate(namespace).map_err(|why| format!("invalid namespace '{namespace}': {why}"))?;
     }
-}
-
-/// A valid ROS namespace ("/" or "/a/b").
-pub fn validate_namespace(ns: &str) -> Result<(), String> {
-    if ns == "/" {
-        return Ok(());
-    }
-    validate(ns).map_err(|why| format!("invalid namespace '{ns}': {why}"))
+    NodeName::new(namespace, name).map_err(|e| match e {
+        NameError::BadSlash(..) => format!("invalid namespace '{namespace}': {e}"),
+        _ => format!("invalid node name '{name}': use letters, digits and '_', not starting with a digit ({e})"),
+    })
 }
 
 #[cfg(test)]
@@ -162,9 +156,9 @@ mod tests {
         assert!(r.expand("a b").is_err());
         assert!(r.expand("a/").is_err());
         assert!(r.expand("").is_err());
-        assert!(validate_node_name("9x").is_err());
-        assert!(validate_node_name("ok_name").is_ok());
-        assert!(validate_namespace("/a/b").is_ok());
-        assert!(validate_namespace("/a//b").is_err());
+        assert!(node_name("/", "9x").unwrap_err().contains("invalid node name '9x'"));
+        assert!(node_name("/", "a-b").is_err());
+        assert_eq!(node_name("/a/b", "ok_name").unwrap().fully_qualified_name(), "/a/b/ok_name");
+        assert!(node_name("/a//b", "n").unwrap_err().contains("invalid namespace"));
     }
 }

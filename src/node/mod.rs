@@ -1,4 +1,4 @@
-//! `biped_dynamics_node`: the ROS 2 face of the biped_dynamics library.
+//! `biped_dynamics_node`: the ROS 2 face of the model.
 //!
 //! Subscribes `joint_states` (sensor_msgs/JointState, best-effort reader: matches reliable
 //! and best-effort publishers) and publishes, stamped with each input's stamp, the link
@@ -7,39 +7,34 @@
 //! transient-local) and the URDF on `robot_description` (once, transient-local). Offers the services
 //! `~/pendulum_forces` and `~/joint_torques`, and the usual parameter services.
 //!
-//! The DDS-free work is in `core` (JointState → messages, services), `args` (the ROS
-//! command line), `params` (parameters and parameter files), `names` (name resolution and
-//! remapping); this file only wires them to ros2-client.
+//! This file wires the parts to ros2-client; the DDS-free work is in `settings`, `input`,
+//! `outputs`, `markers` and `services`, the plumbing both programs share in [`crate::app`].
 
-mod args;
-mod core;
-mod environment;
-mod logger;
-// Shared with biped_demo_gait, which uses other parts of them.
-#[allow(dead_code)]
-mod msgs;
-mod names;
-#[allow(dead_code)]
-mod params;
-mod throttle;
+pub mod input;
+pub mod markers;
+pub mod outputs;
+pub mod services;
+pub mod settings;
 
-use crate::args::{CommandLine, LogLevel, ParamSource};
-use crate::core::{Core, Settings, NUM_MARKERS, NUM_REASONS};
-use crate::logger::{format_line, logger_name, Logger};
+use crate::app::{self, Program, Spin, Start, STOPPED};
+use crate::clock::Clock;
+use crate::endpoints::{latched, publisher, reliable_volatile, send, send_heard, service_qos, suppressed, topic};
+use crate::logging::Logger;
 use crate::msgs::*;
-use crate::names::Resolver;
-use crate::params::{params_from_file, parse_override, NodeParams};
 use crate::throttle::Throttle;
 use futures::{FutureExt, StreamExt};
-use ros2_client::qos::{Durability, History, Reliability, WhenFull};
-use ros2_client::{
-    MessageTypeName, Name, Node, Publisher, QosProfile, ServiceMapping, ServiceTypeName,
-};
-use serde::Serialize;
+use input::NUM_REASONS;
+use markers::NUM_MARKERS;
+use outputs::Core;
+use ros2_client::qos::{History, Reliability};
+use ros2_client::{Name, Publisher, QosProfile, ServiceMapping, ServiceTypeName};
+use settings::{NodeParams, Settings};
 use std::time::{Duration, Instant};
 
-const DEFAULT_NODE_NAME: &str = "biped_dynamics_node";
 const THROTTLE_PERIOD: Duration = Duration::from_secs(2);
+const WATCHDOG_PERIOD: Duration = Duration::from_secs(1);
+
+pub const PROGRAM: Program = Program { name: "biped_dynamics_node", usage: USAGE };
 
 const USAGE: &str = "\
 biped_dynamics_node: kinematics, CoM, inverted pendulum, TF and inverse dynamics of the
@@ -67,88 +62,15 @@ parameters   config_file (''), axis_convention ('' | thesis | chained), stance_s
 environment  ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE (LOCALHOST keeps DDS on 127.0.0.1)
 ";
 
-fn main() {
-    let argv: Vec<String> = std::env::args_os().map(|a| a.to_string_lossy().into_owned()).collect();
-    std::process::exit(run(&argv));
+/// The node's whole life; returns the exit status.
+pub fn main(argv: &[String]) -> i32 {
+    app::main(&PROGRAM, argv, plan, serve)
 }
 
-/// Everything decided before any DDS entity exists.
-struct Plan {
-    cl: CommandLine,
-    node_name: String,
-    namespace: String,
-    resolver: Resolver,
-    params: NodeParams,
-    warnings: Vec<String>,
-    settings: Settings,
-}
-
-fn plan(cl: CommandLine) -> Result<Plan, String> {
-    let node_name = cl.node_name(DEFAULT_NODE_NAME);
-    let namespace = cl.namespace(DEFAULT_NODE_NAME);
-    names::validate_node_name(&node_name)?;
-    names::validate_namespace(&namespace)?;
-    let resolver = Resolver::new(&namespace, &node_name, cl.remaps_for(DEFAULT_NODE_NAME));
-    let fqn = resolver.node_fqn();
-    let mut values = Vec::new();
-    for source in &cl.params {
-        match source {
-            ParamSource::File(path) => {
-                let text =
-                    std::fs::read_to_string(path).map_err(|e| format!("cannot read parameter file '{path}': {e}"))?;
-                values.extend(params_from_file(&text, path, &fqn)?);
-            }
-            ParamSource::Override { name, value } => values.push((name.clone(), parse_override(name, value)?)),
-        }
-    }
-    let (params, warnings) = NodeParams::from_values(&values)?;
+fn plan(start: &Start) -> Result<((NodeParams, Settings), Vec<String>), String> {
+    let (params, warnings) = NodeParams::from_values(&start.values)?;
     let settings = Settings::from_params(&params)?;
-    Ok(Plan { cl, node_name, namespace, resolver, params, warnings, settings })
-}
-
-fn fatal(name: &str, msg: &str) -> i32 {
-    eprintln!("{}", format_line(LogLevel::Fatal, name, msg));
-    1
-}
-
-fn run(argv: &[String]) -> i32 {
-    let (cl, signals) = match args::start(argv, DEFAULT_NODE_NAME, USAGE) {
-        Ok(started) => started,
-        Err(code) => return code,
-    };
-    let plan = match plan(cl) {
-        Ok(p) => p,
-        Err(e) => return fatal(DEFAULT_NODE_NAME, &format!("cannot start: {e}")),
-    };
-    let log_name = logger_name(&plan.namespace, &plan.node_name);
-    let level = plan.cl.log_level(&log_name).unwrap_or(LogLevel::Info);
-    let mut log = Logger::new(log_name.clone(), level, plan.cl.stdout_logs);
-    if let Some(w) = logger::init_library_logging() {
-        log.warn(&w);
-    }
-    for w in &plan.warnings {
-        log.warn(w);
-    }
-    match serve(plan, signals, &mut log) {
-        Ok(()) => 0,
-        Err(e) if e.starts_with(STOPPED) => {
-            log.log(LogLevel::Fatal, &e);
-            1
-        }
-        Err(e) => {
-            log.log(LogLevel::Fatal, &format!("cannot start: {e}"));
-            1
-        }
-    }
-}
-
-/// The QoS of the outputs: reliable (which matches reliable and best-effort readers),
-/// volatile, a short history; a full reliable window drops the sample instead of blocking.
-fn output_qos(depth: usize) -> QosProfile {
-    QosProfile::publisher_default()
-        .reliability_reliable(WhenFull::Fail)
-        .durability(Durability::Volatile)
-        .history(History::KeepLast { depth })
+    Ok(((params, settings), warnings))
 }
 
 struct Outputs {
@@ -160,67 +82,16 @@ struct Outputs {
     rates: Publisher<Vector3Stamped>,
     capture_point: Publisher<PointStamped>,
     markers: Option<Publisher<MarkerArray<NUM_MARKERS>>>,
-    tf: Option<Publisher<TfMessage<{ core::NUM_MOVABLE }>>>,
+    tf: Option<Publisher<TfMessage<{ outputs::NUM_MOVABLE }>>>,
 }
 
-/// Creates a topic under its resolved (absolute) name.
-fn topic(
-    node: &Node,
-    resolved: &str,
-    package: &str,
-    ty: &str,
-    qos: &QosProfile,
-) -> Result<ros2_client::dds::rustdds::Topic, String> {
-    let name = Name::parse(resolved).map_err(|e| format!("topic name '{resolved}': {e}"))?;
-    node.create_topic(&name, MessageTypeName::new(package, ty), qos).map_err(|e| format!("topic '{resolved}': {e}"))
-}
-
-fn publisher<M: Serialize>(
-    node: &mut Node,
-    resolved: &str,
-    package: &str,
-    ty: &str,
-    qos: QosProfile,
-) -> Result<Publisher<M>, String> {
-    let t = topic(node, resolved, package, ty, &qos)?;
-    node.create_publisher(&t, Some(qos)).map_err(|e| format!("publisher on '{resolved}': {e}"))
-}
-
-/// Publishes, reporting failures at most once per period.
-/// Publishes on a per-message topic only when someone listens: the outputs are volatile,
-/// so a message nobody has matched is lost anyway, and serialising the nine outputs of
-/// every JointState is most of the node's CPU (tests/bench/README.md).
-fn send_heard<M: Serialize>(
-    node: &Node,
-    p: &Publisher<M>,
-    m: impl FnOnce() -> M,
-    topic: &str,
-    throttle: &mut Throttle<1>,
-    log: &Logger,
-) {
-    if p.get_subscription_count(node) > 0 {
-        send(p, m(), topic, throttle, log);
-    }
-}
-
-fn send<M: Serialize>(p: &Publisher<M>, m: M, topic: &str, throttle: &mut Throttle<1>, log: &Logger) {
-    if let Err(e) = p.publish(m) {
-        if let Some(n) = throttle.check(0, Instant::now()) {
-            log.warn(&format!("could not publish on {topic}: {e}{}", suppressed(n)));
-        }
-    }
-}
-
-fn suppressed(n: u64) -> String {
-    if n == 0 {
-        String::new()
-    } else {
-        format!(" ({n} similar messages suppressed)")
-    }
-}
-
-fn serve(plan: Plan, signals: async_signal::Signals, log: &mut Logger) -> Result<(), String> {
-    let Plan { cl, node_name, namespace, resolver, params, warnings: _, settings } = plan;
+fn serve(
+    start: Start,
+    (params, settings): (NodeParams, Settings),
+    signals: async_signal::Signals,
+    log: &mut Logger,
+) -> Result<(), String> {
+    let resolver = &start.resolver;
     let r = |n: &str| resolver.resolve(n);
     let t_joint_states = r("joint_states")?;
     let t_link_poses = r("link_poses")?;
@@ -245,7 +116,8 @@ fn serve(plan: Plan, signals: async_signal::Signals, log: &mut Logger) -> Result
     let convention = settings.model.convention.name();
     let mut core = Core::new(settings)?;
 
-    let (context, mut node, joined) = environment::join(log, &namespace, &node_name, cl.rosout, params.declared())?;
+    let clock = Clock::new(params.use_sim_time);
+    let (context, mut node, joined) = app::join(log, &start, params.declared())?;
     let (domain, range) = (joined.domain, joined.range);
 
     // Input: a best-effort reader matches both reliable and best-effort writers.
@@ -258,56 +130,47 @@ fn serve(plan: Plan, signals: async_signal::Signals, log: &mut Logger) -> Result
         .map_err(|e| format!("subscription on '{t_joint_states}': {e}"))?;
 
     let outputs = Outputs {
-        link_poses: publisher(&mut node, &t_link_poses, "geometry_msgs", "PoseArray", output_qos(10))?,
-        com: publisher(&mut node, &t_com, "geometry_msgs", "PointStamped", output_qos(10))?,
-        com_velocity: publisher(&mut node, &t_com_velocity, "geometry_msgs", "Vector3Stamped", output_qos(10))?,
-        pivot: publisher(&mut node, &t_pivot, "geometry_msgs", "PointStamped", output_qos(10))?,
-        coordinates: publisher(&mut node, &t_coordinates, "geometry_msgs", "Vector3Stamped", output_qos(10))?,
-        rates: publisher(&mut node, &t_rates, "geometry_msgs", "Vector3Stamped", output_qos(10))?,
-        capture_point: publisher(&mut node, &t_capture, "geometry_msgs", "PointStamped", output_qos(10))?,
+        link_poses: publisher(&mut node, &t_link_poses, "geometry_msgs", "PoseArray", reliable_volatile(10))?,
+        com: publisher(&mut node, &t_com, "geometry_msgs", "PointStamped", reliable_volatile(10))?,
+        com_velocity: publisher(&mut node, &t_com_velocity, "geometry_msgs", "Vector3Stamped", reliable_volatile(10))?,
+        pivot: publisher(&mut node, &t_pivot, "geometry_msgs", "PointStamped", reliable_volatile(10))?,
+        coordinates: publisher(&mut node, &t_coordinates, "geometry_msgs", "Vector3Stamped", reliable_volatile(10))?,
+        rates: publisher(&mut node, &t_rates, "geometry_msgs", "Vector3Stamped", reliable_volatile(10))?,
+        capture_point: publisher(&mut node, &t_capture, "geometry_msgs", "PointStamped", reliable_volatile(10))?,
         markers: if publish_markers {
-            Some(publisher(&mut node, &t_markers, "visualization_msgs", "MarkerArray", output_qos(10))?)
+            Some(publisher(&mut node, &t_markers, "visualization_msgs", "MarkerArray", reliable_volatile(10))?)
         } else {
             None
         },
         // tf2_ros's TransformBroadcaster: reliable, volatile, depth 100.
         tf: if publish_tf {
-            Some(publisher(&mut node, &t_tf, "tf2_msgs", "TFMessage", output_qos(100))?)
+            Some(publisher(&mut node, &t_tf, "tf2_msgs", "TFMessage", reliable_volatile(100))?)
         } else {
             None
         },
     };
-    // tf2_ros's StaticTransformBroadcaster: reliable, transient local, keep last 1 message
-    // holding every static transform.
-    let static_qos = QosProfile::publisher_default()
-        .reliability_reliable(WhenFull::DEFAULT)
-        .durability(Durability::TransientLocal)
-        .history(History::KeepLast { depth: 1 });
-    let tf_static: Option<Publisher<TfMessage<{ core::NUM_FIXED }>>> = if publish_tf {
-        Some(publisher(&mut node, &t_tf_static, "tf2_msgs", "TFMessage", static_qos.clone())?)
+    // One message holding every static transform, as tf2_ros's StaticTransformBroadcaster.
+    let tf_static: Option<Publisher<TfMessage<{ outputs::NUM_FIXED }>>> = if publish_tf {
+        Some(publisher(&mut node, &t_tf_static, "tf2_msgs", "TFMessage", latched())?)
     } else {
         None
     };
     // robot_state_publisher's robot_description: reliable, transient local, depth 1.
     let description: Option<Publisher<StringMsg>> = if publish_description {
-        Some(publisher(&mut node, &t_description, "std_msgs", "String", static_qos)?)
+        Some(publisher(&mut node, &t_description, "std_msgs", "String", latched())?)
     } else {
         None
     };
 
     // Services, mapped as rmw_fastrtps does (Enhanced).
-    let service_qos = QosProfile::publisher_default()
-        .reliability_reliable(WhenFull::DEFAULT)
-        .durability(Durability::Volatile)
-        .history(History::KeepLast { depth: 10 });
     let service_name = |s: &str| Name::parse(s).map_err(|e| format!("service name '{s}': {e}"));
     let pf_server = node
         .create_server::<PendulumForcesRequest, PendulumForcesResponse>(
             ServiceMapping::Enhanced,
             &service_name(&s_pendulum)?,
             &ServiceTypeName::new("biped_dynamics_interfaces", "PendulumForces"),
-            service_qos.clone(),
-            service_qos.clone(),
+            service_qos(),
+            service_qos(),
         )
         .map_err(|e| format!("service '{s_pendulum}': {e}"))?;
     let jt_server = node
@@ -315,22 +178,13 @@ fn serve(plan: Plan, signals: async_signal::Signals, log: &mut Logger) -> Result
             ServiceMapping::Enhanced,
             &service_name(&s_torques)?,
             &ServiceTypeName::new("biped_dynamics_interfaces", "JointTorques"),
-            service_qos.clone(),
-            service_qos,
+            service_qos(),
+            service_qos(),
         )
         .map_err(|e| format!("service '{s_torques}': {e}"))?;
 
-    // The spinner (discovery bookkeeping, parameter services) on a local executor, so it
-    // is gone before the node and the participant are dropped.
-    let executor = smol::Executor::new();
-    let spinner = node.spinner().map_err(|e| format!("cannot start the node's spinner: {e}"))?;
-    executor
-        .spawn(async move {
-            if let Err(e) = spinner.spin().await {
-                eprintln!("{}", format_line(LogLevel::Error, DEFAULT_NODE_NAME, &format!("node spinner stopped: {e}")));
-            }
-        })
-        .detach();
+    let clock_sub = app::clock_input(&mut node, &clock)?;
+    let spin = Spin::start(&mut node, PROGRAM.name)?;
 
     let m = core.model();
     log.info(&format!(
@@ -368,8 +222,12 @@ fn serve(plan: Plan, signals: async_signal::Signals, log: &mut Logger) -> Result
     if let Some(p) = &description {
         send(p, StringMsg { data: core.robot_description() }, &t_description, &mut publish_throttle, log);
     }
-    if let Some(p) = &tf_static {
-        send(p, core.static_transforms(Time::now()), &t_tf_static, &mut publish_throttle, log);
+    // With use_sim_time the fixed frames wait for the first /clock: stamped at zero they
+    // would be older than any simulated lookup.
+    if clock.is_simulated() {
+        log.info("use_sim_time: stamping with /clock; /tf_static is published when the first /clock arrives");
+    } else if let Some(p) = &tf_static {
+        send(p, core.static_transforms(clock.now()), &t_tf_static, &mut publish_throttle, log);
     }
 
     let log_ref: &Logger = log;
@@ -383,9 +241,10 @@ fn serve(plan: Plan, signals: async_signal::Signals, log: &mut Logger) -> Result
         let js_stream = js_sub.async_stream();
         let pf_stream = pf_server.receive_request_stream();
         let jt_stream = jt_server.receive_request_stream();
+        let clock_stream = app::stream_of(&clock_sub);
         let mut signals = signals.fuse();
         let mut watchdog = StreamExt::fuse(smol::Timer::interval(WATCHDOG_PERIOD));
-        futures::pin_mut!(js_stream, pf_stream, jt_stream);
+        futures::pin_mut!(js_stream, pf_stream, jt_stream, clock_stream);
         loop {
             futures::select! {
                 sample = js_stream.select_next_some() => match sample {
@@ -394,8 +253,8 @@ fn serve(plan: Plan, signals: async_signal::Signals, log: &mut Logger) -> Result
                             if first {
                                 first = false;
                                 log_ref.info(&format!(
-                                    "first valid JointState (stamp {}.{:09}, {} velocities)",
-                                    js.header.stamp.sec, js.header.stamp.nanosec,
+                                    "first valid JointState (stamp {}, {} velocities)",
+                                    stamp_text(js.header.stamp),
                                     if js.velocity.is_empty() { "without" } else { "with" }
                                 ));
                             }
@@ -411,11 +270,10 @@ fn serve(plan: Plan, signals: async_signal::Signals, log: &mut Logger) -> Result
                             if out.stamp_not_increasing {
                                 if let Some(n) = rates_throttle.check(0, Instant::now()) {
                                     log_ref.warn(&format!(
-                                        "JointState on {t_joint_states} without velocities and with a stamp ({}.{:09}) \
+                                        "JointState on {t_joint_states} without velocities and with a stamp ({}) \
                                          not after the previous one: {t_com_velocity} and {t_rates} need velocities \
                                          or increasing stamps, none published for it{}",
-                                        js.header.stamp.sec,
-                                        js.header.stamp.nanosec,
+                                        stamp_text(js.header.stamp),
                                         suppressed(n)
                                     ));
                                 }
@@ -481,17 +339,19 @@ fn serve(plan: Plan, signals: async_signal::Signals, log: &mut Logger) -> Result
                         }
                     }
                 },
+                m = clock_stream.select_next_some() => if let Ok((m, _)) = m {
+                    if clock.set(m.clock) {
+                        if let Some(p) = &tf_static {
+                            send(p, core.static_transforms(clock.now()), &t_tf_static, &mut publish_throttle, log_ref);
+                        }
+                    }
+                },
                 signal = signals.select_next_some() => {
-                    let name = match signal {
-                        Ok(async_signal::Signal::Term) => "SIGTERM",
-                        Ok(async_signal::Signal::Int) => "SIGINT",
-                        _ => "a signal",
-                    };
-                    log_ref.info(&format!("received {name}: shutting down"));
+                    log_ref.info(&format!("received {}: shutting down", app::signal_name(&signal)));
                     break;
                 }
                 _ = watchdog.select_next_some() => {
-                    if let Some(missing) = missing_dds_thread() {
+                    if let Some(missing) = app::missing_dds_thread() {
                         log_ref.error(&format!(
                             "the DDS '{missing}' thread has stopped (RustDDS ends it on an interrupted poll, e.g. \
                              after SIGSTOP/SIGCONT or a debugger attach): the node can no longer receive or publish, \
@@ -504,10 +364,8 @@ fn serve(plan: Plan, signals: async_signal::Signals, log: &mut Logger) -> Result
             }
         }
     };
-    smol::block_on(executor.run(main_loop.fuse()));
-    node.stop_spinner();
-    drop(executor);
-    drop((js_sub, outputs, tf_static, description, pf_server, jt_server));
+    spin.run_until(&node, main_loop.fuse());
+    drop((js_sub, outputs, tf_static, description, pf_server, jt_server, clock_sub));
     drop(node);
     drop(context);
     if dds_died {
@@ -516,16 +374,8 @@ fn serve(plan: Plan, signals: async_signal::Signals, log: &mut Logger) -> Result
     Ok(())
 }
 
-const WATCHDOG_PERIOD: Duration = Duration::from_secs(1);
-/// Marks a failure after startup (the others are "cannot start").
-const STOPPED: &str = "stopped";
-
-/// RustDDS runs discovery and the participant's event loop on threads of their own; if
-/// either has exited the node is deaf and mute while looking alive. Linux names them in
-/// /proc; elsewhere nothing is checked.
-fn missing_dds_thread() -> Option<&'static str> {
-    let tasks = std::fs::read_dir("/proc/self/task").ok()?;
-    let names: Vec<String> =
-        tasks.flatten().filter_map(|t| std::fs::read_to_string(t.path().join("comm")).ok()).collect();
-    ["RustDDS Partici", "RustDDS discove"].into_iter().find(|prefix| !names.iter().any(|n| n.starts_with(prefix)))
+/// `sec.nanosec` of a stamp, as rcl prints one.
+fn stamp_text(t: Time) -> String {
+    let n = t.to_nanos();
+    format!("{}.{:09}", n.div_euclid(1_000_000_000), n.rem_euclid(1_000_000_000))
 }

@@ -3,9 +3,11 @@
 //! parameter overrides (`-p name:=value`), parameter files (`--params-file FILE`) and the
 //! logging flags. Everything outside `--ros-args` belongs to the program itself.
 
+use ros2_client::log::LogLevel;
 use std::fmt;
 
-/// One `-r` rule. `node` restricts it to the node of that (original) name.
+/// One `-r` rule. `node` restricts it to the node of that name (its name after any
+/// `__node` rule, as rcl matches it).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Remap {
     pub node: Option<String>,
@@ -24,35 +26,15 @@ pub enum ParamSource {
     },
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
-pub enum LogLevel {
-    Debug = 10,
-    Info = 20,
-    Warn = 30,
-    Error = 40,
-    Fatal = 50,
-}
-
-impl LogLevel {
-    pub fn parse(s: &str) -> Option<LogLevel> {
-        match s.to_ascii_lowercase().as_str() {
-            "debug" => Some(LogLevel::Debug),
-            "info" => Some(LogLevel::Info),
-            "warn" | "warning" => Some(LogLevel::Warn),
-            "error" => Some(LogLevel::Error),
-            "fatal" => Some(LogLevel::Fatal),
-            _ => None,
-        }
-    }
-
-    pub fn label(self) -> &'static str {
-        match self {
-            LogLevel::Debug => "DEBUG",
-            LogLevel::Info => "INFO",
-            LogLevel::Warn => "WARN",
-            LogLevel::Error => "ERROR",
-            LogLevel::Fatal => "FATAL",
-        }
+/// rcutils's level names; "warning" is accepted as rcl does.
+pub fn parse_level(s: &str) -> Option<LogLevel> {
+    match s.to_ascii_lowercase().as_str() {
+        "debug" => Some(LogLevel::Debug),
+        "info" => Some(LogLevel::Info),
+        "warn" | "warning" => Some(LogLevel::Warn),
+        "error" => Some(LogLevel::Error),
+        "fatal" => Some(LogLevel::Fatal),
+        _ => None,
     }
 }
 
@@ -68,6 +50,8 @@ pub struct CommandLine {
     pub log_levels: Vec<(Option<String>, LogLevel)>,
     pub rosout: bool,
     pub stdout_logs: bool,
+    /// `-e` / `--enclave`: kept so that the program can refuse it (no security here).
+    pub enclave: Option<String>,
     pub help: bool,
     pub version: bool,
 }
@@ -82,6 +66,7 @@ impl Default for CommandLine {
             log_levels: Vec::new(),
             rosout: true,
             stdout_logs: true,
+            enclave: None,
             help: false,
             version: false,
         }
@@ -119,29 +104,6 @@ fn split_rule<'a>(rule: &'a str, flag: &str) -> Result<(Option<&'a str>, &'a str
         }
     }
     Ok((node, lhs, rhs))
-}
-
-/// The start every binary shares: the command line parsed (`Err(exit code)` after a
-/// one-line error, or after answering --help / --version) and the SIGINT/SIGTERM
-/// handlers installed — before any thread exists, so that every thread inherits them.
-pub fn start(argv: &[String], name: &str, usage: &str) -> Result<(CommandLine, async_signal::Signals), i32> {
-    use crate::logger::format_line;
-    let fatal = |msg: String, code: i32| {
-        eprintln!("{}", format_line(LogLevel::Fatal, name, &msg));
-        code
-    };
-    let cl = parse(argv).map_err(|e| fatal(format!("invalid command line: {e} (see --help)"), 2))?;
-    if cl.help {
-        print!("{usage}");
-        return Err(0);
-    }
-    if cl.version {
-        println!("{name} {}", env!("CARGO_PKG_VERSION"));
-        return Err(0);
-    }
-    let signals = async_signal::Signals::new([async_signal::Signal::Term, async_signal::Signal::Int])
-        .map_err(|e| fatal(format!("cannot install the SIGINT/SIGTERM handlers: {e}"), 1))?;
-    Ok((cl, signals))
 }
 
 /// Parses the whole argv (argv[0] included).
@@ -196,7 +158,7 @@ pub fn parse(argv: &[String]) -> Result<CommandLine, ArgError> {
                         Some((n, l)) => (Some(n.to_string()), l.to_string()),
                         None => (None, v.clone()),
                     };
-                    let Some(level) = LogLevel::parse(&level) else {
+                    let Some(level) = parse_level(&level) else {
                         return err(format!("--log-level '{v}': unknown level (debug, info, warn, error, fatal)"));
                     };
                     cl.log_levels.push((name, level));
@@ -206,7 +168,8 @@ pub fn parse(argv: &[String]) -> Result<CommandLine, ArgError> {
                 "--enable-stdout-logs" => cl.stdout_logs = true,
                 "--disable-stdout-logs" => cl.stdout_logs = false,
                 "--enable-external-lib-logs" | "--disable-external-lib-logs" => {}
-                "-e" | "--enclave" | "--log-config-file" | "--log-file-name" => {
+                "-e" | "--enclave" => cl.enclave = Some(next(&mut i, a)?),
+                "--log-config-file" | "--log-file-name" => {
                     next(&mut i, a)?;
                 }
                 other => return err(format!("unknown ROS argument '{other}'")),
@@ -237,12 +200,13 @@ impl CommandLine {
             .unwrap_or_else(|| default.to_string())
     }
 
-    /// The node's namespace (absolute, no trailing slash unless it is "/").
-    pub fn namespace(&self, default_node_name: &str) -> String {
+    /// The node's namespace (absolute, no trailing slash unless it is "/"). `node_name` is
+    /// the name after `__node` rules: rcl matches `name:__ns:=` against that one.
+    pub fn namespace(&self, node_name: &str) -> String {
         let ns = self
             .namespace_rules
             .iter()
-            .rfind(|(node, _)| node.as_deref().is_none_or(|n| n == default_node_name))
+            .rfind(|(node, _)| node.as_deref().is_none_or(|n| n == node_name))
             .map(|(_, n)| n.clone())
             .unwrap_or_else(|| "/".to_string());
         let mut ns = if ns.starts_with('/') { ns } else { format!("/{ns}") };
@@ -252,9 +216,11 @@ impl CommandLine {
         ns
     }
 
-    /// The remapping rules that apply to the node originally called `default_node_name`.
-    pub fn remaps_for(&self, default_node_name: &str) -> Vec<Remap> {
-        self.remaps.iter().filter(|r| r.node.as_deref().is_none_or(|n| n == default_node_name)).cloned().collect()
+    /// The remapping rules that apply to the node now called `node_name` (after `__node`
+    /// rules: `-r __node:=dyn -r dyn:com:=x` remaps, `biped_dynamics_node:com:=x` then does
+    /// not, as in rcl).
+    pub fn remaps_for(&self, node_name: &str) -> Vec<Remap> {
+        self.remaps.iter().filter(|r| r.node.as_deref().is_none_or(|n| n == node_name)).cloned().collect()
     }
 
     /// The log level for `logger` (the last matching `--log-level`), if any.
@@ -306,6 +272,19 @@ mod tests {
     }
 
     #[test]
+    fn node_specific_rules_match_the_renamed_node() {
+        let cl = parse(&argv(
+            "--ros-args -r __node:=dyn -r dyn:com:=com_dyn -r biped_dynamics_node:link_poses:=lp -r dyn:__ns:=/r1",
+        ))
+        .unwrap();
+        let name = cl.node_name("biped_dynamics_node");
+        assert_eq!(name, "dyn");
+        assert_eq!(cl.namespace(&name), "/r1");
+        let remaps = cl.remaps_for(&name);
+        assert_eq!(remaps, vec![Remap { node: Some("dyn".into()), from: "com".into(), to: "com_dyn".into() }]);
+    }
+
+    #[test]
     fn relative_namespace_is_made_absolute() {
         let cl = parse(&argv("--ros-args -r __ns:=robot1/")).unwrap();
         assert_eq!(cl.namespace("n"), "/robot1");
@@ -337,6 +316,7 @@ mod tests {
         let cl = parse(&argv("--ros-args --log-level warn --log-level dyn:=debug --disable-rosout-logs --enclave /e"))
             .unwrap();
         assert!(!cl.rosout);
+        assert_eq!(cl.enclave.as_deref(), Some("/e"));
         assert_eq!(cl.log_level("other"), Some(LogLevel::Warn));
         assert_eq!(cl.log_level("dyn"), Some(LogLevel::Debug));
     }

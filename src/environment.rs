@@ -39,6 +39,29 @@ pub fn discovery_range(range: Option<&str>, localhost_only: Option<&str>) -> (bo
     }
 }
 
+/// ROS_SECURITY_ENABLE: rcl turns DDS security on for exactly "true"; RustDDS here has
+/// none, so a node that ran anyway would be silently insecure.
+pub fn security(enable: Option<&str>) -> Result<(), String> {
+    match enable {
+        Some("true") => Err("ROS_SECURITY_ENABLE=true: DDS security (SROS2 enclaves, keystores) is not supported by \
+                             this program (RustDDS without the security plugins); unset ROS_SECURITY_ENABLE to run \
+                             without security"
+            .into()),
+        _ => Ok(()),
+    }
+}
+
+/// `--enclave`: refused for the same reason.
+pub fn enclave(enclave: Option<&str>) -> Result<(), String> {
+    match enclave {
+        Some(e) => Err(format!(
+            "--enclave '{e}': security enclaves (SROS2) are not supported by this program (RustDDS without the \
+             security plugins); drop --enclave to run without security"
+        )),
+        None => Ok(()),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -55,6 +78,17 @@ mod tests {
     }
 
     #[test]
+    fn security_is_refused() {
+        assert!(security(None).is_ok());
+        assert!(security(Some("false")).is_ok());
+        // rcl compares with "true" exactly
+        assert!(security(Some("TRUE")).is_ok());
+        assert!(security(Some("true")).unwrap_err().starts_with("ROS_SECURITY_ENABLE=true: DDS security"));
+        assert!(enclave(None).is_ok());
+        assert!(enclave(Some("/e")).unwrap_err().contains("--enclave '/e'"));
+    }
+
+    #[test]
     fn discovery_ranges() {
         assert!(!discovery_range(None, None).0);
         assert!(discovery_range(Some("LOCALHOST"), None).0);
@@ -67,65 +101,4 @@ mod tests {
         let (local, _, warning) = discovery_range(Some("GALAXY"), None);
         assert!(!local && warning.unwrap().contains("GALAXY"));
     }
-}
-
-/// Where a node joined: for its startup log line.
-pub struct Joined {
-    pub domain: u16,
-    pub range: String,
-}
-
-/// The ROS context on the domain and discovery range the environment asks for
-/// (ros2-client's `Context::new()` reads neither), and a node on it whose parameters
-/// (`declared`) are listed by the parameter services but read-only once running.
-pub fn join(
-    log: &mut crate::logger::Logger,
-    namespace: &str,
-    node_name: &str,
-    rosout: bool,
-    declared: Vec<(&'static str, crate::params::ParamValue)>,
-) -> Result<(ros2_client::Context, ros2_client::Node, Joined), String> {
-    use std::net::{IpAddr, Ipv4Addr};
-    use std::sync::atomic::{AtomicBool, Ordering};
-    use std::sync::Arc;
-    let domain = domain_id(std::env::var("ROS_DOMAIN_ID").ok().as_deref())?;
-    let (localhost, range, range_warning) = discovery_range(
-        std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE").ok().as_deref(),
-        std::env::var("ROS_LOCALHOST_ONLY").ok().as_deref(),
-    );
-    if let Some(w) = range_warning {
-        log.warn(&w);
-    }
-    let mut builder = ros2_client::dds::rustdds::DomainParticipantBuilder::new(domain);
-    if localhost {
-        builder = builder.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]);
-    }
-    let participant =
-        builder.build().map_err(|e| format!("cannot create the DDS participant on domain {domain}: {e}"))?;
-    let context = ros2_client::Context::from_domain_participant(participant)
-        .map_err(|e| format!("cannot create the ROS context: {e}"))?;
-    // Parameters are fixed at startup: the validator refuses changes once running.
-    let running = Arc::new(AtomicBool::new(false));
-    let running_v = Arc::clone(&running);
-    let mut options = ros2_client::NodeOptions::new()
-        .enable_rosout(rosout)
-        .start_parameter_services(true)
-        .parameter_validator(Box::new(move |name, _value| {
-            if running_v.load(Ordering::SeqCst) && name != "use_sim_time" {
-                Err(format!("parameter '{name}' is read-only while the node runs: restart the node to change it"))
-            } else {
-                Ok(())
-            }
-        }));
-    for (name, value) in declared {
-        options = options.declare_parameter(name, value.to_ros());
-    }
-    let ros_name = ros2_client::NodeName::new(namespace, node_name)
-        .map_err(|e| format!("node name '{namespace}' '{node_name}': {e}"))?;
-    let node = context.new_node(ros_name, options).map_err(|e| format!("cannot create the node: {e}"))?;
-    running.store(true, Ordering::SeqCst);
-    if rosout {
-        log.attach_rosout(node.logging_handle());
-    }
-    Ok((context, node, Joined { domain, range }))
 }

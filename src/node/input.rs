@@ -1,0 +1,66 @@
+//! Which JointStates are refused, and the one line that says why.
+
+use biped_model::{Error, Model};
+
+/// Why a JointState was dropped (one throttle slot each).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Reason {
+    Lengths = 0,
+    NonFinite = 1,
+    MissingJoint = 2,
+    DuplicateJoint = 3,
+    Pendulum = 4,
+    /// Not one of the names is a configured joint: most likely the wrong robot description.
+    NoKnownJoint = 5,
+}
+
+pub const NUM_REASONS: usize = 6;
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Rejected {
+    pub reason: Reason,
+    pub message: String,
+}
+
+pub fn classify(e: Error) -> Rejected {
+    let reason = match &e {
+        Error::WrongLength { .. } => Reason::Lengths,
+        // joint_vector_from_names reports a non-finite value as InvalidValue (older
+        // versions: NonFinite); it has no other InvalidValue.
+        Error::NonFinite { .. } | Error::InvalidValue { .. } => Reason::NonFinite,
+        Error::MissingJoint(_) | Error::UnknownJoint(_) => Reason::MissingJoint,
+        Error::DuplicateJoint(_) => Reason::DuplicateJoint,
+        _ => Reason::Pendulum,
+    };
+    let message = match &e {
+        Error::WrongLength { what, expected, got } => {
+            format!("{what} has {got} values but name has {expected} (the arrays must match)")
+        }
+        _ => e.to_string(),
+    };
+    Rejected { reason, message }
+}
+
+/// As `classify`, but a JointState none of whose names is a configured joint gets a
+/// message saying what to do.
+pub fn classify_joint_state(e: Error, model: &Model, names: &[String]) -> Rejected {
+    if matches!(e, Error::MissingJoint(_)) && !names.is_empty() && names.iter().all(|n| model.joint_index(n).is_none())
+    {
+        const SHOWN: usize = 12;
+        let given: Vec<&str> = names.iter().take(SHOWN).map(String::as_str).collect();
+        let more = names.len().saturating_sub(SHOWN);
+        let more = if more > 0 { format!(", ... ({more} more)") } else { String::new() };
+        return Rejected {
+            reason: Reason::NoKnownJoint,
+            message: format!(
+                "none of the {} configured joints ({}) is in this JointState (names: {}{more}): set config_file to \
+                 a description whose `joints` list your robot's names",
+                model.joint_names().len(),
+                model.joint_names().join(", "),
+                given.join(", "),
+            ),
+        };
+    }
+    classify(e)
+}
+
