@@ -2,30 +2,78 @@
 
     ros2 launch launch_scripts/biped_dynamics.launch.py [demo:=true] [namespace:=/biped]
         [params_file:=config/node_params.yaml] [config_file:=config/small_biped.yaml]
+        [respawn:=true] [use_sim_time:=true] [bin_dir:=target/release]
 
-The binaries are this repository's `target/release/` (cargo build --release), or set
-`bin_dir:=`. Plain ExecuteProcess actions, so no ament package is needed; the commands
-themselves come from biped_launch_common.py (tested without ROS 2 launch).
+`ros2 launch ... --show-args` lists every argument with its description. The binaries are
+this repository's `target/release/` (cargo build --release), or `bin_dir:=`; launch_ros's
+Node runs them by path, so no ament package is needed.
 """
 
 import os
-import sys
 
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, ExecuteProcess, OpaqueFunction
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import biped_launch_common as common  # noqa: E402
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+# name, default, description
+ARGUMENTS = [
+    ("namespace", "/biped",
+     "ROS namespace of the node and of the demo gait: topics are <namespace>/joint_states, <namespace>/com, ...; "
+     "services <namespace>/biped_dynamics_node/..."),
+    ("params_file", os.path.join(REPO, "config", "node_params.yaml"),
+     "ROS parameter file for the node (the usual '/**: ros__parameters:' format)"),
+    ("config_file", "",
+     "robot description YAML for the node and the demo gait; empty = the embedded thesis robot"),
+    ("demo", "false",
+     "true: also run biped_demo_gait, which publishes a walking motion on <namespace>/joint_states and prints "
+     "what the node computes from it"),
+    ("respawn", "false",
+     "true: restart the node whenever it exits (e.g. after its DDS watchdog stopped it), as a supervisor would"),
+    ("respawn_delay", "1.0", "seconds to wait before a respawn"),
+    ("use_sim_time", "false", "true: stamp with /clock (rosgraph_msgs/Clock) instead of the system clock"),
+    ("bin_dir", os.path.join(REPO, "target", "release"),
+     "folder holding the biped_dynamics_node and biped_demo_gait binaries (cargo build --release)"),
+]
+
+
+def _true(text):
+    return text.strip().lower() in ("true", "1", "yes", "on")
 
 
 def launch_setup(context):
-    values = {k: LaunchConfiguration(k).perform(context) for k in common.DEFAULTS}
-    return [ExecuteProcess(name=name, cmd=argv, output="screen") for name, argv in common.commands(**values)]
+    v = {name: LaunchConfiguration(name).perform(context) for name, _, _ in ARGUMENTS}
+    common = {"use_sim_time": _true(v["use_sim_time"])}
+    if v["config_file"]:
+        common["config_file"] = v["config_file"]
+    actions = [
+        Node(
+            executable=os.path.join(v["bin_dir"], "biped_dynamics_node"),
+            name="biped_dynamics_node",
+            namespace=v["namespace"],
+            parameters=[v["params_file"], common],
+            respawn=_true(v["respawn"]),
+            respawn_delay=float(v["respawn_delay"]),
+            output="screen",
+        )
+    ]
+    if _true(v["demo"]):
+        actions.append(
+            Node(
+                executable=os.path.join(v["bin_dir"], "biped_demo_gait"),
+                name="biped_demo_gait",
+                namespace=v["namespace"],
+                parameters=[dict(common, echo=True)],
+                output="screen",
+            )
+        )
+    return actions
 
 
 def generate_launch_description():
     return LaunchDescription(
-        [DeclareLaunchArgument(k, default_value=v) for k, v in common.DEFAULTS.items()]
+        [DeclareLaunchArgument(name, default_value=default, description=text) for name, default, text in ARGUMENTS]
         + [OpaqueFunction(function=launch_setup)]
     )

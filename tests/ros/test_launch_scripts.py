@@ -1,15 +1,19 @@
 """What a newcomer runs: the demo (README's first command), the shell launcher, and the
-rclpy client script — each run as a user would, checked against the numpy reference."""
+rclpy client script — each run as a user would, checked against the numpy reference.
+(`ros2 launch` of the launch file is in test_ros2_tools.py.)"""
 
 from __future__ import annotations
 
 import json
 import os
+import re
+import signal
 import subprocess
 import sys
 import time
 
 import numpy as np
+import pytest
 
 import reference_model as ref
 from conftest import REPO, require_loopback_netns
@@ -60,38 +64,84 @@ def test_demo_script_shows_the_node_working(tmp_path):
     text = res.stdout + res.stderr
     echo = [line for line in text.splitlines() if "com=" in line]
     assert len(echo) >= 4, text[-3000:]
-    torques = [line for line in text.splitlines() if "right_knee" in line or "torques" in line.lower()]
+    # an answer of the node's joint_torques service, every joint with a number (not the
+    # "torques: waiting for the service" line)
+    number = r"-?\d+\.\d{3}"
+    torque_line = r"torques \[N m\]  " + " ".join(f"{j}={number}" for j in ref.JOINT_NAMES) + "$"
+    torques = [line for line in text.splitlines() if re.search(torque_line, line)]
     assert torques, text[-3000:]
     assert time.monotonic() - t0 < 240
 
 
-def test_run_node_launcher_with_the_demo(tmp_path):
-    res = run(["bash", "launch_scripts/run_node.sh", "--demo", "--", "-r", "__ns:=/launcher", "-p", "duration:=3"], timeout=240)
-    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
-    assert sum("com=" in line for line in res.stdout.splitlines()) >= 3, res.stdout[-3000:]
+RUN_NODE = ["bash", "launch_scripts/run_node.sh"]
+BIN = REPO / "target" / "release"
 
 
-def test_launch_file_commands_run_the_node_and_the_gait(tmp_path):
-    """The argv lists biped_dynamics.launch.py hands to ExecuteProcess, run here as they are
-    (`ros2 launch` itself is not on PyPI)."""
-    import py_compile
-    py_compile.compile(str(REPO / "launch_scripts" / "biped_dynamics.launch.py"), doraise=True)
-    sys.path.insert(0, str(REPO / "launch_scripts"))
-    import biped_launch_common as common
-    cmds = dict(common.commands(namespace="/launched", demo="true",
-                                config_file=str(REPO / "config" / "small_biped.yaml")))
-    assert set(cmds) == {"biped_dynamics_node", "biped_demo_gait"}
-    assert set(dict(common.commands()).keys()) == {"biped_dynamics_node"}
+def test_run_node_routes_arguments_to_the_node_and_to_the_demo_separately():
+    res = run(RUN_NODE + ["--demo", "--ns", "/launcher", "--node", "-p", "pivot:=toe",
+                          "--gait", "-p", "duration:=3", "-p", "echo_period:=0.25"], timeout=240)
+    out = res.stdout + res.stderr
+    assert res.returncode == 0, out[-3000:]
+    assert sum("com=" in line for line in res.stdout.splitlines()) >= 6, out[-3000:]
+    # --ns reached both, each got only its own parameters
+    assert "started /launcher/biped_dynamics_node" in out and "pivot toe" in out, out[-3000:]
+    assert "started /launcher/biped_demo_gait" in out and "for 3 s" in out, out[-3000:]
+    assert "ignoring unknown parameter" not in out, out[-3000:]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_run_node_stops_both_programs_on_a_signal_to_its_pid(tmp_path, sig):
+    import psutil
+
     require_loopback_netns()
-    node = subprocess.Popen(cmds["biped_dynamics_node"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    log = tmp_path / "run_node.log"
+    with open(log, "w", encoding="utf-8") as f:
+        proc = subprocess.Popen(RUN_NODE + ["--demo", "--ns", "/stopped"], cwd=REPO, stdout=f,
+                                stderr=subprocess.STDOUT, start_new_session=True)
     try:
-        time.sleep(0.5)
-        gait = subprocess.run(cmds["biped_demo_gait"] + ["-p", "duration:=3"], capture_output=True, text=True, timeout=60)
-        assert gait.returncode == 0, gait.stdout + gait.stderr
-        assert sum("com=" in line for line in gait.stdout.splitlines()) >= 3, gait.stdout
-        assert "small_biped" in gait.stdout + gait.stderr
+        deadline = time.monotonic() + 120
+        while sum("com=" in line for line in log.read_text().splitlines()) < 2:
+            assert proc.poll() is None and time.monotonic() < deadline, log.read_text()[-3000:]
+            time.sleep(0.2)
+        family = psutil.Process(proc.pid).children(recursive=True)
+        names = sorted(p.name() for p in family if p.name().startswith("biped_"))
+        assert names == ["biped_demo_gait", "biped_dynamics_node"], names
+        proc.send_signal(sig)  # to the script's PID only, not to its process group
+        assert proc.wait(10) == 0, log.read_text()[-3000:]
+        gone, alive = psutil.wait_procs(family, timeout=5)
+        assert not alive, [p.name() for p in alive]
+        text = log.read_text()
+        assert "[stopped.biped_dynamics_node]: received SIGTERM" in text, text[-3000:]
+        assert "[stopped.biped_demo_gait]: received SIGTERM" in text, text[-3000:]
+        assert "published" in text and "JointStates in" in text, text[-3000:]  # the gait's clean end
     finally:
-        node.terminate()
-        out, _ = node.communicate(timeout=10)
-    assert node.returncode == 0, out
-    assert "started /launched/biped_dynamics_node" in out and "robot 'small_biped'" in out, out
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+
+
+def test_run_node_builds_only_when_needed():
+    args = RUN_NODE + ["--demo", "--gait", "-p", "duration:=0.5"]
+    res = run(args, timeout=600)
+    assert res.returncode == 0, res.stderr[-3000:]
+    stamp = (BIN / "biped_demo_gait").stat().st_mtime
+    res = run(args, timeout=120)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert "building" not in res.stderr, res.stderr[-3000:]
+    assert (BIN / "biped_demo_gait").stat().st_mtime == stamp
+    # a binary older than the sources is rebuilt (cargo finds nothing to do here, and the
+    # launcher marks the binaries as built)
+    os.utime(BIN / "biped_demo_gait", (1e9, 1e9))
+    res = run(args, timeout=600)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert "run_node.sh: building the release binaries" in res.stderr, res.stderr[-3000:]
+    assert (BIN / "biped_demo_gait").stat().st_mtime > 1e9 + 1
+    res = run(args, timeout=120)
+    assert "building" not in res.stderr, res.stderr[-3000:]
+
+
+def test_run_node_refuses_what_it_cannot_route():
+    res = run(RUN_NODE + ["--gait", "-p", "duration:=1"], timeout=30)
+    assert res.returncode == 2 and "without --demo" in res.stderr, res.stderr
+    res = run(RUN_NODE + ["-p", "pivot:=toe"], timeout=30)
+    assert res.returncode == 2 and "unknown option '-p'" in res.stderr, res.stderr
