@@ -162,31 +162,14 @@ def test_joint_state_pub_sub(node_factory, executor, spin_until):
     assert len(m.effort) == 0
 
 
-def test_pendulum_forces_service(node_factory, executor, spin_until):
+def test_pendulum_forces_service_round_trip_with_the_node(start_node, node_factory, executor, spin_until):
+    """The interface round trip against the real node, checked with the numpy model."""
+    import reference_model as ref
     from biped_dynamics_interfaces.srv import PendulumForces
 
-    server = node_factory("smoke_pf_server")
+    start_node("-r", "__ns:=/smoke")
     client_node = node_factory("smoke_pf_client")
-    calls = []
-
-    def handle(req, resp):
-        calls.append(req)
-        m = req.mass or 30.0
-        g = req.gravity or 9.81
-        resp.q_used = req.q
-        resp.q_dot_used = req.q_dot
-        resp.f_x = m * req.q_ddot[0]
-        resp.f_y = m * req.q_ddot[1]
-        resp.q_alpha = m * g * req.q[4] * np.sin(req.q[2])
-        resp.q_phi = 0.0
-        resp.f_l = m * (req.q_ddot[4] + g * np.cos(req.q[2]))
-        resp.success = True
-        resp.message = "ok"
-        return resp
-
-    server.create_service(PendulumForces, "/smoke/pendulum_forces", handle)
-    client = client_node.create_client(PendulumForces, "/smoke/pendulum_forces")
-    executor.add_node(server)
+    client = client_node.create_client(PendulumForces, "/smoke/biped_dynamics_node/pendulum_forces")
     executor.add_node(client_node)
     assert spin_until(executor, client.service_is_ready, TIMEOUT), "service never appeared"
 
@@ -201,11 +184,11 @@ def test_pendulum_forces_service(node_factory, executor, spin_until):
     assert spin_until(executor, future.done, TIMEOUT), "no response"
     resp = future.result()
 
-    assert len(calls) == 1
-    assert resp.success and resp.message == "ok"
-    assert resp.f_x == pytest.approx(10.0) and resp.f_y == pytest.approx(20.0)
-    assert resp.q_alpha == pytest.approx(10.0 * 9.81 * 0.9 * np.sin(0.1))
-    assert resp.f_l == pytest.approx(10.0 * (0.5 + 9.81 * np.cos(0.1)))
+    assert resp.success, resp.message
+    robot = ref.Robot()
+    want = ref.pendulum_forces(np.array(req.q), np.array(req.q_dot), np.array(req.q_ddot), 10.0, robot.gravity)
+    got = [resp.f_x, resp.f_y, resp.q_alpha, resp.q_phi, resp.f_l]
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
     np.testing.assert_array_equal(resp.q_used, req.q)
     np.testing.assert_array_equal(resp.q_dot_used, req.q_dot)
     assert isinstance(resp.q_used, np.ndarray) and resp.q_used.shape == (5,)

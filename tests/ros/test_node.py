@@ -767,7 +767,9 @@ def test_ros_domain_id(start_node):
             ctx.try_shutdown()
 
 
-def test_localhost_discovery_range(start_node, probe, executor):
+def test_localhost_discovery_range_still_talks_on_lo(start_node, probe, executor):
+    """That LOCALHOST keeps RustDDS off other interfaces is checked where there is one
+    (test_rcl_behaviour.py); here, that the node still works on lo with it."""
     node = start_node(env={"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"})
     assert wait_in_graph(executor, probe)
     inbox = Inbox()

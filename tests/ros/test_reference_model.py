@@ -101,12 +101,12 @@ def test_rodrigues_is_a_rotation_about_its_axis():
         u /= np.linalg.norm(u)
         t = rng.uniform(-3, 3)
         R = rm.rodrigues(u, t)
-        assert np.allclose(R @ R.T, np.eye(3), atol=1e-14)
+        assert np.allclose(R @ R.T, np.eye(3), atol=1e-14, rtol=0)
         assert np.linalg.det(R) == pytest.approx(1.0, abs=1e-14)
-        assert np.allclose(R @ u, u, atol=1e-14)
+        assert np.allclose(R @ u, u, atol=1e-14, rtol=0)
         assert np.trace(R) == pytest.approx(1 + 2 * math.cos(t), abs=1e-14)
     # Right-handed: about z, x goes to y.
-    assert np.allclose(rm.rodrigues([0, 0, 1], math.pi / 2) @ [1, 0, 0], [0, 1, 0], atol=1e-15)
+    assert np.allclose(rm.rodrigues([0, 0, 1], math.pi / 2) @ [1, 0, 0], [0, 1, 0], atol=1e-15, rtol=0)
 
 
 def test_quaternion_round_trip():
@@ -119,11 +119,11 @@ def test_quaternion_round_trip():
         qv = rm.quat_from_matrix(R)
         assert qv[3] >= 0
         assert np.linalg.norm(qv) == pytest.approx(1.0, abs=1e-15)
-        assert np.allclose(rm.matrix_from_quat(qv), R, atol=1e-14)
+        assert np.allclose(rm.matrix_from_quat(qv), R, atol=1e-14, rtol=0)
         # (x, y, z, w) = (u sin t/2, cos t/2) up to sign.
         expected = np.concatenate([u * math.sin(t / 2), [math.cos(t / 2)]])
         expected = -expected if expected[3] < 0 else expected
-        assert np.allclose(qv, expected, atol=1e-14)
+        assert np.allclose(qv, expected, atol=1e-14, rtol=0)
 
 
 # --------------------------------------------------------------------------------------
@@ -149,7 +149,7 @@ def test_points_coms_orientations_match_gold(convention):
                 err = np.max(np.abs(R - np.array(ref[side][f"R_{seg}"])))
                 assert err <= 1e-12, f"case {n} {convention} {side} R_{seg}"
                 # The quaternion describes the same rotation.
-                assert np.allclose(rm.matrix_from_quat(kin["link_quaternion"][f"{side}_{seg}"]), R, atol=1e-12)
+                assert np.allclose(rm.matrix_from_quat(kin["link_quaternion"][f"{side}_{seg}"]), R, atol=1e-12, rtol=0)
         err = np.max(np.abs(kin["com"] - np.array(ref["com"])))
         assert err <= 1e-12, f"case {n} {convention} com: {kin['com']} vs {ref['com']}"
 
@@ -157,8 +157,8 @@ def test_points_coms_orientations_match_gold(convention):
 def test_thesis_robot_at_zero():
     robot = rm.Robot()
     kin = rm.forward_kinematics(robot, np.zeros(8))
-    assert np.allclose(kin["points"]["right"]["toe"], [1, 0.5, -4], atol=0)
-    assert np.allclose(kin["points"]["left"]["ankle"], [-1, 0, -4], atol=0)
+    assert np.allclose(kin["points"]["right"]["toe"], [1, 0.5, -4], atol=0, rtol=0)
+    assert np.allclose(kin["points"]["left"]["ankle"], [-1, 0, -4], atol=0, rtol=0)
     # Thighs at z = −1, shanks at −3, half-mass feet at −4: Σ m z / Σ m = −12 / 6.
     assert kin["com"][2] == pytest.approx(-2.0, abs=1e-15)
     # The feet's CoMs stick out 0.25 forward: y = 2 · 0.5 · 0.25 / 6.
@@ -177,7 +177,7 @@ def test_chained_is_the_product_of_local_rotations():
             for j, seg in enumerate((None, "thigh", "shank", "foot")):
                 O = O @ rm.rodrigues(robot.axes[j], q[4 * s + j])
                 if seg:
-                    assert np.allclose(kin["link_rotation"][f"{side}_{seg}"], O, atol=1e-14)
+                    assert np.allclose(kin["link_rotation"][f"{side}_{seg}"], O, atol=1e-14, rtol=0)
 
 
 def test_conventions_agree_above_the_ankle_and_differ_below():
@@ -190,7 +190,7 @@ def test_conventions_agree_above_the_ankle_and_differ_below():
         b = rm.forward_kinematics(robot, q, "chained")
         for side in rm.SIDES:
             for p in ("hip", "knee", "ankle"):
-                assert np.allclose(a["points"][side][p], b["points"][side][p], atol=1e-13)
+                assert np.allclose(a["points"][side][p], b["points"][side][p], atol=1e-13, rtol=0)
             worst = max(worst, float(np.linalg.norm(a["points"][side]["toe"] - b["points"][side]["toe"])))
     # SPEC: up to ~0.35 m on the thesis robot within ±1.2 rad.
     assert 0.1 < worst < 0.5
@@ -200,7 +200,7 @@ def test_conventions_agree_above_the_ankle_and_differ_below():
     a = rm.forward_kinematics(robot, q, "thesis")
     b = rm.forward_kinematics(robot, q, "chained")
     for side in rm.SIDES:
-        assert np.allclose(a["points"][side]["toe"], b["points"][side]["toe"], atol=1e-13)
+        assert np.allclose(a["points"][side]["toe"], b["points"][side]["toe"], atol=1e-13, rtol=0)
 
 
 def test_mirror_symmetry():
@@ -217,8 +217,8 @@ def test_mirror_symmetry():
             b = rm.forward_kinematics(robot, m, conv)
             for side, other in (("right", "left"), ("left", "right")):
                 for p in rm.POINTS:
-                    assert np.allclose(flip @ a["points"][side][p], b["points"][other][p], atol=1e-13)
-            assert np.allclose(flip @ a["com"], b["com"], atol=1e-13)
+                    assert np.allclose(flip @ a["points"][side][p], b["points"][other][p], atol=1e-13, rtol=0)
+            assert np.allclose(flip @ a["com"], b["com"], atol=1e-13, rtol=0)
 
 
 def test_world_frame():
@@ -229,9 +229,9 @@ def test_world_frame():
     T = np.array([0.1, 2.0, 4.5])
     a = rm.forward_kinematics(robot, q)
     b = rm.forward_kinematics(robot, q, base_rotation=Q, base_position=T)
-    assert np.allclose(b["com"], T + Q @ a["com"], atol=1e-14)
-    assert np.allclose(b["points"]["left"]["toe"], T + Q @ a["points"]["left"]["toe"], atol=1e-14)
-    assert np.allclose(b["link_rotation"]["right_foot"], Q @ a["link_rotation"]["right_foot"], atol=1e-14)
+    assert np.allclose(b["com"], T + Q @ a["com"], atol=1e-14, rtol=0)
+    assert np.allclose(b["points"]["left"]["toe"], T + Q @ a["points"]["left"]["toe"], atol=1e-14, rtol=0)
+    assert np.allclose(b["link_rotation"]["right_foot"], Q @ a["link_rotation"]["right_foot"], atol=1e-14, rtol=0)
 
 
 # --------------------------------------------------------------------------------------
@@ -273,10 +273,10 @@ def test_pendulum_state_definition():
             # eq 32 with z measured from A gives back the CoM.
             c = np.array([x + l * math.sin(alpha) * math.cos(phi), y + l * math.sin(alpha) * math.sin(phi),
                           A[2] + l * math.cos(alpha)])
-            assert np.allclose(c, kin["com"], atol=1e-13)
+            assert np.allclose(c, kin["com"], atol=1e-13, rtol=0)
         st = rm.pendulum_state(robot, q, "left", "foot_centre")
         kin = rm.forward_kinematics(robot, q)
-        assert np.allclose(st["pivot"], 0.5 * (kin["points"]["left"]["ankle"] + kin["points"]["left"]["toe"]))
+        assert np.allclose(st["pivot"], 0.5 * (kin["points"]["left"]["ankle"] + kin["points"]["left"]["toe"]), rtol=0, atol=1e-13)
     # Standing straight: the CoM is above the feet's centres' midpoint, 2 m above them.
     st = rm.pendulum_state(robot, np.zeros(8), "right", "foot_centre")
     assert st["pivot"] == pytest.approx([1.0, 0.25, -4.0])
@@ -441,7 +441,7 @@ def test_rnea_floating_with_fixed_pelvis_is_the_fixed_case():
     q, qd, qdd = random_q(rng), rng.uniform(-2, 2, 8), rng.uniform(-3, 3, 8)
     base = {"q": [0, 0, 0, 0, 0, 0, 1], "v": np.zeros(6), "a": np.zeros(6)}
     wrench, tau = rm.rnea(robot, q, qd, qdd, base=base)
-    assert np.allclose(tau, rm.rnea(robot, q, qd, qdd), atol=1e-12)
+    assert np.allclose(tau, rm.rnea(robot, q, qd, qdd), atol=1e-12, rtol=0)
     # At rest the base carries the whole weight.
     wrench, _ = rm.rnea(robot, q, np.zeros(8), np.zeros(8), base=base)
     assert wrench[:3] == pytest.approx([0, 0, robot.total_mass * robot.gravity], abs=1e-12)
