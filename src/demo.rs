@@ -38,7 +38,7 @@ with echo    com, pendulum/coordinates, capture_point (subscribed, same namespac
 parameters   config_file ('' = the embedded thesis robot: joint names), rate (100.0 Hz),
              period (1.2 s), hip_swing (0.35 rad), knee_bend (0.7 rad), sway (0.06 rad),
              duration (0 = until SIGINT/SIGTERM, s), echo (false), echo_period (0.5 s),
-             node_name (biped_dynamics_node)
+             node_name (biped_dynamics_node), use_sim_time (false; true: stamps and phase from /clock)
 environment  ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE (LOCALHOST keeps DDS on 127.0.0.1)
 ";
 

@@ -13,21 +13,22 @@
 pub mod input;
 pub mod markers;
 pub mod outputs;
+pub mod publishers;
 pub mod services;
 pub mod settings;
 
 use crate::app::{self, Program, Spin, Start, STOPPED};
 use crate::clock::Clock;
-use crate::endpoints::{latched, publisher, reliable_volatile, send, send_heard, service_qos, suppressed, topic};
+use crate::endpoints::{send, service_qos, suppressed, topic};
 use crate::logging::Logger;
 use crate::msgs::*;
 use crate::throttle::Throttle;
 use futures::{FutureExt, StreamExt};
 use input::NUM_REASONS;
-use markers::NUM_MARKERS;
 use outputs::Core;
+use publishers::{Names, Publishers};
 use ros2_client::qos::{History, Reliability};
-use ros2_client::{Name, Publisher, QosProfile, ServiceMapping, ServiceTypeName};
+use ros2_client::{Name, QosProfile, ServiceMapping, ServiceTypeName};
 use settings::{NodeParams, Settings};
 use std::time::{Duration, Instant};
 
@@ -58,8 +59,10 @@ services     ~/pendulum_forces      biped_dynamics_interfaces/srv/PendulumForces
              ~/joint_torques        biped_dynamics_interfaces/srv/JointTorques
 parameters   config_file (''), axis_convention ('' | thesis | chained), stance_side (auto),
              pivot (foot_centre | ankle | toe), base_frame (pelvis), frame_prefix (''),
-             publish_tf (true), publish_robot_description (true), publish_markers (true)
-environment  ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE (LOCALHOST keeps DDS on 127.0.0.1)
+             publish_tf (true), publish_robot_description (true), publish_markers (true),
+             use_sim_time (false; true: /tf_static stamped with /clock)
+environment  ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE (LOCALHOST keeps DDS on 127.0.0.1);
+             no DDS security: --enclave and ROS_SECURITY_ENABLE=true are refused
 ";
 
 /// The node's whole life; returns the exit status.
@@ -73,41 +76,30 @@ fn plan(start: &Start) -> Result<((NodeParams, Settings), Vec<String>), String> 
     Ok(((params, settings), warnings))
 }
 
-struct Outputs {
-    link_poses: Publisher<PoseArray<{ biped_model::NUM_LINKS }>>,
-    com: Publisher<PointStamped>,
-    com_velocity: Publisher<Vector3Stamped>,
-    pivot: Publisher<PointStamped>,
-    coordinates: Publisher<Vector3Stamped>,
-    rates: Publisher<Vector3Stamped>,
-    capture_point: Publisher<PointStamped>,
-    markers: Option<Publisher<MarkerArray<NUM_MARKERS>>>,
-    tf: Option<Publisher<TfMessage<{ outputs::NUM_MOVABLE }>>>,
-}
-
 fn serve(
     start: Start,
     (params, settings): (NodeParams, Settings),
     signals: async_signal::Signals,
     log: &mut Logger,
 ) -> Result<(), String> {
+    let n = Names::resolve(&start.resolver)?;
+    let Names {
+        joint_states: t_joint_states,
+        link_poses: t_link_poses,
+        com: t_com,
+        com_velocity: t_com_velocity,
+        pivot: t_pivot,
+        coordinates: t_coordinates,
+        rates: t_rates,
+        capture_point: t_capture,
+        markers: t_markers,
+        robot_description: t_description,
+        tf: t_tf,
+        tf_static: t_tf_static,
+        pendulum_forces: s_pendulum,
+        joint_torques: s_torques,
+    } = &n;
     let resolver = &start.resolver;
-    let r = |n: &str| resolver.resolve(n);
-    let t_joint_states = r("joint_states")?;
-    let t_link_poses = r("link_poses")?;
-    let t_com = r("com")?;
-    let t_com_velocity = r("com_velocity")?;
-    let t_pivot = r("pendulum/pivot")?;
-    let t_coordinates = r("pendulum/coordinates")?;
-    let t_rates = r("pendulum/rates")?;
-    let t_capture = r("capture_point")?;
-    let t_markers = r("markers")?;
-    let t_description = r("robot_description")?;
-    let t_tf = r("/tf")?;
-    let t_tf_static = r("/tf_static")?;
-    let s_pendulum = r("~/pendulum_forces")?;
-    let s_torques = r("~/joint_torques")?;
-
     let publish_tf = settings.publish_tf;
     let publish_markers = settings.publish_markers;
     let publish_description = settings.publish_robot_description;
@@ -129,38 +121,7 @@ fn serve(
         .create_subscription::<JointState>(&js_topic, Some(js_qos))
         .map_err(|e| format!("subscription on '{t_joint_states}': {e}"))?;
 
-    let outputs = Outputs {
-        link_poses: publisher(&mut node, &t_link_poses, "geometry_msgs", "PoseArray", reliable_volatile(10))?,
-        com: publisher(&mut node, &t_com, "geometry_msgs", "PointStamped", reliable_volatile(10))?,
-        com_velocity: publisher(&mut node, &t_com_velocity, "geometry_msgs", "Vector3Stamped", reliable_volatile(10))?,
-        pivot: publisher(&mut node, &t_pivot, "geometry_msgs", "PointStamped", reliable_volatile(10))?,
-        coordinates: publisher(&mut node, &t_coordinates, "geometry_msgs", "Vector3Stamped", reliable_volatile(10))?,
-        rates: publisher(&mut node, &t_rates, "geometry_msgs", "Vector3Stamped", reliable_volatile(10))?,
-        capture_point: publisher(&mut node, &t_capture, "geometry_msgs", "PointStamped", reliable_volatile(10))?,
-        markers: if publish_markers {
-            Some(publisher(&mut node, &t_markers, "visualization_msgs", "MarkerArray", reliable_volatile(10))?)
-        } else {
-            None
-        },
-        // tf2_ros's TransformBroadcaster: reliable, volatile, depth 100.
-        tf: if publish_tf {
-            Some(publisher(&mut node, &t_tf, "tf2_msgs", "TFMessage", reliable_volatile(100))?)
-        } else {
-            None
-        },
-    };
-    // One message holding every static transform, as tf2_ros's StaticTransformBroadcaster.
-    let tf_static: Option<Publisher<TfMessage<{ outputs::NUM_FIXED }>>> = if publish_tf {
-        Some(publisher(&mut node, &t_tf_static, "tf2_msgs", "TFMessage", latched())?)
-    } else {
-        None
-    };
-    // robot_state_publisher's robot_description: reliable, transient local, depth 1.
-    let description: Option<Publisher<StringMsg>> = if publish_description {
-        Some(publisher(&mut node, &t_description, "std_msgs", "String", latched())?)
-    } else {
-        None
-    };
+    let publishers = Publishers::create(&mut node, &n, core.settings())?;
 
     // Services, mapped as rmw_fastrtps does (Enhanced).
     let service_name = |s: &str| Name::parse(s).map_err(|e| format!("service name '{s}': {e}"));
@@ -219,14 +180,14 @@ fn serve(
     }
 
     let mut publish_throttle = Throttle::<1>::new(THROTTLE_PERIOD);
-    if let Some(p) = &description {
+    if let Some(p) = &publishers.robot_description {
         send(p, StringMsg { data: core.robot_description() }, &t_description, &mut publish_throttle, log);
     }
     // With use_sim_time the fixed frames wait for the first /clock: stamped at zero they
     // would be older than any simulated lookup.
     if clock.is_simulated() {
         log.info("use_sim_time: stamping with /clock; /tf_static is published when the first /clock arrives");
-    } else if let Some(p) = &tf_static {
+    } else if let Some(p) = &publishers.tf_static {
         send(p, core.static_transforms(clock.now()), &t_tf_static, &mut publish_throttle, log);
     }
 
@@ -258,15 +219,7 @@ fn serve(
                                     if js.velocity.is_empty() { "without" } else { "with" }
                                 ));
                             }
-                            let o = &outputs;
-                            let th = &mut publish_throttle;
-                            send_heard(&node, &o.link_poses, || out.link_poses.clone(), &t_link_poses, th, log_ref);
-                            send_heard(&node, &o.com, || out.com.clone(), &t_com, th, log_ref);
-                            if out.has_com_velocity {
-                                send_heard(&node, &o.com_velocity, || out.com_velocity.clone(), &t_com_velocity, th, log_ref);
-                            }
-                            send_heard(&node, &o.pivot, || out.pivot.clone(), &t_pivot, th, log_ref);
-                            send_heard(&node, &o.coordinates, || out.coordinates.clone(), &t_coordinates, th, log_ref);
+                            publishers.publish(&node, out, &n, &mut publish_throttle, log_ref);
                             if out.stamp_not_increasing {
                                 if let Some(n) = rates_throttle.check(0, Instant::now()) {
                                     log_ref.warn(&format!(
@@ -277,18 +230,6 @@ fn serve(
                                         suppressed(n)
                                     ));
                                 }
-                            }
-                            if out.has_rates {
-                                send_heard(&node, &o.rates, || out.rates.clone(), &t_rates, th, log_ref);
-                            }
-                            if out.has_capture_point {
-                                send_heard(&node, &o.capture_point, || out.capture_point.clone(), &t_capture, th, log_ref);
-                            }
-                            if let Some(mk) = &o.markers {
-                                send_heard(&node, mk, || out.markers.clone(), &t_markers, th, log_ref);
-                            }
-                            if let Some(tf) = &o.tf {
-                                send_heard(&node, tf, || out.tf.clone(), &t_tf, th, log_ref);
                             }
                         }
                         Err(rejected) => {
@@ -341,7 +282,7 @@ fn serve(
                 },
                 m = clock_stream.select_next_some() => if let Ok((m, _)) = m {
                     if clock.set(m.clock) {
-                        if let Some(p) = &tf_static {
+                        if let Some(p) = &publishers.tf_static {
                             send(p, core.static_transforms(clock.now()), &t_tf_static, &mut publish_throttle, log_ref);
                         }
                     }
@@ -365,7 +306,7 @@ fn serve(
         }
     };
     spin.run_until(&node, main_loop.fuse());
-    drop((js_sub, outputs, tf_static, description, pf_server, jt_server, clock_sub));
+    drop((js_sub, publishers, pf_server, jt_server, clock_sub));
     drop(node);
     drop(context);
     if dds_died {

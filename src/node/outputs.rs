@@ -126,6 +126,10 @@ impl Core {
         })
     }
 
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+
     pub fn model(&self) -> &Model {
         &self.settings.model
     }
