@@ -14,9 +14,8 @@ import time
 import numpy as np
 import pytest
 
-import reference_model as ref
-from conftest import REPO, require_loopback_netns, spin_until
-from node_harness import DEFAULT_NAME, Inbox, node_binary, run_node_to_exit, stamp_of
+from conftest import require_loopback_netns, spin_until
+from node_harness import DEFAULT_NAME, Inbox, node_binary, stamp_of
 from test_node import Q, QD, TIMEOUT, js_publisher, joint_state, publish_until, wait_in_graph
 
 DEMO_BIN = node_binary().parent / "biped_demo_gait"
