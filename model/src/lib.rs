@@ -25,6 +25,7 @@ pub mod crba;
 pub mod data;
 pub mod description;
 pub mod error;
+pub mod estimate;
 pub mod frames;
 pub mod gait;
 pub mod inverse_dynamics;
