@@ -225,6 +225,27 @@ fn mass_matrix_is_spd_and_rnea_splits_into_its_terms() {
     }
 }
 
+/// The floating gravity vector (from the CoM columns) equals the floating RNEA at rest.
+#[test]
+fn floating_gravity_is_rnea_at_rest() {
+    let mut rng = Rng(11);
+    for (_, robot) in trees() {
+        let n = robot.nq();
+        let mut data = Data::new(&robot);
+        let q = random_values(&mut rng, n, 3.0);
+        let v = [rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)];
+        let base = BaseState { orientation: v, position: [0.1, 0.2, 0.3], ..BaseState::default() };
+        let zeros = vec![0.0; n];
+        let wrench = inverse_dynamics::rnea_floating(&robot, &mut data, &base, &q, &zeros, &zeros).unwrap();
+        let tau = data.tau.clone();
+        let g_wrench = inverse_dynamics::gravity_torques_floating(&robot, &mut data, &base, &q).unwrap();
+        for k in 0..6 {
+            assert!((wrench[k] - g_wrench[k]).abs() < 1e-10 * (1.0 + wrench[k].abs()), "wrench {k}: {wrench:?} vs {g_wrench:?}");
+        }
+        assert!((&tau - &data.tau).norm() < 1e-10 * (1.0 + tau.norm()), "{tau} vs {}", data.tau);
+    }
+}
+
 #[test]
 fn floating_rnea_columns_are_the_floating_crba() {
     let mut rng = Rng(8);

@@ -31,7 +31,7 @@ pub(crate) fn weighted_column(robot: &Robot, data: &Data, j: usize) -> Vector3<f
     let joint = &robot.joints[j];
     let pose = &data.body_pose[j + 1];
     let m_sub = robot.bodies[j + 1].subtree_mass;
-    let u = pose.rotation * joint.axis;
+    let u = joint.axis_in(&pose.rotation);
     match joint.kind {
         JointType::Prismatic => u * m_sub,
         _ => u.cross(&(data.subtree_moment[j + 1] - pose.translation * m_sub)),

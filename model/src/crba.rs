@@ -7,7 +7,7 @@ use crate::data::{Data, Motion, SpatialInertia};
 use crate::error::Error;
 use crate::kinematics::{body_poses, check_input};
 use crate::robot::{JointType, Robot};
-use nalgebra::Matrix3;
+use nalgebra::{DMatrix, Matrix3};
 
 /// Body poses, root-frame composite inertias and motion subspaces.
 fn composites(robot: &Robot, data: &mut Data, q: &[f64]) {
@@ -32,7 +32,7 @@ fn composites(robot: &Robot, data: &mut Data, q: &[f64]) {
     }
     for (j, joint) in robot.joints.iter().enumerate() {
         let pose = &data.body_pose[j + 1];
-        let u = pose.rotation * joint.axis;
+        let u = joint.axis_in(&pose.rotation);
         // About the root origin: a turn about the line (p, u) moves the origin with p × u.
         data.subspace[j] = match joint.kind {
             JointType::Prismatic => Motion { linear: u, angular: nalgebra::Vector3::zeros() },
@@ -46,22 +46,38 @@ fn power(s: &Motion, f: &crate::data::Force) -> f64 {
     s.linear.dot(&f.linear) + s.angular.dot(&f.angular)
 }
 
+/// The joint block of M into `mm` from row and column `off`; with `off` = 6 also the
+/// root's columns (F_j itself is the coupling of joint j with the root's twist).
+#[inline]
+fn fill(robot: &Robot, composite: &[SpatialInertia], subspace: &[Motion], mm: &mut DMatrix<f64>, off: usize) {
+    for j in 0..robot.nq() {
+        let f = composite[j + 1].apply(&subspace[j]);
+        mm[(off + j, off + j)] = power(&subspace[j], &f);
+        let mut b = robot.joints[j].parent;
+        while b != 0 {
+            let i = b - 1;
+            let m = power(&subspace[i], &f);
+            mm[(off + i, off + j)] = m;
+            mm[(off + j, off + i)] = m;
+            b = robot.joints[i].parent;
+        }
+        if off == 6 {
+            for r in 0..3 {
+                mm[(r, 6 + j)] = f.linear[r];
+                mm[(6 + j, r)] = f.linear[r];
+                mm[(3 + r, 6 + j)] = f.angular[r];
+                mm[(6 + j, 3 + r)] = f.angular[r];
+            }
+        }
+    }
+}
+
 /// M(q) (nq × nq) for the fixed root, into `data.mass_matrix`.
 pub fn crba(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), Error> {
     check_input(robot, data, "q", q)?;
     composites(robot, data, q);
-    for j in 0..robot.nq() {
-        let f = data.composite[j + 1].apply(&data.subspace[j]);
-        data.mass_matrix[(j, j)] = power(&data.subspace[j], &f);
-        let mut b = robot.joints[j].parent;
-        while b != 0 {
-            let i = b - 1;
-            let m = power(&data.subspace[i], &f);
-            data.mass_matrix[(i, j)] = m;
-            data.mass_matrix[(j, i)] = m;
-            b = robot.joints[i].parent;
-        }
-    }
+    let Data { composite, subspace, mass_matrix, .. } = data;
+    fill(robot, composite, subspace, mass_matrix, 0);
     Ok(())
 }
 
@@ -69,18 +85,13 @@ pub fn crba(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), Error> {
 /// root linear velocity, root angular velocity (root frame), then the joints. It does
 /// not depend on the root's pose.
 pub fn crba_floating(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), Error> {
-    crba(robot, data, q)?;
-    let n = robot.nq();
-    let mm = &mut data.mass_matrix_floating;
-    for i in 0..n {
-        for j in 0..n {
-            mm[(6 + i, 6 + j)] = data.mass_matrix[(i, j)];
-        }
-    }
-    // The root's columns: the whole tree's composite inertia about the root origin.
-    let all = &data.composite[0];
-    let s = all.first_moment;
-    let sx = crate::so3::skew(&s);
+    check_input(robot, data, "q", q)?;
+    composites(robot, data, q);
+    let Data { composite, subspace, mass_matrix_floating: mm, .. } = data;
+    fill(robot, composite, subspace, mm, 6);
+    // The root's own block: the whole tree's composite inertia about the root origin.
+    let all = &composite[0];
+    let sx = crate::so3::skew(&all.first_moment);
     for r in 0..3 {
         for c in 0..3 {
             mm[(r, c)] = if r == c { all.mass } else { 0.0 };
@@ -88,15 +99,6 @@ pub fn crba_floating(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), Er
             mm[(r, 3 + c)] = -sx[(r, c)];
             mm[(3 + c, r)] = -sx[(r, c)];
             mm[(3 + r, 3 + c)] = all.rotational[(r, c)];
-        }
-    }
-    for j in 0..n {
-        let f = data.composite[j + 1].apply(&data.subspace[j]);
-        for r in 0..3 {
-            mm[(r, 6 + j)] = f.linear[r];
-            mm[(6 + j, r)] = f.linear[r];
-            mm[(3 + r, 6 + j)] = f.angular[r];
-            mm[(6 + j, 3 + r)] = f.angular[r];
         }
     }
     Ok(())

@@ -96,7 +96,6 @@ pub struct Data {
     pub(crate) composite: Vec<SpatialInertia>,
     /// Per joint, its motion subspace in the root frame (about the root origin).
     pub(crate) subspace: Vec<Motion>,
-    pub(crate) zeros: Vec<f64>,
 }
 
 impl Data {
@@ -123,7 +122,6 @@ impl Data {
             subtree_moment: vec![Vector3::zeros(); nb],
             composite: vec![SpatialInertia::default(); nb],
             subspace: vec![Motion::default(); n],
-            zeros: vec![0.0; n],
         }
     }
 

@@ -13,6 +13,7 @@ use crate::error::Error;
 use crate::kinematics::{body_poses, check_input, joint_transform};
 use crate::robot::{JointType, Robot};
 use crate::so3;
+use crate::transform::{rotate, rotate_transposed};
 use nalgebra::Vector3;
 
 /// A spatial vector: linear part first, as Pinocchio prints them.
@@ -69,10 +70,11 @@ fn newton_euler(robot: &Robot, data: &mut Data, q: &[f64], qd: &[f64], qdd: &[f6
         let x = joint_transform(joint, q[j]);
         data.joint_transform[j] = x;
         let (vp, ap) = (data.velocity[joint.parent], data.acceleration[joint.parent]);
-        let rt = x.rotation.transpose();
+        let sp = joint.sparse_rotation;
+        let rt = |u: &Vector3<f64>| rotate_transposed(sp, &x.rotation, u);
         // Motion into the child frame: X⁻¹ v = (Rᵀ(ν + ω × t), Rᵀ ω).
-        let mut v = Motion { linear: rt * (vp.linear + vp.angular.cross(&x.translation)), angular: rt * vp.angular };
-        let mut a = Motion { linear: rt * (ap.linear + ap.angular.cross(&x.translation)), angular: rt * ap.angular };
+        let mut v = Motion { linear: rt(&(vp.linear + vp.angular.cross(&x.translation))), angular: rt(&vp.angular) };
+        let mut a = Motion { linear: rt(&(ap.linear + ap.angular.cross(&x.translation))), angular: rt(&ap.angular) };
         let s = joint.axis;
         match joint.kind {
             JointType::Prismatic => {
@@ -103,8 +105,9 @@ fn newton_euler(robot: &Robot, data: &mut Data, q: &[f64], qd: &[f64], qdd: &[f6
         };
         // The wrench passed to the parent: X* f = (R f, R n + t × R f).
         let x = &data.joint_transform[j];
-        let lin = x.rotation * f.linear;
-        let ang = x.rotation * f.angular + x.translation.cross(&lin);
+        let sp = joint.sparse_rotation;
+        let lin = rotate(sp, &x.rotation, &f.linear);
+        let ang = rotate(sp, &x.rotation, &f.angular) + x.translation.cross(&lin);
         let fp = &mut data.force[joint.parent];
         fp.linear += lin;
         fp.angular += ang;
@@ -188,15 +191,23 @@ pub(crate) fn gravity_torques_in_gravity(robot: &Robot, data: &mut Data, gravity
 }
 
 /// The generalized gravity of a free-flying root at rest in pose `base` (velocities and
-/// accelerations ignored): τ into `data.tau`, the base part returned.
+/// accelerations ignored): τ into `data.tau`, the base part returned. As for the fixed
+/// root, ∂V/∂q with V = −M γ·c, γ the upward gravity seen from the root: each joint's
+/// weighted CoM column against γ, and the whole weight acting at the CoM for the base.
 pub fn gravity_torques_floating(robot: &Robot, data: &mut Data, base: &BaseState, q: &[f64]) -> Result<Spatial, Error> {
     check_input(robot, data, "q", q)?;
     base.check()?;
-    let a0 = Motion { linear: base.gravity_up(robot.gravity)?, angular: Vector3::zeros() };
-    let zeros = std::mem::take(&mut data.zeros);
-    let wrench = newton_euler(robot, data, q, &zeros, &zeros, Motion::default(), a0, true).to_array();
-    data.zeros = zeros;
+    let up = base.gravity_up(robot.gravity)?;
+    body_poses(robot, data, q);
+    subtree_moments(robot, data);
+    for j in 0..robot.nq() {
+        data.tau[j] = crate::centre_of_mass::weighted_column(robot, data, j).dot(&up);
+    }
+    let force = up * robot.total_mass;
+    let moment = data.subtree_moment[0].cross(&up);
+    let wrench = [force.x, force.y, force.z, moment.x, moment.y, moment.z];
     data.base_wrench = wrench;
     check_output("gravity torques", data.tau.as_slice())?;
+    check_output("base wrench", &wrench)?;
     Ok(wrench)
 }

@@ -108,6 +108,20 @@ pub struct Joint {
     pub(crate) axis_kind: AxisKind,
     /// No rotation in the placement: the joint rotation is the body's whole rotation.
     pub(crate) placement_rotation_free: bool,
+    /// Some(i) when the joint's rotation relative to its parent is about coordinate axis i
+    /// (revolute, aligned, no placement rotation): its transforms are sparse.
+    pub(crate) sparse_rotation: Option<usize>,
+}
+
+impl Joint {
+    /// The axis in the frame whose rotation is `r` (the body's): a column for an aligned one.
+    #[inline(always)]
+    pub(crate) fn axis_in(&self, r: &Matrix3<f64>) -> Vector3<f64> {
+        match self.axis_kind {
+            AxisKind::Aligned(i, sign) => r.column(i) * sign,
+            AxisKind::General { .. } => r * self.axis,
+        }
+    }
 }
 
 /// A rigid body: one moving link and every link fixed to it.
@@ -418,6 +432,11 @@ impl RobotBuilder {
                         child_link: spec.child.clone(),
                         axis_kind: AxisKind::classify(&axis),
                         placement_rotation_free: placement.rotation == Matrix3::identity(),
+                        sparse_rotation: if kind.is_revolute() && placement.rotation == Matrix3::identity() {
+                            AxisKind::classify(&axis).aligned_index()
+                        } else {
+                            None
+                        },
                     });
                     bodies.push(Body::new(name, *inertial));
                     LinkFrame {

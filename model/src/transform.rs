@@ -97,6 +97,31 @@ pub enum AxisKind {
     General { k: Matrix3<f64>, k2: Matrix3<f64> },
 }
 
+/// R · Rot(e_I, θ): column I kept, columns A, B turned in their plane. Const indices let
+/// the compiler lay the six products out without index arithmetic.
+#[inline(always)]
+fn turn_columns<const I: usize, const A: usize, const B: usize>(r: Option<&Matrix3<f64>>, s: f64, c: f64) -> Matrix3<f64> {
+    match r {
+        None => {
+            let mut m = Matrix3::identity();
+            m[(A, A)] = c;
+            m[(B, A)] = s;
+            m[(A, B)] = -s;
+            m[(B, B)] = c;
+            m
+        }
+        Some(r) => {
+            let mut m = *r;
+            for row in 0..3 {
+                let (ca, cb) = (r[(row, A)], r[(row, B)]);
+                m[(row, A)] = ca * c + cb * s;
+                m[(row, B)] = cb * c - ca * s;
+            }
+            m
+        }
+    }
+}
+
 impl AxisKind {
     pub fn classify(u: &Vector3<f64>) -> AxisKind {
         for i in 0..3 {
@@ -109,32 +134,21 @@ impl AxisKind {
         AxisKind::General { k, k2: k * k }
     }
 
+    /// The coordinate index of an aligned axis.
+    pub fn aligned_index(&self) -> Option<usize> {
+        match *self {
+            AxisKind::Aligned(i, _) => Some(i),
+            AxisKind::General { .. } => None,
+        }
+    }
+
     /// R · Rot(u, θ) from (sin θ, cos θ), with `r` = None standing for the identity.
     #[inline(always)]
     pub fn post_rotate(&self, r: Option<&Matrix3<f64>>, s: f64, c: f64) -> Matrix3<f64> {
         match *self {
-            AxisKind::Aligned(i, sign) => {
-                let s = s * sign;
-                let (a, b) = ((i + 1) % 3, (i + 2) % 3);
-                // Rot(e_i, θ) keeps column i and turns columns a, b in their plane.
-                match r {
-                    None => {
-                        let mut m = Matrix3::identity();
-                        m[(a, a)] = c;
-                        m[(b, a)] = s;
-                        m[(a, b)] = -s;
-                        m[(b, b)] = c;
-                        m
-                    }
-                    Some(r) => {
-                        let mut m = *r;
-                        let (ca, cb) = (r.column(a).into_owned(), r.column(b).into_owned());
-                        m.set_column(a, &(ca * c + cb * s));
-                        m.set_column(b, &(cb * c - ca * s));
-                        m
-                    }
-                }
-            }
+            AxisKind::Aligned(0, sign) => turn_columns::<0, 1, 2>(r, s * sign, c),
+            AxisKind::Aligned(1, sign) => turn_columns::<1, 2, 0>(r, s * sign, c),
+            AxisKind::Aligned(_, sign) => turn_columns::<2, 0, 1>(r, s * sign, c),
             AxisKind::General { k, k2 } => {
                 // Rodrigues (eq 3): I + sin θ [u]× + (1 − cos θ) [u]×².
                 let rot = Matrix3::identity() + k * s + k2 * (1.0 - c);
@@ -144,5 +158,27 @@ impl AxisKind {
                 }
             }
         }
+    }
+}
+
+/// Rᵀ v and R v for a rotation about coordinate axis `i` (`sparse`), else the full
+/// products: a joint whose placement has no rotation turns vectors with four products.
+#[inline(always)]
+pub(crate) fn rotate_transposed(sparse: Option<usize>, r: &Matrix3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+    match sparse {
+        Some(0) => Vector3::new(v.x, r[(1, 1)] * v.y + r[(2, 1)] * v.z, r[(1, 2)] * v.y + r[(2, 2)] * v.z),
+        Some(1) => Vector3::new(r[(0, 0)] * v.x + r[(2, 0)] * v.z, v.y, r[(0, 2)] * v.x + r[(2, 2)] * v.z),
+        Some(_) => Vector3::new(r[(0, 0)] * v.x + r[(1, 0)] * v.y, r[(0, 1)] * v.x + r[(1, 1)] * v.y, v.z),
+        None => r.tr_mul(v),
+    }
+}
+
+#[inline(always)]
+pub(crate) fn rotate(sparse: Option<usize>, r: &Matrix3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+    match sparse {
+        Some(0) => Vector3::new(v.x, r[(1, 1)] * v.y + r[(1, 2)] * v.z, r[(2, 1)] * v.y + r[(2, 2)] * v.z),
+        Some(1) => Vector3::new(r[(0, 0)] * v.x + r[(0, 2)] * v.z, v.y, r[(2, 0)] * v.x + r[(2, 2)] * v.z),
+        Some(_) => Vector3::new(r[(0, 0)] * v.x + r[(0, 1)] * v.y, r[(1, 0)] * v.x + r[(1, 1)] * v.y, v.z),
+        None => r * v,
     }
 }
