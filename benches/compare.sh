@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
 # Our criterion benchmarks and the Pinocchio 4.1 anchor, in one sitting, on the same
-# core (taskset -c 1), and the ratio ours/Pinocchio per algorithm.
-#   usage: benches/compare.sh [PINOCCHIO_CALLS_PER_REPEAT]   (default 1000000)
+# core (taskset -c 1), and the ratio ours/Pinocchio per algorithm:
+#   - the general engine (benches/engine.rs) on the thesis robot's tree, Bolt and the
+#     29-joint humanoid, root fixed and free-flying, against Pinocchio's own URDF models;
+#   - the thesis robot through its own API (benches/model.rs: what the node calls).
+#   usage: benches/compare.sh [PINOCCHIO_CALLS_PER_REPEAT]   (default 300000)
 # Needs ../shared/anchors/pinocchio/run.sh beside the repository (it builds Pinocchio from
 # PyPI's `pin` wheel once, into /tmp/pinocchio-anchor).
 set -euo pipefail
@@ -9,42 +12,59 @@ cd "$(dirname "${BASH_SOURCE[0]}")/.."
 export PATH="$HOME/.cargo/bin:$PATH"
 anchor=../shared/anchors/pinocchio/run.sh
 [ -f "$anchor" ] || { echo "compare.sh: $anchor not found" >&2; exit 1; }
+N="${1:-300000}"
 out=$(mktemp -d)
-cargo bench --bench model --no-run >/dev/null 2>&1
+urdf=tests/data/gold/urdf
+cargo bench --bench engine --bench model --no-run >/dev/null 2>&1
 pin=""; command -v taskset >/dev/null && pin="taskset -c 1"
+echo "== $(date -u '+%Y-%m-%d %H:%M UTC'), load average: $(cut -d' ' -f1-3 /proc/loadavg), $(nproc) cores"
+echo "== Pinocchio 4.1 (anchor), N=$N"
+{
+    bash "$anchor" "$N" | sed 's/^RESULT/RESULT thesis/'
+    bash "$anchor" "$N" "$PWD/$urdf/bolt.urdf" | sed 's/^RESULT/RESULT bolt/'
+    bash "$anchor" "$N" "$PWD/$urdf/simple_humanoid_classical.urdf" | sed 's/^RESULT/RESULT humanoid/'
+} | grep '^RESULT' | tee "$out/pinocchio.txt"
 echo "== ours (criterion, pinned to cpu 1)"
-$pin cargo bench --bench model 2>&1 | grep -E "^[a-z_]+ +time:" | tee "$out/ours.txt"
-echo "== Pinocchio 4.1 (anchor)"
-bash "$anchor" "${1:-1000000}" | tee "$out/pinocchio.txt"
+$pin cargo bench --bench engine 2>&1 | grep -E "time:" | tee "$out/ours.txt"
+$pin cargo bench --bench model 2>&1 | grep -E "time:" | tee -a "$out/ours.txt"
+echo "== load average after: $(cut -d' ' -f1-3 /proc/loadavg)"
 python3 - "$out" <<'PY'
 import json, os, re, sys
 out = sys.argv[1]
-ours = {}
-for name in os.listdir("target/criterion"):
-    est = os.path.join("target/criterion", name, "new", "estimates.json")
-    if os.path.exists(est):
-        ours[name] = json.load(open(est))["median"]["point_estimate"]
+def median(path):
+    est = os.path.join("target/criterion", path, "new", "estimates.json")
+    return json.load(open(est))["median"]["point_estimate"] if os.path.exists(est) else None
 pin = {}
 for line in open(os.path.join(out, "pinocchio.txt")):
-    m = re.match(r"RESULT\s+(\S+)\s+(fixed|floating)\s+(\S+)\s+median\s+([\d.]+)", line)
+    m = re.match(r"RESULT\s+(\S+)\s+\S+\s+(fixed|floating)\s+(\S+)\s+median\s+([\d.]+)", line)
     if m:
-        pin[(m.group(2), m.group(3))] = float(m.group(4))
+        pin[(m.group(1), m.group(2), m.group(3))] = float(m.group(4))
+algos = [("FK + CoM", "fk_com", "fk+com(POS,false)"), ("CoM Jacobian", "com_jacobian", "jacCoM(q)"),
+         ("RNEA", "rnea", "rnea(q,v,a)"), ("Mass matrix (CRBA)", "crba", "crba(q)"), ("Gravity vector", "gravity", "gravity(q)")]
+print("\n### The general engine (`cargo bench --bench engine`)\n")
+print("| robot | root | algorithm | ours (ns) | Pinocchio (ns) | ours/Pinocchio |")
+print("| --- | --- | --- | ---: | ---: | ---: |")
+for robot in ("thesis", "bolt", "humanoid"):
+    for mode in ("fixed", "floating"):
+        for label, key, pkey in algos:
+            o, p = median(f"{robot}_{mode}/{key}"), pin.get((robot, mode, pkey))
+            r = f"{o / p:.2f}" if o and p else "n/a"
+            print(f"| {robot} | {mode} | {label} | {o:.0f} | {p:.0f} | {r} |" if o and p else f"| {robot} | {mode} | {label} | {o} | {p} | n/a |")
 rows = [
-    ("FK + CoM", "fk_com", ("fixed", "fk+com(POS,false)"), 0.8),
-    ("CoM Jacobian", "com_jacobian", ("fixed", "jacCoM(q)"), 0.6),
-    ("RNEA, fixed pelvis", "rnea_fixed", ("fixed", "rnea(q,v,a)"), 0.6),
-    ("RNEA, floating pelvis", "rnea_floating", ("floating", "rnea(q,v,a)"), 0.6),
-    ("Mass matrix (CRBA), fixed", "mass_matrix", ("fixed", "crba(q)"), 0.6),
-    ("Mass matrix (CRBA), floating", "mass_matrix_floating", ("floating", "crba(q)"), None),
-    ("Gravity vector, fixed", "gravity", ("fixed", "gravity(q)"), None),
+    ("FK + CoM", "fk_com", ("fixed", "fk+com(POS,false)")),
+    ("CoM Jacobian", "com_jacobian", ("fixed", "jacCoM(q)")),
+    ("RNEA, fixed pelvis", "rnea_fixed", ("fixed", "rnea(q,v,a)")),
+    ("RNEA, floating pelvis", "rnea_floating", ("floating", "rnea(q,v,a)")),
+    ("Mass matrix (CRBA), fixed", "mass_matrix", ("fixed", "crba(q)")),
+    ("Mass matrix (CRBA), floating", "mass_matrix_floating", ("floating", "crba(q)")),
+    ("Gravity vector, fixed", "gravity", ("fixed", "gravity(q)")),
 ]
-print("\n| algorithm | ours (ns) | Pinocchio (ns) | ours/Pinocchio | target |")
-print("| --- | ---: | ---: | ---: | ---: |")
-for label, key, pkey, target in rows:
-    o, p = ours.get(key), pin.get(pkey)
-    ratio = f"{o / p:.2f}" if o and p else "n/a"
-    t = f"≤ {target}" if target else ""
-    print(f"| {label} | {o:.0f} | {p:.0f} | {ratio} | {t} |" if o and p else f"| {label} | {o} | {p} | n/a | {t} |")
-o = ours.get("pendulum_forces")
-print(f"| Pendulum forces (eqs 107–111) | {o:.1f} | — | — | ≤ 50 ns |")
+print("\n### The thesis robot through its own API (`cargo bench --bench model`)\n")
+print("| algorithm | ours (ns) | Pinocchio (ns) | ours/Pinocchio |")
+print("| --- | ---: | ---: | ---: |")
+for label, key, (mode, pkey) in rows:
+    o, p = median(key), pin.get(("thesis", mode, pkey))
+    print(f"| {label} | {o:.0f} | {p:.0f} | {o / p:.2f} |" if o and p else f"| {label} | {o} | {p} | n/a |")
+o = median("pendulum_forces")
+print(f"| Pendulum forces (eqs 107–111) | {o:.1f} | — | — |")
 PY
