@@ -20,7 +20,43 @@ fn sv(v: &JointVector) -> SVector<f64, 8> {
     SVector::from(v.0)
 }
 
-/// Along q(t) = q + q̇ t + ½ q̈ t², the power of the joint forces equals dE/dt.
+/// Kinetic energy Σ ½ m |ċ|² + ½ ωᵀ I ω from the kinematics alone: each link's CoM
+/// velocity and angular velocity by central differences of forward kinematics along q̇
+/// (ω from Ṙ Rᵀ), so that nothing of the mass matrix or of RNEA enters it.
+fn kinetic_energy_from_kinematics(model: &Model, q: &JointVector, qd: &JointVector) -> f64 {
+    let h = 1e-6;
+    let at = |s: f64| {
+        let mut qs = *q;
+        for i in 0..8 {
+            qs[i] += s * qd[i];
+        }
+        let mut kin = Kinematics::new();
+        chain::forward_kinematics(model, &mut kin, &qs);
+        kin
+    };
+    let (plus, minus, now) = (at(h), at(-h), at(0.0));
+    let mut t = 0.0;
+    for i in 0..biped_model::NUM_LINKS {
+        let v = (plus.link_com[i] - minus.link_com[i]) / (2.0 * h);
+        let r = now.link_rotation[i];
+        let w = (plus.link_rotation[i] - minus.link_rotation[i]) / (2.0 * h) * r.transpose();
+        let omega = nalgebra::Vector3::new(w[(2, 1)] - w[(1, 2)], w[(0, 2)] - w[(2, 0)], w[(1, 0)] - w[(0, 1)]) * 0.5;
+        let inertia = r * model.link_inertia[i] * r.transpose();
+        t += 0.5 * model.link_mass[i] * v.norm_squared() + 0.5 * omega.dot(&(inertia * omega));
+    }
+    t
+}
+
+/// Total energy with the kinetic part from the kinematics alone (see above).
+fn energy_from_kinematics(model: &Model, q: &JointVector, qd: &JointVector) -> f64 {
+    let mut kin = Kinematics::new();
+    chain::forward_kinematics(model, &mut kin, q);
+    let potential: f64 = (0..biped_model::NUM_LINKS).map(|i| model.link_mass[i] * model.gravity * kin.link_com[i].z).sum();
+    kinetic_energy_from_kinematics(model, q, qd) + potential
+}
+
+/// Along q(t) = q + q̇ t + ½ q̈ t², the power of the joint forces equals dE/dt, with E
+/// from the kinematics alone (no mass matrix, no RNEA).
 #[test]
 fn joint_power_equals_rate_of_energy() {
     let mut rng = Rng(11);
@@ -36,13 +72,18 @@ fn joint_power_equals_rate_of_energy() {
                     qt[i] += qd[i] * t + 0.5 * qdd[i] * t * t;
                     qdt[i] += qdd[i] * t;
                 }
-                rnea::energy(&model, ws, &qt, &qdt).unwrap()
+                let _ = ws;
+                energy_from_kinematics(&model, &qt, &qdt)
             };
-            let h = 1e-5;
+            let h = 1e-4;
             let de_dt = (at(h, &mut ws) - at(-h, &mut ws)) / (2.0 * h);
             let power = tau.dot(&qd);
             let scale = 1.0 + power.abs() + de_dt.abs();
-            assert!((power - de_dt).abs() < 1e-6 * scale, "τ·q̇ = {power}, dE/dt = {de_dt}");
+            assert!((power - de_dt).abs() < 1e-5 * scale, "τ·q̇ = {power}, dE/dt = {de_dt}");
+            // The library's own energy (from its mass matrix) agrees with the kinematic one.
+            let e_lib = rnea::energy(&model, &mut ws, &q, &qd).unwrap();
+            let e_kin = energy_from_kinematics(&model, &q, &qd);
+            assert!((e_lib - e_kin).abs() < 1e-7 * (1.0 + e_kin.abs()), "E = {e_lib} vs {e_kin}");
         }
     }
 }
@@ -64,15 +105,11 @@ fn mass_matrix_gravity_and_rnea_are_consistent() {
             let tau = rnea::inverse_dynamics(&model, &mut ws, &q, &JointVector::ZERO, &qdd).unwrap();
             let predicted = mm * sv(&qdd) + sv(&gravity);
             common::assert_rel("M q̈ + g", &tau.0, predicted.as_slice(), 1e-12);
-            // Kinetic energy ½ q̇ᵀ M q̇ equals Σ ½ m |ċ|² + ½ ωᵀ I ω, checked via a velocity
-            // that moves one leg only: the other leg's block must not couple in.
-            let mut one_leg = qd;
-            for i in 4..8 {
-                one_leg[i] = 0.0;
-            }
-            let e = (sv(&one_leg).transpose() * mm * sv(&one_leg))[0];
-            let right = (sv(&qd).transpose() * mm * sv(&one_leg))[0];
-            assert!((e - right).abs() < 1e-12 * (1.0 + e.abs()));
+            // ½ q̇ᵀ M q̇ is the kinetic energy Σ ½ m |ċ|² + ½ ωᵀ I ω of the links, whose
+            // velocities come from differences of forward kinematics, not from M.
+            let from_m = 0.5 * (sv(&qd).transpose() * mm * sv(&qd))[0];
+            let from_kinematics = kinetic_energy_from_kinematics(&model, &q, &qd);
+            assert!((from_m - from_kinematics).abs() < 1e-7 * (1.0 + from_m.abs()), "½ q̇ᵀ M q̇ = {from_m}, kinematics {from_kinematics}");
         }
     }
 }
