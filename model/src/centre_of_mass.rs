@@ -17,7 +17,7 @@ pub(crate) fn subtree_moments(robot: &Robot, data: &mut Data) {
     for (b, body) in robot.bodies.iter().enumerate() {
         let pose = &data.body_pose[b];
         data.subtree_moment[b] =
-            if body.inertial.mass != 0.0 { pose.rotation * body.first_moment + pose.translation * body.inertial.mass } else { Vector3::zeros() };
+            if body.inertial.mass != 0.0 { pose.rotation * body.spatial.first_moment + pose.translation * body.inertial.mass } else { Vector3::zeros() };
     }
     for (j, joint) in robot.joints.iter().enumerate().rev() {
         let m = data.subtree_moment[j + 1];

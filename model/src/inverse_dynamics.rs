@@ -64,7 +64,7 @@ fn newton_euler(robot: &Robot, data: &mut Data, q: &[f64], qd: &[f64], qdd: &[f6
     data.velocity[0] = v0;
     data.acceleration[0] = a0;
     let root = &robot.bodies[0];
-    data.force[0] = if with_root && !root.massless { body_force(&robot.bodies[0].spatial(), &v0, &a0) } else { Force::default() };
+    data.force[0] = if with_root && !root.massless { body_force(&root.spatial, &v0, &a0) } else { Force::default() };
     for (j, joint) in robot.joints.iter().enumerate() {
         let b = j + 1;
         let x = joint_transform(joint, q[j]);
@@ -94,7 +94,7 @@ fn newton_euler(robot: &Robot, data: &mut Data, q: &[f64], qd: &[f64], qdd: &[f6
         data.velocity[b] = v;
         data.acceleration[b] = a;
         let body = &robot.bodies[b];
-        data.force[b] = if body.massless { Force::default() } else { body_force(&body.spatial(), &v, &a) };
+        data.force[b] = if body.massless { Force::default() } else { body_force(&body.spatial, &v, &a) };
     }
     for (j, joint) in robot.joints.iter().enumerate().rev() {
         let b = j + 1;

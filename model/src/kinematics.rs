@@ -10,7 +10,18 @@ use crate::transform::Transform;
 use nalgebra::Vector3;
 
 /// Checks a workspace and a joint vector before an algorithm trusts them.
+#[inline]
 pub(crate) fn check_input(robot: &Robot, data: &Data, what: &str, values: &[f64]) -> Result<(), Error> {
+    // One pass over the values on the good path; the slow path names what is wrong.
+    if values.len() == robot.nq() && data.fits(robot) && values.iter().all(|v| v.is_finite()) {
+        return Ok(());
+    }
+    explain_input(robot, data, what, values)
+}
+
+#[cold]
+#[inline(never)]
+fn explain_input(robot: &Robot, data: &Data, what: &str, values: &[f64]) -> Result<(), Error> {
     if !data.fits(robot) {
         return Err(Error::Domain(format!("the workspace was not made for robot '{}' (use Data::new(&robot))", robot.name)));
     }
@@ -107,7 +118,7 @@ pub(crate) fn weighted_com_sum(robot: &Robot, data: &Data) -> Vector3<f64> {
     let mut sum = Vector3::zeros();
     for (body, pose) in robot.bodies.iter().zip(&data.body_pose) {
         if body.inertial.mass != 0.0 {
-            sum += pose.rotation * body.first_moment + pose.translation * body.inertial.mass;
+            sum += pose.rotation * body.spatial.first_moment + pose.translation * body.inertial.mass;
         }
     }
     sum

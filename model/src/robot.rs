@@ -134,8 +134,7 @@ pub struct Body {
     pub subtree_mass: f64,
     /// Spatial inertia about the body origin: mass, first moment m c and rotational
     /// inertia about the origin, the form the recursions multiply with.
-    pub(crate) first_moment: Vector3<f64>,
-    pub(crate) inertia_origin: Matrix3<f64>,
+    pub(crate) spatial: crate::data::SpatialInertia,
     pub(crate) massless: bool,
     pub(crate) has_rotational_inertia: bool,
 }
@@ -481,19 +480,13 @@ impl RobotBuilder {
 }
 
 impl Body {
-    /// The spatial inertia about the body origin, body frame.
-    #[inline(always)]
-    pub(crate) fn spatial(&self) -> crate::data::SpatialInertia {
-        crate::data::SpatialInertia { mass: self.inertial.mass, first_moment: self.first_moment, rotational: self.inertia_origin }
-    }
 
     fn new(name: &str, inertial: Inertial) -> Body {
         Body {
             name: name.to_string(),
             inertial,
             subtree_mass: 0.0,
-            first_moment: Vector3::zeros(),
-            inertia_origin: Matrix3::zeros(),
+            spatial: crate::data::SpatialInertia::default(),
             massless: true,
             has_rotational_inertia: false,
         }
@@ -502,9 +495,10 @@ impl Body {
     fn finish(&mut self) {
         let i = &self.inertial;
         let c = i.com;
-        self.first_moment = c * i.mass;
+        self.spatial.mass = i.mass;
+        self.spatial.first_moment = c * i.mass;
         // About the body origin: I_o = I_c + m [c]×ᵀ[c]× (RBDA eq 2.63).
-        self.inertia_origin = i.inertia + (Matrix3::identity() * c.norm_squared() - c * c.transpose()) * i.mass;
+        self.spatial.rotational = i.inertia + (Matrix3::identity() * c.norm_squared() - c * c.transpose()) * i.mass;
         self.massless = i.is_massless();
         self.has_rotational_inertia = i.inertia != Matrix3::zeros();
         self.subtree_mass = i.mass;
