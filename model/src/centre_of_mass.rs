@@ -49,7 +49,8 @@ pub fn com_jacobian(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), Err
         let col = weighted_column(robot, data, j) * inv;
         data.com_jacobian.set_column(j, &col);
     }
-    Ok(())
+    crate::error::check_overflow("centre of mass", data.com.as_slice())?;
+    crate::error::check_overflow("CoM Jacobian", data.com_jacobian.as_slice())
 }
 
 /// The CoM Jacobian of a free-flying root at `base` (world frame, 3 × (6 + nq), into
@@ -71,7 +72,7 @@ pub fn com_jacobian_floating(robot: &Robot, data: &mut Data, base: &crate::trans
         jac.set_column(6 + j, &col);
     }
     data.com = base.act(&data.com);
-    Ok(())
+    crate::error::check_overflow("centre of mass", data.com.as_slice())
 }
 
 /// ċ = J(q) q̇ (also leaves the Jacobian in `data`).
@@ -82,6 +83,7 @@ pub fn com_velocity(robot: &Robot, data: &mut Data, q: &[f64], qd: &[f64]) -> Re
     for (j, &w) in qd.iter().enumerate() {
         v += data.com_jacobian.column(j) * w;
     }
+    crate::error::check_overflow("CoM velocity", v.as_slice())?;
     Ok(v)
 }
 

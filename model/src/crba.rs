@@ -62,7 +62,7 @@ pub fn crba(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), Error> {
             b = robot.joints[i].parent;
         }
     }
-    Ok(())
+    crate::error::check_overflow("mass matrix", data.mass_matrix.as_slice())
 }
 
 /// The (6 + nq)² mass matrix of the free-flying root, into `data.mass_matrix_floating`:
@@ -99,5 +99,5 @@ pub fn crba_floating(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), Er
             mm[(6 + j, 3 + r)] = f.angular[r];
         }
     }
-    Ok(())
+    crate::error::check_overflow("floating mass matrix", mm.as_slice())
 }

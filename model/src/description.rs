@@ -31,6 +31,158 @@ pub fn read_text_file(path: &std::path::Path) -> Result<String, Error> {
     Ok(text)
 }
 
+/// The deepest nesting of collections (YAML) or elements (URDF) read. A description
+/// needs three or four levels; libyaml's time grows with the square of the depth (43 s
+/// for 100 000 `[`) and the XML reader urdf-rs uses recurses once per level until the
+/// stack overflows, so depth is checked on the text before either parser sees it.
+pub const MAX_NESTING: usize = 64;
+
+/// More `[` or `{` than this anywhere in a YAML description (a description has about
+/// twenty) is refused outright: the depth scan below cannot follow every YAML rule, and
+/// this bounds libyaml's time whatever the scan misses.
+pub const MAX_YAML_FLOW_OPENINGS: usize = 4096;
+
+fn too_deep(format: &str, line: usize) -> Error {
+    Error::Config(format!("robot description: {format} nested deeper than {MAX_NESTING} levels (at line {line})"))
+}
+
+/// Refuses YAML nested deeper than [`MAX_NESTING`]: flow collections (`[`, `{`) outside
+/// quoted scalars and comments, plus block levels (indentation, and `- ` or `? ` that
+/// open a nested collection on the same line).
+fn check_yaml_nesting(text: &str) -> Result<(), Error> {
+    let mut indents: Vec<usize> = Vec::new();
+    let mut flow = 0usize;
+    let mut quote: Option<u8> = None;
+    for (n, line) in text.lines().enumerate() {
+        let b = line.as_bytes();
+        let mut i = 0;
+        let mut block = indents.len();
+        if quote.is_none() && flow == 0 {
+            let indent = b.iter().take_while(|&&c| c == b' ').count();
+            if indent == b.len() || b[indent] == b'#' {
+                continue;
+            }
+            while indents.last().is_some_and(|&top| top >= indent) {
+                indents.pop();
+            }
+            indents.push(indent);
+            block = indents.len();
+            i = indent;
+            // "- - - x" nests a sequence per dash on one line.
+            while i < b.len() && (b[i] == b'-' || b[i] == b'?') && b.get(i + 1).is_none_or(|&c| c == b' ' || c == b'\t') {
+                block += 1;
+                i += 1;
+                while i < b.len() && (b[i] == b' ' || b[i] == b'\t') {
+                    i += 1;
+                }
+            }
+            if block > MAX_NESTING {
+                return Err(too_deep("YAML", n + 1));
+            }
+        }
+        let mut prev = b' ';
+        while i < b.len() {
+            let c = b[i];
+            match quote {
+                Some(b'"') if c == b'\\' => i += 1,
+                Some(q) if c == q => {
+                    // '' inside a single-quoted scalar is a quote, not its end.
+                    if q == b'\'' && b.get(i + 1) == Some(&b'\'') {
+                        i += 1;
+                    } else {
+                        quote = None;
+                    }
+                }
+                Some(_) => {}
+                None => match c {
+                    b'#' if prev == b' ' || prev == b'\t' => break,
+                    b'"' | b'\'' if matches!(prev, b' ' | b'\t' | b'[' | b'{' | b',' | b':' | b'-' | b'?') => quote = Some(c),
+                    b'[' | b'{' => {
+                        flow += 1;
+                        if block + flow > MAX_NESTING {
+                            return Err(too_deep("YAML", n + 1));
+                        }
+                    }
+                    b']' | b'}' => flow = flow.saturating_sub(1),
+                    _ => {}
+                },
+            }
+            prev = c;
+            i += 1;
+        }
+    }
+    let openings = text.bytes().filter(|&b| b == b'[' || b == b'{').count();
+    if openings > MAX_YAML_FLOW_OPENINGS {
+        return Err(Error::Config(format!(
+            "robot description: {openings} flow collections ('[' or '{{'), more than the maximum of {MAX_YAML_FLOW_OPENINGS}"
+        )));
+    }
+    Ok(())
+}
+
+/// Refuses XML nested deeper than [`MAX_NESTING`] elements. Comments, CDATA, processing
+/// instructions and declarations hold no elements; attribute values may hold '>'.
+pub(crate) fn check_xml_nesting(text: &str) -> Result<(), Error> {
+    let b = text.as_bytes();
+    let line = |i: usize| b[..i.min(b.len())].iter().filter(|&&c| c == b'\n').count() + 1;
+    let skip_past = |from: usize, end: &[u8]| -> usize {
+        b[from..].windows(end.len()).position(|w| w == end).map_or(b.len(), |p| from + p + end.len())
+    };
+    let mut depth = 0usize;
+    let mut i = 0;
+    while i < b.len() {
+        if b[i] != b'<' {
+            i += 1;
+            continue;
+        }
+        let rest = &b[i..];
+        if rest.starts_with(b"<!--") {
+            i = skip_past(i + 4, b"-->");
+        } else if rest.starts_with(b"<![CDATA[") {
+            i = skip_past(i + 9, b"]]>");
+        } else if rest.starts_with(b"<?") {
+            i = skip_past(i + 2, b"?>");
+        } else if rest.starts_with(b"<!") {
+            // A declaration; an internal DTD subset in [...] may hold '>'.
+            let mut k = i + 2;
+            let mut bracket = 0usize;
+            while k < b.len() && !(b[k] == b'>' && bracket == 0) {
+                match b[k] {
+                    b'[' => bracket += 1,
+                    b']' => bracket = bracket.saturating_sub(1),
+                    _ => {}
+                }
+                k += 1;
+            }
+            i = k + 1;
+        } else {
+            let closing = rest.get(1) == Some(&b'/');
+            let mut k = i + 1;
+            let mut quote = None;
+            while k < b.len() {
+                match (quote, b[k]) {
+                    (None, b'>') => break,
+                    (None, q @ (b'"' | b'\'')) => quote = Some(q),
+                    (Some(q), c) if c == q => quote = None,
+                    _ => {}
+                }
+                k += 1;
+            }
+            let self_closing = k > i + 1 && b[k - 1] == b'/';
+            if closing {
+                depth = depth.saturating_sub(1);
+            } else if !self_closing {
+                depth += 1;
+                if depth > MAX_NESTING {
+                    return Err(too_deep("XML", line(i)));
+                }
+            }
+            i = k + 1;
+        }
+    }
+    Ok(())
+}
+
 /// The thesis's example robot (appendix: P = 1, M = L = 2, F = 0.5, half-length CoMs,
 /// feet of half mass), also shipped as `config/thesis.yaml`.
 pub const THESIS_YAML: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/../config/thesis.yaml"));
@@ -273,6 +425,7 @@ impl RobotDescription {
     }
 
     pub fn from_yaml(text: &str) -> Result<RobotDescription, Error> {
+        check_yaml_nesting(text)?;
         let d: RobotDescription =
             serde_yaml::from_str(text).map_err(|e| Error::Config(format!("robot description: {e}")))?;
         d.validate()?;
@@ -334,7 +487,9 @@ impl RobotDescription {
                 reason: format!("must list exactly {NUM_JOINTS} joint names (θ1…θ8)"),
             });
         }
+        check_name("name", &self.name)?;
         for (i, name) in self.joints.iter().enumerate() {
+            check_name(&format!("joints[{i}]"), name)?;
             if name.trim().is_empty() {
                 return Err(Error::InvalidValue {
                     key: format!("joints[{i}]"),
@@ -390,6 +545,42 @@ impl RobotDescription {
                 }
             }
         }
+        // Last: each value is known finite here, so a refusal names a sum, not a typo.
+        self.validate_derived()
+    }
+
+    /// Every value may be finite and a sum or product of them still overflow (two masses
+    /// of 1e308); the algorithms multiply these, so each is bounded by
+    /// [`MAX_DERIVED`](crate::robot::MAX_DERIVED), which leaves room for ordinary inputs.
+    fn validate_derived(&self) -> Result<(), Error> {
+        use crate::robot::MAX_DERIVED;
+        let g = &self.geometry;
+        let total = self.total_mass();
+        let within = |v: f64| v <= MAX_DERIVED;
+        if !within(total) {
+            return Err(invalid_e("masses", total, &format!("the total mass (pelvis + 2 × (thigh + shank + foot)) must stay below {MAX_DERIVED:e} kg")));
+        }
+        // The farthest any point of the robot gets from the pelvis centre.
+        let reach = g.pelvis_half_width + g.thigh_length + g.shank_length + g.foot_length;
+        if !within(reach) {
+            return Err(invalid_e("geometry", reach, &format!("the robot's reach (pelvis_half_width + thigh_length + shank_length + foot_length) must stay below {MAX_DERIVED:e} m")));
+        }
+        let moment = total * reach;
+        if !within(moment) {
+            return Err(invalid_e("masses", moment, &format!("the total mass {total:e} kg times the reach of the geometry {reach:e} m must stay below {MAX_DERIVED:e} kg·m")));
+        }
+        let rotational = self.inertia.as_ref().map_or(0.0, |i| {
+            let sum = |i: &Inertia| [i.ixx, i.iyy, i.izz, i.ixy, i.ixz, i.iyz].iter().map(|v| v.abs()).sum::<f64>();
+            sum(&i.pelvis) + 2.0 * (sum(&i.thigh) + sum(&i.shank) + sum(&i.foot))
+        });
+        let about_pelvis = rotational + total * reach * reach;
+        if !within(about_pelvis) {
+            return Err(invalid_e("inertia", about_pelvis, &format!("the inertia about the pelvis (link inertias + total mass × reach², masses and geometry) must stay below {MAX_DERIVED:e} kg·m²")));
+        }
+        let weight_torque = self.gravity * moment;
+        if !within(weight_torque) {
+            return Err(invalid_e("gravity", weight_torque, &format!("gravity × total mass × reach (the largest gravity torque) must stay below {MAX_DERIVED:e} N·m")));
+        }
         Ok(())
     }
 
@@ -403,6 +594,24 @@ fn invalid(key: &str, v: f64, reason: &str) -> Error {
     Error::InvalidValue { key: key.into(), value: format!("{v}"), reason: reason.into() }
 }
 
+/// `{:e}` keeps 1e300 short (Display writes out all 301 digits).
+fn invalid_e(key: &str, v: f64, reason: &str) -> Error {
+    Error::InvalidValue { key: key.into(), value: format!("{v:e}"), reason: reason.into() }
+}
+
+/// Names go into XML (the URDF), TF frames and log lines, where a control character is
+/// either not representable (XML 1.0 has no NUL, not even as &#0;) or breaks the line.
+fn check_name(key: &str, name: &str) -> Result<(), Error> {
+    match name.chars().find(|c| c.is_control()) {
+        None => Ok(()),
+        Some(c) => Err(Error::InvalidValue {
+            key: key.into(),
+            value: format!("{name:?}"),
+            reason: format!("a name must not contain a control character ({:?})", c),
+        }),
+    }
+}
+
 fn validate_inertia(link: &str, i: &Inertia) -> Result<(), Error> {
     let vals = [i.ixx, i.iyy, i.izz, i.ixy, i.ixz, i.iyz];
     if let Some(k) = vals.iter().position(|v| !v.is_finite()) {
@@ -412,8 +621,11 @@ fn validate_inertia(link: &str, i: &Inertia) -> Result<(), Error> {
     // A physical inertia tensor is positive semi-definite and obeys the triangle
     // inequality on its principal moments; checking the eigenvalues covers both.
     let m = nalgebra::Matrix3::new(i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz);
-    let eig = m.symmetric_eigenvalues();
-    let tol = 1e-12 * (1.0 + m.norm());
+    // Scaled to its largest entry first: the norm of entries near 1e308 overflows, and
+    // an infinite tolerance would pass any tensor.
+    let scale = m.abs().max().max(f64::MIN_POSITIVE);
+    let eig = (m / scale).symmetric_eigenvalues() * scale;
+    let tol = 1e-12 * (1.0 + 3.0 * scale);
     let (a, b, c) = (eig[0], eig[1], eig[2]);
     if a < -tol || b < -tol || c < -tol || a + b < c - tol || b + c < a - tol || a + c < b - tol {
         return Err(Error::InvalidValue {

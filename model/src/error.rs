@@ -52,3 +52,12 @@ pub fn check_finite(what: &str, values: &[f64]) -> Result<(), Error> {
         Some(index) => Err(Error::NonFinite { what: what.to_string(), index, value: values[index] }),
     }
 }
+
+/// An algorithm's output that is not finite although every input was (a prismatic
+/// coordinate of 1e308 plus another): an error by name, never inf or NaN passed on.
+pub(crate) fn check_overflow(what: &str, values: &[f64]) -> Result<(), Error> {
+    match values.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(i) => Err(Error::Domain(format!("{what}[{i}] overflows (got {}): the inputs are too large", values[i]))),
+    }
+}

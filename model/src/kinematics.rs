@@ -66,7 +66,22 @@ pub fn forward_kinematics(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(
     check_input(robot, data, "q", q)?;
     body_poses(robot, data, q);
     data.com = weighted_com_sum(robot, data) / robot.total_mass;
-    Ok(())
+    check_poses(robot, data)
+}
+
+/// Rotations stay orthonormal whatever the angles; positions add up prismatic
+/// coordinates and can overflow, which a massless body would hide from the CoM.
+pub(crate) fn check_poses(robot: &Robot, data: &Data) -> Result<(), Error> {
+    for (body, pose) in robot.bodies.iter().zip(&data.body_pose) {
+        if !pose.translation.iter().all(|v| v.is_finite()) {
+            let t = pose.translation;
+            return Err(Error::Domain(format!(
+                "the position of link '{}' overflows (got [{}, {}, {}]): the joint values are too large",
+                body.name, t.x, t.y, t.z
+            )));
+        }
+    }
+    crate::error::check_overflow("centre of mass", data.com.as_slice())
 }
 
 /// Forward kinematics of a free-flying root at `base` (the world pose of the root link):
@@ -77,7 +92,7 @@ pub fn forward_kinematics_floating(robot: &Robot, data: &mut Data, base: &Transf
     crate::error::check_finite("base pose", base.translation.as_slice())?;
     body_poses_from(robot, data, base, q);
     data.com = weighted_com_sum(robot, data) / robot.total_mass;
-    Ok(())
+    check_poses(robot, data)
 }
 
 /// The body poses alone (no checks): the first pass of every algorithm that needs them.

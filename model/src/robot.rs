@@ -13,6 +13,27 @@ use nalgebra::{Matrix3, Vector3};
 
 pub const STANDARD_GRAVITY: f64 = 9.80665;
 
+/// The largest derived quantity of a description accepted: total mass, the reach of the
+/// tree (distance from the root along its joints), first moments m·c and inertias about
+/// link origins and the root. Finite values can sum or multiply past f64::MAX (two
+/// masses of 1e308); bounding the derived quantities at 1e300 keeps every algorithm's
+/// products with ordinary inputs finite, and any real robot is far inside it.
+pub const MAX_DERIVED: f64 = 1e300;
+
+fn too_large(what: String, quantity: &str, value: f64, unit: &str) -> Error {
+    Error::Config(format!("{what}: {quantity} must stay below {MAX_DERIVED:e} {unit} (got {value:e})"))
+}
+
+fn max_abs(m: &Matrix3<f64>) -> f64 {
+    m.iter().fold(0.0f64, |a, v| a.max(v.abs()))
+}
+
+/// |x| + |y| + |z|: a bound on the length that, unlike the norm, does not overflow while
+/// squaring components of 1e155 and more.
+fn length_bound(v: &Vector3<f64>) -> f64 {
+    v.x.abs() + v.y.abs() + v.z.abs()
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum JointType {
     Revolute,
@@ -290,6 +311,18 @@ impl RobotBuilder {
         if i.mass < 0.0 {
             return Err(invalid(what, &format!("mass must not be negative (got {})", i.mass)));
         }
+        if i.mass > MAX_DERIVED {
+            return Err(too_large(what, "mass", i.mass, "kg"));
+        }
+        let distance = length_bound(&i.com);
+        let first_moment = i.mass * distance;
+        if !(first_moment <= MAX_DERIVED) {
+            return Err(too_large(what, &format!("mass × origin distance ({:e} kg at {distance:e} m)", i.mass), first_moment, "kg·m"));
+        }
+        let about_origin = max_abs(&i.inertia) + first_moment * distance;
+        if !(about_origin <= MAX_DERIVED) {
+            return Err(too_large(what, "inertia about the link origin (inertia + mass × origin distance²)", about_origin, "kg·m²"));
+        }
         let sym = i.inertia;
         // The smallest eigenvalue, relative to the largest entry: rounding in a file's
         // decimals must not refuse a real robot.
@@ -387,6 +420,10 @@ impl RobotBuilder {
             parent_joint: None,
             parent_link: None,
         });
+        // Per link, the length of the path from the root origin along the joint origins:
+        // a bound on its distance from the root at any revolute angle.
+        let mut reach = vec![0.0f64; self.links.len()];
+        let mut max_reach = length_bound(&self.links[root].1.com);
         let mut stack: Vec<usize> = children[root].iter().rev().copied().collect();
         let mut visited = 1usize;
         while let Some(j) = stack.pop() {
@@ -397,11 +434,31 @@ impl RobotBuilder {
             let placement = parent_frame.placement.compose(&spec.origin);
             let (inertial, name) = (&self.links[c].1, &self.links[c].0);
             visited += 1;
+            reach[c] = reach[p] + length_bound(&spec.origin.translation);
+            if !(reach[c] <= MAX_DERIVED) {
+                return Err(too_large(
+                    format!("joint '{}'", spec.name),
+                    &format!("the reach of link '{name}' (the length of the joint origins from the root)"),
+                    reach[c],
+                    "m",
+                ));
+            }
+            max_reach = max_reach.max(reach[c] + length_bound(&inertial.com));
             let frame = match spec.kind {
                 None => {
                     fixed_joints.push(FixedJoint { name: spec.name.clone(), parent_link: spec.parent.clone(), child_link: spec.child.clone(), origin: spec.origin });
                     let b = parent_frame.body;
-                    bodies[b].inertial = bodies[b].inertial.merged(&inertial.transformed(&placement));
+                    let merged = bodies[b].inertial.merged(&inertial.transformed(&placement));
+                    let about_origin = max_abs(&merged.inertia) + merged.mass * merged.com.norm_squared();
+                    if !(about_origin <= MAX_DERIVED) {
+                        return Err(too_large(
+                            format!("link '{name}'"),
+                            &format!("merged into '{}' by fixed joint '{}', the inertia about its origin", bodies[b].name, spec.name),
+                            about_origin,
+                            "kg·m²",
+                        ));
+                    }
+                    bodies[b].inertial = merged;
                     LinkFrame { name: name.clone(), body: b, placement, merged: true, mass: inertial.mass, parent_joint: Some(spec.name.clone()), parent_link: Some(spec.parent.clone()) }
                 }
                 Some(kind) => {
@@ -453,8 +510,23 @@ impl RobotBuilder {
         }
         let total_mass = bodies[0].subtree_mass;
         if !(total_mass > 0.0) || !total_mass.is_finite() {
-            return Err(Error::Config(format!("robot '{}': total mass must be positive and finite (got {total_mass})", self.name)));
+            return Err(Error::Config(format!("robot '{}': total mass must be positive and finite (got {total_mass:e})", self.name)));
         }
+        let what = || format!("robot '{}'", self.name);
+        if total_mass > MAX_DERIVED {
+            return Err(too_large(what(), "the total mass", total_mass, "kg"));
+        }
+        let moment = total_mass * max_reach;
+        if !(moment <= MAX_DERIVED) {
+            return Err(too_large(what(), &format!("the total mass {total_mass:e} kg × the reach {max_reach:e} m"), moment, "kg·m"));
+        }
+        let rotational: f64 = bodies.iter().map(|b| max_abs(&b.inertial.inertia)).sum();
+        let about_root = rotational + moment * max_reach;
+        if !(about_root <= MAX_DERIVED) {
+            return Err(too_large(what(), "the inertia about the root (inertias + total mass × reach²)", about_root, "kg·m²"));
+        }
+        // Gravity can be changed later (`with_gravity`); standard gravity bounds the
+        // weight's torque here, and the algorithms check their outputs anyway.
         let links: Vec<LinkFrame> = link_frames.into_iter().map(|l| l.expect("every link was placed")).collect();
         let link_placement_free = links.iter().map(|l| l.placement.is_identity()).collect();
         Ok(Robot { name: self.name.clone(), joints, bodies, links, fixed_joints, total_mass, gravity: STANDARD_GRAVITY, link_placement_free })
@@ -485,7 +557,9 @@ impl Body {
         let c = i.com;
         self.first_moment = c * i.mass;
         // About the body origin: I_o = I_c + m [c]×ᵀ[c]× (RBDA eq 2.63).
-        self.inertia_origin = i.inertia + (Matrix3::identity() * c.norm_squared() - c * c.transpose()) * i.mass;
+        // A massless link may put its (meaningless) CoM anywhere: 0 × ∞ would be NaN.
+        self.inertia_origin =
+            if i.mass == 0.0 { i.inertia } else { i.inertia + (Matrix3::identity() * c.norm_squared() - c * c.transpose()) * i.mass };
         self.massless = i.is_massless();
         self.has_rotational_inertia = i.inertia != Matrix3::zeros();
         self.subtree_mass = i.mass;

@@ -156,13 +156,13 @@ pub fn quaternion_xyzw(r: &Matrix3<f64>) -> [f64; 4] {
     [sign * q.i, sign * q.j, sign * q.k, sign * q.w]
 }
 
-/// Rotation matrix of a unit quaternion given as [x, y, z, w] (normalised here).
 /// The unit quaternion of any finite, non-zero (x, y, z, w). Scaled by its largest
 /// component first, so that neither 1e200 (whose squared norm overflows) nor 1e-200
 /// (whose squared norm underflows) loses the direction.
 pub fn normalized_xyzw(q: &[f64; 4]) -> Result<[f64; 4], crate::Error> {
+    // f64::max skips NaN, so finiteness is checked on the components themselves.
     let scale = q.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    if !scale.is_finite() {
+    if !q.iter().all(|v| v.is_finite()) {
         return Err(crate::Error::Domain(format!("base orientation: the quaternion is not finite (got {q:?})")));
     }
     if scale == 0.0 {
@@ -173,7 +173,14 @@ pub fn normalized_xyzw(q: &[f64; 4]) -> Result<[f64; 4], crate::Error> {
     Ok(s.map(|v| v / n))
 }
 
+/// Rotation matrix of a quaternion given as [x, y, z, w], of any scale (normalised here
+/// as [`normalized_xyzw`] does). A zero or non-finite quaternion has no rotation: the
+/// result is then NaN, so callers that take a quaternion from outside check it with
+/// [`normalized_xyzw`] first.
 pub fn matrix_from_xyzw(q: &[f64; 4]) -> Matrix3<f64> {
+    // nalgebra normalises by the plain norm, whose square overflows from about 1e154.
+    let scale = q.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let q = q.map(|v| v / scale);
     let uq = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[3], q[0], q[1], q[2]));
     uq.to_rotation_matrix().into_inner()
 }

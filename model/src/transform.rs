@@ -50,9 +50,13 @@ impl Transform {
         Transform { rotation, translation: Vector3::from(xyz) }
     }
 
-    /// Position and unit quaternion (x, y, z, w), as ROS and Pinocchio's free-flyer carry them.
-    pub fn from_position_xyzw(position: [f64; 3], xyzw: &[f64; 4]) -> Transform {
-        Transform { rotation: so3::matrix_from_xyzw(xyzw), translation: Vector3::from(position) }
+    /// Position and quaternion (x, y, z, w; any non-zero scale), as ROS and Pinocchio's
+    /// free-flyer carry them. A zero or non-finite quaternion, or a non-finite position,
+    /// is refused by name.
+    pub fn from_position_xyzw(position: [f64; 3], xyzw: &[f64; 4]) -> Result<Transform, crate::Error> {
+        crate::error::check_finite("base position", &position)?;
+        let unit = so3::normalized_xyzw(xyzw)?;
+        Ok(Transform { rotation: so3::matrix_from_xyzw(&unit), translation: Vector3::from(position) })
     }
 
     /// self ∘ other: a_M_c = a_M_b · b_M_c.

@@ -8,6 +8,7 @@ use nalgebra::{Matrix3, Vector3};
 
 /// The robot of a URDF document.
 pub fn robot_from_urdf(text: &str) -> Result<Robot, Error> {
+    crate::description::check_xml_nesting(text)?;
     let urdf = urdf_rs::read_from_string(text).map_err(|e| Error::Config(format!("not a valid URDF: {}", one_line(&e.to_string()))))?;
     let name = if urdf.name.is_empty() { "robot".to_string() } else { urdf.name.clone() };
     let mut b = RobotBuilder::new(&name);
