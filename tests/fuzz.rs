@@ -104,3 +104,178 @@ proptest! {
         let _ = model.joint_vector_from_names(&["right_knee", "x"], &[p[0], p[1]], "position", true);
     }
 }
+
+/// The reference URDFs (tests/data/gold/urdf), the seeds of the URDF fuzzing below.
+const GOLD_URDFS: [&str; 5] = [
+    include_str!("data/gold/urdf/bolt.urdf"),
+    include_str!("data/gold/urdf/random_tree_0.urdf"),
+    include_str!("data/gold/urdf/random_tree_1.urdf"),
+    include_str!("data/gold/urdf/random_tree_2.urdf"),
+    include_str!("data/gold/urdf/simple_humanoid_classical.urdf"),
+];
+
+/// Number-like text as a hostile URDF would hold it.
+fn number_text() -> impl Strategy<Value = String> {
+    prop_oneof![
+        any_f64().prop_map(|v| format!("{v:?}")),
+        any_f64().prop_map(|v| format!("{v}")),
+        prop::sample::select(vec![
+            "1e400", "-1e400", "1e-400", "NaN", "nan", "inf", "-inf", "INF", "1e308", "-1e308", "1.7976931348623157e308",
+            "1e155", "-1e155", "5e-324", "0", "-0", "", " ", "1 2", "0x10", "--1", "1e", ".", "+", "1,5", "&amp;", "<", "\"",
+        ])
+        .prop_map(str::to_string),
+        "[0-9eE.+-]{1,10}",
+    ]
+}
+
+#[derive(Clone, Debug)]
+enum UrdfMutation {
+    /// Replace one whitespace-separated token of the nth attribute value.
+    Token { attribute: usize, token: usize, text: String },
+    /// Replace the nth attribute value entirely.
+    Attribute { attribute: usize, text: String },
+    Byte { at: usize, byte: u8 },
+    Delete { at: usize, len: usize },
+    /// Change the nth joint's type.
+    JointType { joint: usize, kind: &'static str },
+}
+
+fn urdf_mutation() -> impl Strategy<Value = UrdfMutation> {
+    prop_oneof![
+        6 => (any::<usize>(), any::<usize>(), number_text()).prop_map(|(attribute, token, text)| UrdfMutation::Token { attribute, token, text }),
+        2 => (any::<usize>(), prop_oneof![number_text(), "\\PC{0,12}".prop_map(|s| s)]).prop_map(|(attribute, text)| UrdfMutation::Attribute { attribute, text }),
+        2 => (any::<usize>(), prop::sample::select(b"<>\"'&/=0123456789-.eE x\n\0".to_vec())).prop_map(|(at, byte)| UrdfMutation::Byte { at, byte }),
+        1 => (any::<usize>(), 1usize..200).prop_map(|(at, len)| UrdfMutation::Delete { at, len }),
+        2 => (any::<usize>(), prop::sample::select(vec!["revolute", "continuous", "prismatic", "fixed", "floating", "planar", "", "x"]))
+            .prop_map(|(joint, kind)| UrdfMutation::JointType { joint, kind }),
+    ]
+}
+
+/// (start, end) of every attribute value (between its quotes).
+fn attribute_values(text: &str) -> Vec<(usize, usize)> {
+    let b = text.as_bytes();
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i + 1 < b.len() {
+        if b[i] == b'=' && b[i + 1] == b'"' {
+            if let Some(len) = b[i + 2..].iter().position(|&c| c == b'"') {
+                out.push((i + 2, i + 2 + len));
+                i += 2 + len;
+            }
+        }
+        i += 1;
+    }
+    out
+}
+
+fn mutate(text: &str, m: &UrdfMutation) -> String {
+    let values = attribute_values(text);
+    let splice = |(s, e): (usize, usize), with: &str| format!("{}{with}{}", &text[..s], &text[e..]);
+    match m {
+        UrdfMutation::Token { attribute, token, text: t } => {
+            let (s, e) = values[attribute % values.len()];
+            let mut tokens: Vec<&str> = text[s..e].split_whitespace().collect();
+            if tokens.is_empty() {
+                return splice((s, e), t);
+            }
+            let k = token % tokens.len();
+            tokens[k] = t;
+            splice((s, e), &tokens.join(" "))
+        }
+        UrdfMutation::Attribute { attribute, text: t } => splice(values[attribute % values.len()], t),
+        UrdfMutation::Byte { at, byte } => {
+            let mut bytes = text.as_bytes().to_vec();
+            let i = at % bytes.len();
+            bytes[i] = *byte;
+            String::from_utf8_lossy(&bytes).into_owned()
+        }
+        UrdfMutation::Delete { at, len } => {
+            let bytes = text.as_bytes();
+            let s = at % bytes.len();
+            let e = (s + len).min(bytes.len());
+            String::from_utf8_lossy(&[&bytes[..s], &bytes[e..]].concat()).into_owned()
+        }
+        UrdfMutation::JointType { joint, kind } => {
+            let types: Vec<usize> = text.match_indices("type=\"").map(|(i, _)| i + 6).collect();
+            let s = types[joint % types.len()];
+            let e = s + text[s..].find('"').unwrap();
+            splice((s, e), kind)
+        }
+    }
+}
+
+/// Finite joint values, ordinary to extreme.
+fn finite_f64() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        6 => -4.0f64..4.0,
+        2 => -1e6f64..1e6,
+        1 => Just(1e300),
+        1 => Just(-1e308),
+        1 => Just(f64::MAX),
+        1 => Just(5e-324),
+        1 => proptest::num::f64::NORMAL,
+    ]
+}
+
+fn assert_overflow<T>(what: &str, r: Result<T, biped_model::Error>, finite: impl FnOnce(&T) -> bool) -> Result<(), TestCaseError> {
+    match r {
+        Ok(v) => prop_assert!(finite(&v), "{} returned Ok with a non-finite result", what),
+        Err(e) => prop_assert!(e.to_string().contains("overflow"), "{}: finite input refused for another reason: {}", what, e),
+    }
+    Ok(())
+}
+
+fn all_finite(v: &[f64]) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 3_000, ..ProptestConfig::default() })]
+
+    /// Mutated reference URDFs: refused with an error, or a robot whose every algorithm,
+    /// on finite input, gives finite results or an overflow error. Never a panic.
+    #[test]
+    fn urdf_import_survives_mutated_urdfs(
+        seed in 0usize..GOLD_URDFS.len(),
+        mutations in prop::collection::vec(urdf_mutation(), 1..4),
+        values in prop::collection::vec(finite_f64(), 32),
+        base in proptest::array::uniform7(finite_f64()),
+    ) {
+        use biped_model::urdf_import::robot_from_urdf;
+        use biped_model::{centre_of_mass, crba, inverse_dynamics, kinematics, Data};
+        let mut text = GOLD_URDFS[seed].to_string();
+        for m in &mutations {
+            text = mutate(&text, m);
+        }
+        let Ok(robot) = robot_from_urdf(&text) else { return Ok(()) };
+        prop_assert!(robot.total_mass.is_finite() && robot.total_mass > 0.0);
+        let mut data = Data::new(&robot);
+        let n = robot.nq();
+        let q: Vec<f64> = (0..n).map(|i| values[i % 32]).collect();
+        let qd: Vec<f64> = (0..n).map(|i| values[(i + 7) % 32]).collect();
+        let qdd: Vec<f64> = (0..n).map(|i| values[(i + 13) % 32]).collect();
+        let r = kinematics::forward_kinematics(&robot, &mut data, &q).map(|_| {
+            all_finite(data.com.as_slice()) && data.body_pose.iter().all(|p| all_finite(p.translation.as_slice()) && all_finite(p.rotation.as_slice()))
+        });
+        assert_overflow("forward_kinematics", r, |ok| *ok)?;
+        let r = centre_of_mass::com_velocity(&robot, &mut data, &q, &qd).map(|v| all_finite(v.as_slice()) && all_finite(data.com_jacobian.as_slice()));
+        assert_overflow("com_velocity", r, |ok| *ok)?;
+        assert_overflow("rnea", inverse_dynamics::rnea(&robot, &mut data, &q, &qd, &qdd).map(|_| all_finite(data.tau.as_slice())), |ok| *ok)?;
+        let b = BaseState { position: [base[0], base[1], base[2]], orientation: [base[3], base[4], base[5], base[6]], velocity: [base[0]; 6], acceleration: [base[1]; 6] };
+        match inverse_dynamics::rnea_floating(&robot, &mut data, &b, &q, &qd, &qdd) {
+            Ok(w) => prop_assert!(all_finite(&w) && all_finite(data.tau.as_slice())),
+            // A finite quaternion is refused only when it is zero.
+            Err(e) => prop_assert!(e.to_string().contains("overflow") || b.orientation.iter().all(|v| *v == 0.0), "{}", e),
+        }
+        assert_overflow("gravity_torques", inverse_dynamics::gravity_torques(&robot, &mut data, &q).map(|_| all_finite(data.tau.as_slice())), |ok| *ok)?;
+        assert_overflow("crba", crba::crba_floating(&robot, &mut data, &q).map(|_| all_finite(data.mass_matrix_floating.as_slice())), |ok| *ok)?;
+    }
+
+    /// Any text at all, and any text inside a URDF's skeleton: an error, never a panic.
+    #[test]
+    fn urdf_import_survives_any_text(text in "\\PC{0,300}", link in "\\PC{0,20}", value in number_text()) {
+        use biped_model::urdf_import::robot_from_urdf;
+        let _ = robot_from_urdf(&text);
+        let _ = robot_from_urdf(&format!("<robot name=\"{link}\"><link name=\"{link}\"><inertial><mass value=\"{value}\"/></inertial></link></robot>"));
+    }
+}
