@@ -42,6 +42,21 @@ pub const MAX_NESTING: usize = 64;
 /// this bounds libyaml's time whatever the scan misses.
 pub const MAX_YAML_FLOW_OPENINGS: usize = 4096;
 
+/// serde_yaml quotes the offending value whole (a URDF given as YAML is one 16 MiB
+/// string): one line of at most about 300 characters, cut with a marker.
+fn shortened(message: &str) -> String {
+    const MAX: usize = 300;
+    let line = message.split_whitespace().collect::<Vec<_>>().join(" ");
+    if line.len() <= MAX {
+        return line;
+    }
+    let mut cut = MAX;
+    while !line.is_char_boundary(cut) {
+        cut -= 1;
+    }
+    format!("{}… [{} more bytes]", &line[..cut], line.len() - cut)
+}
+
 fn too_deep(format: &str, line: usize) -> Error {
     Error::Config(format!("robot description: {format} nested deeper than {MAX_NESTING} levels (at line {line})"))
 }
@@ -427,7 +442,7 @@ impl RobotDescription {
     pub fn from_yaml(text: &str) -> Result<RobotDescription, Error> {
         check_yaml_nesting(text)?;
         let d: RobotDescription =
-            serde_yaml::from_str(text).map_err(|e| Error::Config(format!("robot description: {e}")))?;
+            serde_yaml::from_str(text).map_err(|e| Error::Config(format!("robot description: {}", shortened(&e.to_string()))))?;
         d.validate()?;
         Ok(d)
     }
