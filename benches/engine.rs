@@ -52,7 +52,7 @@ fn pool(n: usize) -> Vec<Sample> {
                 q: (0..n).map(|_| rng.uniform(-std::f64::consts::PI, std::f64::consts::PI)).collect(),
                 qd: (0..n).map(|_| rng.uniform(-1.0, 1.0)).collect(),
                 qdd: (0..n).map(|_| rng.uniform(-1.0, 1.0)).collect(),
-                base_pose: Transform::from_position_xyzw(base.position, &base.orientation),
+                base_pose: Transform::from_position_xyzw(base.position, &base.orientation).unwrap(),
                 base,
             }
         })

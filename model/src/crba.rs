@@ -72,13 +72,21 @@ fn fill(robot: &Robot, composite: &[SpatialInertia], subspace: &[Motion], mm: &m
     }
 }
 
+fn check_diagonal(what: &str, m: &DMatrix<f64>) -> Result<(), Error> {
+    for i in 0..m.nrows() {
+        crate::error::check_overflow(what, &[m[(i, i)]])?;
+    }
+    Ok(())
+}
+
 /// M(q) (nq × nq) for the fixed root, into `data.mass_matrix`.
 pub fn crba(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), Error> {
     check_input(robot, data, "q", q)?;
     composites(robot, data, q);
     let Data { composite, subspace, mass_matrix, .. } = data;
     fill(robot, composite, subspace, mass_matrix, 0);
-    Ok(())
+    // M is positive semi-definite, |M_ij| ≤ √(M_ii M_jj): a finite diagonal bounds the rest.
+    check_diagonal("mass matrix", mass_matrix)
 }
 
 /// The (6 + nq)² mass matrix of the free-flying root, into `data.mass_matrix_floating`:
@@ -101,5 +109,5 @@ pub fn crba_floating(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), Er
             mm[(3 + r, 3 + c)] = all.rotational[(r, c)];
         }
     }
-    Ok(())
+    check_diagonal("floating mass matrix", mm)
 }
