@@ -10,6 +10,38 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let which = args.get(1).map(String::as_str).unwrap_or("fk_com");
     let n: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(10_000);
+    if let Some(file) = which.strip_prefix("urdf:") {
+        // urdf:ALGO:FILE — the general engine on any URDF (crba, rnea, fk_com).
+        let (algo, file) = file.split_once(':').expect("urdf:ALGO:FILE");
+        let robot = biped_model::urdf_import::robot_from_urdf_file(file.as_ref()).unwrap();
+        let mut data = biped_model::Data::new(&robot);
+        let mut acc = 0.0;
+        let mut q = vec![0.0; robot.nq()];
+        for i in 0..n {
+            let t = i as f64 * 1e-3;
+            for (k, v) in q.iter_mut().enumerate() {
+                *v = (t * (k as f64 + 1.0)).sin() * 2.0;
+            }
+            acc += match algo {
+                "crba" => {
+                    biped_model::crba::crba(&robot, &mut data, black_box(&q)).unwrap();
+                    data.mass_matrix[(0, 0)]
+                }
+                "rnea" => {
+                    biped_model::inverse_dynamics::rnea(&robot, &mut data, black_box(&q), &q, &q).unwrap();
+                    data.tau[0]
+                }
+                "fk_com" => {
+                    biped_model::kinematics::forward_kinematics(&robot, &mut data, black_box(&q)).unwrap();
+                    data.com.x
+                }
+                "input_only" => q[3],
+                other => panic!("unknown path {other}"),
+            };
+        }
+        println!("{acc}");
+        return;
+    }
     let model = Model::thesis();
     let mut kin = Kinematics::new();
     let mut ws = DynamicsWorkspace::new();

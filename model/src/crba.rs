@@ -9,6 +9,15 @@ use crate::kinematics::{body_poses, check_input};
 use crate::robot::{JointType, Robot};
 use nalgebra::{DMatrix, Matrix3};
 
+/// R S Rᵀ for a symmetric S: the upper triangle of (R S) Rᵀ, mirrored.
+#[inline(always)]
+fn rotate_symmetric(r: &Matrix3<f64>, s: &Matrix3<f64>) -> Matrix3<f64> {
+    let a = r * s;
+    let e = |i: usize, j: usize| a[(i, 0)] * r[(j, 0)] + a[(i, 1)] * r[(j, 1)] + a[(i, 2)] * r[(j, 2)];
+    let (xx, xy, xz, yy, yz, zz) = (e(0, 0), e(0, 1), e(0, 2), e(1, 1), e(1, 2), e(2, 2));
+    Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz)
+}
+
 /// Body poses, root-frame composite inertias and motion subspaces.
 fn composites(robot: &Robot, data: &mut Data, q: &[f64]) {
     body_poses(robot, data, q);
@@ -19,9 +28,13 @@ fn composites(robot: &Robot, data: &mut Data, q: &[f64]) {
         } else {
             let m = body.inertial.mass;
             let c = pose.rotation * body.inertial.com + pose.translation;
-            let mut rotational = (Matrix3::identity() * c.norm_squared() - c * c.transpose()) * m;
+            // m [c]×ᵀ[c]× written out: six distinct entries of a symmetric matrix.
+            let (mx, my, mz) = (m * c.x, m * c.y, m * c.z);
+            let (xy, xz, yz) = (-mx * c.y, -mx * c.z, -my * c.z);
+            let mut rotational =
+                Matrix3::new(my * c.y + mz * c.z, xy, xz, xy, mx * c.x + mz * c.z, yz, xz, yz, mx * c.x + my * c.y);
             if body.has_rotational_inertia {
-                rotational += pose.rotation * body.inertial.inertia * pose.rotation.transpose();
+                rotational += rotate_symmetric(&pose.rotation, &body.inertial.inertia);
             }
             SpatialInertia { mass: m, first_moment: c * m, rotational }
         };
