@@ -11,21 +11,12 @@ use biped_model::rnea::{self, DynamicsWorkspace};
 use biped_model::{chain, com, BaseState, JointVector, Kinematics, Model};
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 
-const POOL: usize = 1000;
+mod common;
 
-struct Rng(u64);
-impl Rng {
-    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        lo + (hi - lo) * ((z >> 11) as f64 / (1u64 << 53) as f64)
-    }
-    fn joints(&mut self, a: f64) -> JointVector {
-        JointVector(std::array::from_fn(|_| self.uniform(-a, a)))
-    }
+use common::{Rng, POOL};
+
+fn joints(rng: &mut Rng, a: f64) -> JointVector {
+    JointVector(std::array::from_fn(|_| rng.uniform(-a, a)))
 }
 
 struct Sample {
@@ -43,9 +34,9 @@ fn pool() -> Vec<Sample> {
             let quat: [f64; 4] = std::array::from_fn(|_| rng.uniform(-1.0, 1.0));
             let n = quat.iter().map(|x| x * x).sum::<f64>().sqrt();
             Sample {
-                q: rng.joints(std::f64::consts::PI),
-                qd: rng.joints(1.0),
-                qdd: rng.joints(1.0),
+                q: joints(&mut rng, std::f64::consts::PI),
+                qd: joints(&mut rng, 1.0),
+                qdd: joints(&mut rng, 1.0),
                 base: BaseState {
                     position: std::array::from_fn(|_| rng.uniform(-1.0, 1.0)),
                     orientation: quat.map(|x| x / n),
