@@ -76,7 +76,8 @@ pub fn main<P>(
         Ok((s, p))
     }) {
         Ok(v) => v,
-        Err(e) => return fatal(&format!("cannot start: {e}"), 1),
+        // Bad input (command line, parameters, robot): 2, as the `biped` CLI's.
+        Err(e) => return fatal(&format!("cannot start: {e}"), 2),
     };
     let log_name = logger_name(start.node_name.namespace(), start.node_name.base_name());
     let level = start.cl.log_level(&log_name).unwrap_or(LogLevel::Info);

@@ -216,6 +216,54 @@ impl<const N: usize> Default for TfMessage<N> {
     }
 }
 
+/// A CDR sequence of a length known only at startup (any robot's links and joints).
+/// Publishing takes a clone, which only bumps a count; once the publisher has dropped it,
+/// `fill` refills the same buffer, so steady-state publishing does not allocate.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SharedSeq<T>(pub Arc<Vec<T>>);
+
+impl<T: Clone> SharedSeq<T> {
+    pub fn new(items: Vec<T>) -> SharedSeq<T> {
+        SharedSeq(Arc::new(items))
+    }
+    pub fn as_slice(&self) -> &[T] {
+        &self.0
+    }
+    /// The items to refill; copies them only if a published clone is still alive.
+    pub fn fill(&mut self) -> &mut [T] {
+        Arc::make_mut(&mut self.0).as_mut_slice()
+    }
+}
+
+impl<T: Serialize> Serialize for SharedSeq<T> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let mut seq = s.serialize_seq(Some(self.0.len()))?;
+        for item in self.0.iter() {
+            seq.serialize_element(item)?;
+        }
+        seq.end()
+    }
+}
+
+/// geometry_msgs/PoseArray of any length.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct PoseList {
+    pub header: OutHeader,
+    pub poses: SharedSeq<Pose>,
+}
+
+/// tf2_msgs/TFMessage of any length.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct TfList {
+    pub transforms: SharedSeq<TransformStamped>,
+}
+
+/// visualization_msgs/MarkerArray of any length.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct MarkerList {
+    pub markers: SharedSeq<Marker>,
+}
+
 /// std_msgs/String (the URDF on `robot_description`).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct StringMsg {

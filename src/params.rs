@@ -81,6 +81,11 @@ pub fn from_yaml(v: &Value, name: &str) -> Result<ParameterValue, String> {
 
 /// The value of `-p name:=text`.
 pub fn parse_override(name: &str, text: &str) -> Result<ParameterValue, String> {
+    // The URDF itself (`-p robot_description:="$(cat robot.urdf)"`): XML is seldom valid
+    // YAML (": " in a comment makes a mapping), and it is published as given.
+    if name == "robot_description" {
+        return Ok(ParameterValue::String(text.to_string()));
+    }
     if text.trim().is_empty() {
         return Ok(ParameterValue::NotSet);
     }

@@ -10,6 +10,7 @@
 //! This file wires the parts to ros2-client; the DDS-free work is in `settings`, `input`,
 //! `outputs`, `markers` and `services`, the plumbing both programs share in [`crate::app`].
 
+pub mod any;
 pub mod input;
 pub mod markers;
 pub mod outputs;
@@ -24,9 +25,10 @@ use crate::logging::Logger;
 use crate::msgs::*;
 use crate::throttle::Throttle;
 use futures::{FutureExt, StreamExt};
-use input::NUM_REASONS;
+use any::{AnyCore, AnySettings};
+use input::{Rejected, NUM_REASONS};
 use outputs::Core;
-use publishers::{Names, Publishers};
+use publishers::{AnyPublishers, Names, Publishers};
 use ros2_client::qos::{History, Reliability};
 use ros2_client::{Name, QosProfile, ServiceMapping, ServiceTypeName};
 use settings::{NodeParams, Settings};
@@ -70,15 +72,108 @@ pub fn main(argv: &[String]) -> i32 {
     app::main(&PROGRAM, argv, plan, serve)
 }
 
-fn plan(start: &Start) -> Result<((NodeParams, Settings), Vec<String>), String> {
-    let (params, warnings) = NodeParams::from_values(&start.values)?;
-    let settings = Settings::from_params(&params)?;
-    Ok(((params, settings), warnings))
+/// The robot the parameters select: the chain model (thesis or YAML), or a URDF.
+pub enum Chosen {
+    Chain(Settings),
+    Urdf(AnySettings),
+}
+
+fn plan(start: &Start) -> Result<((NodeParams, Chosen), Vec<String>), String> {
+    let (params, mut warnings) = NodeParams::from_values(&start.values)?;
+    let chosen = match settings::urdf_source(&params)? {
+        Some((urdf, source)) => {
+            if !params.config_file.trim().is_empty() && !params.robot_description.trim().is_empty() {
+                warnings.push(format!(
+                    "both config_file and robot_description are set: the robot is config_file's ({source})"
+                ));
+            }
+            if params.base_frame != NodeParams::default().base_frame {
+                warnings.push(format!(
+                    "base_frame '{}' is ignored for a URDF robot: its frames are its link names",
+                    params.base_frame
+                ));
+            }
+            Chosen::Urdf(AnySettings::from_params(&params, urdf, source)?)
+        }
+        None => Chosen::Chain(Settings::from_params(&params)?),
+    };
+    Ok(((params, chosen), warnings))
+}
+
+/// The node's work for the robot it runs: the chain model's or the general engine's.
+enum Engine {
+    Chain(Core, Publishers),
+    Urdf(AnyCore, AnyPublishers),
+}
+
+impl Engine {
+    /// One JointState through the engine, its outputs published; true when it had no
+    /// velocities and a stamp not after the previous one.
+    fn joint_state(
+        &mut self,
+        node: &ros2_client::Node,
+        js: &JointState,
+        n: &Names,
+        th: &mut Throttle<1>,
+        log: &Logger,
+    ) -> Result<bool, Rejected> {
+        match self {
+            Engine::Chain(core, p) => {
+                let out = core.process(js)?;
+                p.publish(node, out, n, th, log);
+                Ok(out.stamp_not_increasing)
+            }
+            Engine::Urdf(core, p) => {
+                let out = core.process(js)?;
+                p.publish(node, out, n, th, log);
+                Ok(out.stamp_not_increasing)
+            }
+        }
+    }
+
+    fn send_static(&mut self, stamp: Time, topic: &str, th: &mut Throttle<1>, log: &Logger) {
+        match self {
+            Engine::Chain(core, p) => {
+                if let Some(pb) = &p.tf_static {
+                    send(pb, core.static_transforms(stamp), topic, th, log);
+                }
+            }
+            Engine::Urdf(core, p) => {
+                if let Some(pb) = &p.tf_static {
+                    send(pb, core.static_transforms(stamp), topic, th, log);
+                }
+            }
+        }
+    }
+
+    fn send_description(&self, topic: &str, th: &mut Throttle<1>, log: &Logger) {
+        let (publisher, text) = match self {
+            Engine::Chain(core, p) => (&p.robot_description, core.robot_description()),
+            Engine::Urdf(core, p) => (&p.robot_description, core.robot_description()),
+        };
+        if let Some(pb) = publisher {
+            send(pb, StringMsg { data: text }, topic, th, log);
+        }
+    }
+
+    fn pendulum_forces(&self, req: &PendulumForcesRequest) -> PendulumForcesResponse {
+        match self {
+            Engine::Chain(core, _) => core.pendulum_forces(req),
+            Engine::Urdf(core, _) => core.pendulum_forces(req),
+        }
+    }
+
+    fn joint_torques(&mut self, req: &JointTorquesRequest) -> JointTorquesResponse {
+        match self {
+            Engine::Chain(core, _) => core.joint_torques(req),
+            Engine::Urdf(core, _) => core.joint_torques(req),
+        }
+    }
 }
 
 fn serve(
     start: Start,
-    (params, settings): (NodeParams, Settings),
+    (params, chosen): (NodeParams, Chosen),
     signals: async_signal::Signals,
     log: &mut Logger,
 ) -> Result<(), String> {
@@ -100,16 +195,22 @@ fn serve(
         joint_torques: s_torques,
     } = &n;
     let resolver = &start.resolver;
-    let publish_tf = settings.publish_tf;
-    let publish_markers = settings.publish_markers;
-    let publish_description = settings.publish_robot_description;
-    let robot = settings.model.description.name.clone();
-    let source = settings.model_source.clone();
-    let convention = settings.model.convention.name();
-    let mut core = Core::new(settings)?;
+    let (publish_tf, publish_markers, publish_description) = match &chosen {
+        Chosen::Chain(s) => (s.publish_tf, s.publish_markers, s.publish_robot_description),
+        Chosen::Urdf(s) => (s.publish_tf, s.publish_markers, s.publish_robot_description),
+    };
+    // Read-only: the robot's links in link_poses order, for clients to name the poses.
+    let mut declared = params.declared();
+    declared.push((
+        "link_names",
+        crate::params::ParameterValue::StringArray(match &chosen {
+            Chosen::Chain(_) => biped_model::Link::ALL.iter().map(|l| l.name().to_string()).collect(),
+            Chosen::Urdf(s) => s.link_names(),
+        }),
+    ));
 
     let clock = Clock::new(params.use_sim_time);
-    let (context, mut node, joined) = app::join(log, &start, params.declared())?;
+    let (context, mut node, joined) = app::join(log, &start, declared)?;
     let (domain, range) = (joined.domain, joined.range);
 
     // Input: a best-effort reader matches both reliable and best-effort writers.
@@ -121,7 +222,18 @@ fn serve(
         .create_subscription::<JointState>(&js_topic, Some(js_qos))
         .map_err(|e| format!("subscription on '{t_joint_states}': {e}"))?;
 
-    let publishers = Publishers::create(&mut node, &n, core.settings())?;
+    let mut engine = match chosen {
+        Chosen::Chain(settings) => {
+            let core = Core::new(settings)?;
+            let p = Publishers::create(&mut node, &n, core.settings())?;
+            Engine::Chain(core, p)
+        }
+        Chosen::Urdf(settings) => {
+            let core = AnyCore::new(settings);
+            let p = AnyPublishers::create(&mut node, &n, &core.settings)?;
+            Engine::Urdf(core, p)
+        }
+    };
 
     // Services, mapped as rmw_fastrtps does (Enhanced).
     let service_name = |s: &str| Name::parse(s).map_err(|e| format!("service name '{s}': {e}"));
@@ -147,48 +259,101 @@ fn serve(
     let clock_sub = app::clock_input(&mut node, &clock)?;
     let spin = Spin::start(&mut node, PROGRAM.name)?;
 
-    let m = core.model();
-    log.info(&format!(
-        "started {} on ROS domain {domain} (discovery {range}): robot '{robot}' from {source}, {} joints [{}], \
-         total mass {} kg, gravity {} m/s^2, axis convention '{convention}', stance {}, pivot {}",
-        resolver.node_fqn(),
-        m.joint_names().len(),
-        m.joint_names().join(", "),
-        m.total_mass,
-        m.gravity,
-        params.stance_side,
-        params.pivot,
-    ));
-    log.info(&format!(
-        "subscribes {t_joint_states}; publishes {t_link_poses}, {t_com}, {t_com_velocity}, {t_pivot}, {t_coordinates}, \
-         {t_rates}, {t_capture}, markers {}, URDF {}; TF {} (frames '{}', root '{}'); services {s_pendulum}, \
-         {s_torques}",
-        if publish_markers { format!("on {t_markers}") } else { "off (publish_markers false)".into() },
-        if publish_description { format!("on {t_description}") } else { "off (publish_robot_description false)".into() },
-        if publish_tf { format!("on {t_tf} and {t_tf_static}") } else { "off (publish_tf false)".into() },
-        params.frame_prefix,
-        core.base_frame_id().as_str(),
-    ));
-
-    if convention == "thesis" {
-        log.warn(&format!(
-            "axis_convention 'thesis': TF, link poses and markers follow the thesis's axes, but the URDF ({}) and so \
-             robot_state_publisher and RViz's RobotModel fed by it follow 'chained' (the two differ at the ankles when \
-             hip roll and knee are both bent)",
-            if publish_description { t_description.as_str() } else { "`biped urdf`" }
-        ));
+    let outputs_off = |what: &str| -> String {
+        let m = if publish_markers { format!("on {t_markers}") } else { "off (publish_markers false)".into() };
+        let d = if publish_description {
+            format!("on {t_description}")
+        } else {
+            "off (publish_robot_description false)".into()
+        };
+        let tf = if publish_tf { format!("on {t_tf} and {t_tf_static}") } else { "off (publish_tf false)".into() };
+        format!(
+            "subscribes {t_joint_states}; publishes {t_link_poses}, {t_com}, {t_com_velocity}, {what}markers {m}, \
+             URDF {d}; TF {tf}"
+        )
+    };
+    match &engine {
+        Engine::Chain(core, _) => {
+            let m = core.model();
+            let convention = m.convention.name();
+            log.info(&format!(
+                "started {} on ROS domain {domain} (discovery {range}): robot '{}' from {}, {} joints [{}], \
+                 {} links, total mass {} kg, gravity {} m/s^2, axis convention '{convention}', stance {}, pivot {}",
+                resolver.node_fqn(),
+                m.description.name,
+                core.settings().model_source,
+                m.joint_names().len(),
+                m.joint_names().join(", "),
+                biped_model::NUM_LINKS,
+                m.total_mass,
+                m.gravity,
+                params.stance_side,
+                params.pivot,
+            ));
+            log.info(&format!(
+                "{} (frames '{}', root '{}'); services {s_pendulum}, {s_torques}",
+                outputs_off(&format!("{t_pivot}, {t_coordinates}, {t_rates}, {t_capture}, ")),
+                params.frame_prefix,
+                core.base_frame_id().as_str(),
+            ));
+            if convention == "thesis" {
+                log.warn(&format!(
+                    "axis_convention 'thesis': TF, link poses and markers follow the thesis's axes, but the URDF ({}) \
+                     and so robot_state_publisher and RViz's RobotModel fed by it follow 'chained' (the two differ at \
+                     the ankles when hip roll and knee are both bent)",
+                    if publish_description { t_description.as_str() } else { "`biped urdf`" }
+                ));
+            }
+        }
+        Engine::Urdf(core, _) => {
+            let r = core.robot();
+            let s = &core.settings;
+            let pendulum = match &s.feet {
+                Some(f) => format!(
+                    "pendulum on feet '{}' and '{}' (contacts {:?} and {:?}), stance {}",
+                    r.links[f.links[0]].name,
+                    r.links[f.links[1]].name,
+                    f.contacts[0].as_slice(),
+                    f.contacts[1].as_slice(),
+                    params.stance_side
+                ),
+                None => format!("pendulum and capture point off: {}", s.no_feet),
+            };
+            log.info(&format!(
+                "started {} on ROS domain {domain} (discovery {range}): robot '{}' from {} (URDF), {} joints, {} links \
+                 (root '{}', {} fixed joints), total mass {} kg, gravity {} m/s^2; {pendulum}",
+                resolver.node_fqn(),
+                r.name,
+                s.source,
+                r.nq(),
+                r.links.len(),
+                r.root_link(),
+                r.fixed_joints.len(),
+                r.total_mass,
+                r.gravity,
+            ));
+            let pendulum_topics = if core.has_feet() {
+                format!("{t_pivot}, {t_coordinates}, {t_rates}, {t_capture}, ")
+            } else {
+                String::new()
+            };
+            log.info(&format!(
+                "{} (frames '{}' + link names, root '{}'); services {s_pendulum}, {s_torques}",
+                outputs_off(&pendulum_topics),
+                params.frame_prefix,
+                core.root_frame().as_str(),
+            ));
+        }
     }
 
     let mut publish_throttle = Throttle::<1>::new(THROTTLE_PERIOD);
-    if let Some(p) = &publishers.robot_description {
-        send(p, StringMsg { data: core.robot_description() }, &t_description, &mut publish_throttle, log);
-    }
+    engine.send_description(&t_description, &mut publish_throttle, log);
     // With use_sim_time the fixed frames wait for the first /clock: stamped at zero they
     // would be older than any simulated lookup.
     if clock.is_simulated() {
         log.info("use_sim_time: stamping with /clock; /tf_static is published when the first /clock arrives");
-    } else if let Some(p) = &publishers.tf_static {
-        send(p, core.static_transforms(clock.now()), &t_tf_static, &mut publish_throttle, log);
+    } else {
+        engine.send_static(clock.now(), &t_tf_static, &mut publish_throttle, log);
     }
 
     let log_ref: &Logger = log;
@@ -209,8 +374,8 @@ fn serve(
         loop {
             futures::select! {
                 sample = js_stream.select_next_some() => match sample {
-                    Ok((js, _info)) => match core.process(&js) {
-                        Ok(out) => {
+                    Ok((js, _info)) => match engine.joint_state(&node, &js, &n, &mut publish_throttle, log_ref) {
+                        Ok(stamp_not_increasing) => {
                             if first {
                                 first = false;
                                 log_ref.info(&format!(
@@ -219,8 +384,7 @@ fn serve(
                                     if js.velocity.is_empty() { "without" } else { "with" }
                                 ));
                             }
-                            publishers.publish(&node, out, &n, &mut publish_throttle, log_ref);
-                            if out.stamp_not_increasing {
+                            if stamp_not_increasing {
                                 if let Some(n) = rates_throttle.check(0, Instant::now()) {
                                     log_ref.warn(&format!(
                                         "JointState on {t_joint_states} without velocities and with a stamp ({}) \
@@ -246,7 +410,7 @@ fn serve(
                 },
                 request = pf_stream.select_next_some() => match request {
                     Ok((id, req)) => {
-                        let resp = core.pendulum_forces(&req);
+                        let resp = engine.pendulum_forces(&req);
                         if !resp.success {
                             if let Some(n) = service_throttle.check(0, Instant::now()) {
                                 log_ref.warn(&format!("{s_pendulum}: {}{}", resp.message, suppressed(n)));
@@ -264,7 +428,7 @@ fn serve(
                 },
                 request = jt_stream.select_next_some() => match request {
                     Ok((id, req)) => {
-                        let resp = core.joint_torques(&req);
+                        let resp = engine.joint_torques(&req);
                         if !resp.success {
                             if let Some(n) = service_throttle.check(1, Instant::now()) {
                                 log_ref.warn(&format!("{s_torques}: {}{}", resp.message, suppressed(n)));
@@ -282,9 +446,7 @@ fn serve(
                 },
                 m = clock_stream.select_next_some() => if let Ok((m, _)) = m {
                     if clock.set(m.clock) {
-                        if let Some(p) = &publishers.tf_static {
-                            send(p, core.static_transforms(clock.now()), &t_tf_static, &mut publish_throttle, log_ref);
-                        }
+                        engine.send_static(clock.now(), &t_tf_static, &mut publish_throttle, log_ref);
                     }
                 },
                 signal = signals.select_next_some() => {
@@ -306,7 +468,7 @@ fn serve(
         }
     };
     spin.run_until(&node, main_loop.fuse());
-    drop((js_sub, publishers, pf_server, jt_server, clock_sub));
+    drop((js_sub, engine, pf_server, jt_server, clock_sub));
     drop(node);
     drop(context);
     if dds_died {

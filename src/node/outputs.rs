@@ -255,10 +255,11 @@ impl Core {
         Ok(&self.out)
     }
 
-    /// The URDF of the `chained` model, with the node's frame names: `frame_prefix` on every
-    /// link and the root link called `base_frame`, as on TF.
+    /// The URDF of the `chained` model, its root link called `base_frame` as on TF. Without
+    /// `frame_prefix`: consumers (robot_state_publisher, RViz's TF Prefix) add their own, as
+    /// robot_state_publisher publishes the URDF unchanged.
     pub fn robot_description(&self) -> String {
-        urdf(&self.settings.model, &self.settings.frame_prefix, &self.settings.base_frame)
+        urdf(&self.settings.model, "", &self.settings.base_frame)
     }
 
     /// True once a good JointState has been processed.
@@ -270,7 +271,7 @@ impl Core {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::node::input::Reason;
     use crate::node::markers::*;
@@ -570,7 +571,7 @@ mod tests {
 
     /// Counts this thread's allocations while armed (the global allocator of the node's
     /// unit-test binary).
-    mod counting {
+    pub(crate) mod counting {
         use std::alloc::{GlobalAlloc, Layout, System};
         use std::cell::Cell;
 
@@ -726,21 +727,20 @@ mod tests {
     }
 
     #[test]
-    fn robot_description_uses_the_tf_frame_names() {
+    fn robot_description_has_no_frame_prefix() {
         let p = NodeParams { frame_prefix: "robot1/".into(), base_frame: "base_link".into(), ..NodeParams::default() };
         let c = Core::new(Settings::from_params(&p).unwrap()).unwrap();
         let robot = urdf_rs::read_from_string(&c.robot_description()).unwrap();
         let links: Vec<&str> = robot.links.iter().map(|l| l.name.as_str()).collect();
-        assert_eq!(links[0], "robot1/base_link");
-        assert!(links[1..].iter().all(|l| l.starts_with("robot1/") && !l.ends_with("pelvis")), "{links:?}");
-        for j in &robot.joints {
-            assert!(j.parent.link.starts_with("robot1/"), "{}", j.parent.link);
-        }
+        assert_eq!(links[0], "base_link");
+        assert!(links.iter().all(|l| !l.contains("robot1/") && *l != "pelvis"), "{links:?}");
         let from_base: Vec<&str> =
-            robot.joints.iter().filter(|j| j.parent.link == "robot1/base_link").map(|j| j.name.as_str()).collect();
+            robot.joints.iter().filter(|j| j.parent.link == "base_link").map(|j| j.name.as_str()).collect();
         assert_eq!(from_base, ["right_hip_pitch", "left_hip_pitch"]);
         // the root link keeps the pelvis's mass
         assert_eq!(robot.links[0].inertial.mass.value, 1.0);
+        // TF has the prefix
+        assert!(c.movable_frames().iter().all(|(p, ch)| p.starts_with("robot1/") && ch.starts_with("robot1/")));
         // with the default names it is the library's URDF
         let c = core();
         assert_eq!(c.robot_description(), urdf(c.model(), "", "pelvis"));

@@ -1,6 +1,7 @@
 //! The node's topic and service names, as resolved once at startup, and its publishers.
 
 use super::markers::NUM_MARKERS;
+use super::any::{AnyOutputs, AnySettings};
 use super::outputs::{Outputs, NUM_FIXED, NUM_MOVABLE};
 use super::settings::Settings;
 use crate::endpoints::{latched, publisher, reliable_volatile, send_heard};
@@ -112,6 +113,93 @@ impl Publishers {
         }
         if out.has_capture_point {
             send_heard(node, &self.capture_point, || out.capture_point.clone(), &n.capture_point, th, log);
+        }
+        if let Some(p) = &self.markers {
+            send_heard(node, p, || out.markers.clone(), &n.markers, th, log);
+        }
+        if let Some(p) = &self.tf {
+            send_heard(node, p, || out.tf.clone(), &n.tf, th, log);
+        }
+    }
+}
+
+fn optional<M: serde::Serialize>(
+    on: bool,
+    node: &mut Node,
+    topic: &str,
+    package: &str,
+    ty: &str,
+) -> Result<Option<Publisher<M>>, String> {
+    if on {
+        Ok(Some(publisher(node, topic, package, ty, reliable_volatile(10))?))
+    } else {
+        Ok(None)
+    }
+}
+
+/// The publishers of a URDF robot: sized by the robot; the pendulum's only with feet.
+pub struct AnyPublishers {
+    link_poses: Publisher<PoseList>,
+    com: Publisher<PointStamped>,
+    com_velocity: Publisher<Vector3Stamped>,
+    pivot: Option<Publisher<PointStamped>>,
+    coordinates: Option<Publisher<Vector3Stamped>>,
+    rates: Option<Publisher<Vector3Stamped>>,
+    capture_point: Option<Publisher<PointStamped>>,
+    markers: Option<Publisher<MarkerList>>,
+    tf: Option<Publisher<TfList>>,
+    pub tf_static: Option<Publisher<TfList>>,
+    pub robot_description: Option<Publisher<StringMsg>>,
+}
+
+impl AnyPublishers {
+    pub fn create(node: &mut Node, n: &Names, s: &AnySettings) -> Result<AnyPublishers, String> {
+        let q = || reliable_volatile(10);
+        let feet = s.feet.is_some();
+        Ok(AnyPublishers {
+            link_poses: publisher(node, &n.link_poses, "geometry_msgs", "PoseArray", q())?,
+            com: publisher(node, &n.com, "geometry_msgs", "PointStamped", q())?,
+            com_velocity: publisher(node, &n.com_velocity, "geometry_msgs", "Vector3Stamped", q())?,
+            pivot: optional(feet, node, &n.pivot, "geometry_msgs", "PointStamped")?,
+            coordinates: optional(feet, node, &n.coordinates, "geometry_msgs", "Vector3Stamped")?,
+            rates: optional(feet, node, &n.rates, "geometry_msgs", "Vector3Stamped")?,
+            capture_point: optional(feet, node, &n.capture_point, "geometry_msgs", "PointStamped")?,
+            markers: match s.publish_markers {
+                true => Some(publisher(node, &n.markers, "visualization_msgs", "MarkerArray", q())?),
+                false => None,
+            },
+            tf: match s.publish_tf {
+                true => Some(publisher(node, &n.tf, "tf2_msgs", "TFMessage", reliable_volatile(100))?),
+                false => None,
+            },
+            tf_static: match s.publish_tf {
+                true => Some(publisher(node, &n.tf_static, "tf2_msgs", "TFMessage", latched())?),
+                false => None,
+            },
+            robot_description: match s.publish_robot_description {
+                true => Some(publisher(node, &n.robot_description, "std_msgs", "String", latched())?),
+                false => None,
+            },
+        })
+    }
+
+    pub fn publish(&self, node: &Node, out: &AnyOutputs, n: &Names, th: &mut Throttle<1>, log: &Logger) {
+        send_heard(node, &self.link_poses, || out.link_poses.clone(), &n.link_poses, th, log);
+        send_heard(node, &self.com, || out.com.clone(), &n.com, th, log);
+        if out.has_com_velocity {
+            send_heard(node, &self.com_velocity, || out.com_velocity.clone(), &n.com_velocity, th, log);
+        }
+        if let Some(p) = &self.pivot {
+            send_heard(node, p, || out.pivot.clone(), &n.pivot, th, log);
+        }
+        if let Some(p) = &self.coordinates {
+            send_heard(node, p, || out.coordinates.clone(), &n.coordinates, th, log);
+        }
+        if let (Some(p), true) = (&self.rates, out.has_rates) {
+            send_heard(node, p, || out.rates.clone(), &n.rates, th, log);
+        }
+        if let (Some(p), true) = (&self.capture_point, out.has_capture_point) {
+            send_heard(node, p, || out.capture_point.clone(), &n.capture_point, th, log);
         }
         if let Some(p) = &self.markers {
             send_heard(node, p, || out.markers.clone(), &n.markers, th, log);

@@ -14,49 +14,67 @@ fn fail_torques(message: String) -> JointTorquesResponse {
     JointTorquesResponse { success: false, message, ..Default::default() }
 }
 
+/// PendulumForces for any robot. `current`: None before the first good JointState, else
+/// the pendulum's coordinates and rates if known; `no_pendulum`: why the robot has none
+/// (then only explicit coordinates are served).
+pub fn pendulum_forces_with(
+    req: &PendulumForcesRequest,
+    current: Option<(Option<PendulumCoords>, Option<PendulumCoords>)>,
+    total_mass: f64,
+    robot_gravity: f64,
+    no_pendulum: Option<&str>,
+) -> PendulumForcesResponse {
+    let (q, qd) = if req.use_current_state {
+        if let Some(why) = no_pendulum {
+            return fail_pendulum(format!("use_current_state: this robot has no pendulum: {why}"), [0.0; 5], [0.0; 5]);
+        }
+        let Some((coords, rates)) = current else {
+            return fail_pendulum(
+                "use_current_state: no valid JointState has been received yet".into(),
+                [0.0; 5],
+                [0.0; 5],
+            );
+        };
+        let coords = coords.unwrap_or_default();
+        let Some(rates) = rates else {
+            return fail_pendulum(
+                "use_current_state: the pendulum rates are not known yet (the JointStates carry no \
+                 velocities, and rates need two samples with increasing stamps on the same stance foot)"
+                    .into(),
+                coords.to_array(),
+                [0.0; 5],
+            );
+        };
+        (coords, rates)
+    } else {
+        (PendulumCoords::from_array(req.q), PendulumCoords::from_array(req.q_dot))
+    };
+    let qdd = PendulumCoords::from_array(req.q_ddot);
+    let mass = if req.mass == 0.0 { total_mass } else { req.mass };
+    let gravity = if req.gravity == 0.0 { robot_gravity } else { req.gravity };
+    match checked_generalized_forces(&q, &qd, &qdd, mass, gravity) {
+        Ok(f) => PendulumForcesResponse {
+            f_x: f.f_x,
+            f_y: f.f_y,
+            q_alpha: f.q_alpha,
+            q_phi: f.q_phi,
+            f_l: f.f_l,
+            q_used: q.to_array(),
+            q_dot_used: qd.to_array(),
+            success: true,
+            message: format!("ok (mass {mass} kg, gravity {gravity} m/s^2)"),
+        },
+        Err(e) => fail_pendulum(format!("rejected: {e}"), q.to_array(), qd.to_array()),
+    }
+}
+
 impl Core {
     /// PendulumForces: q, q̇ from the request or from the current state; q̈ from the
     /// request; mass/gravity 0 = the robot's.
     pub fn pendulum_forces(&self, req: &PendulumForcesRequest) -> PendulumForcesResponse {
         let model = &self.settings.model;
-        let (q, qd) = if req.use_current_state {
-            let Some(s) = &self.latest else {
-                return fail_pendulum(
-                    "use_current_state: no valid JointState has been received yet".into(),
-                    [0.0; 5],
-                    [0.0; 5],
-                );
-            };
-            let Some(rates) = s.rates else {
-                return fail_pendulum(
-                    "use_current_state: the pendulum rates are not known yet (the JointStates carry no \
-                     velocities, and rates need two samples with increasing stamps on the same stance foot)"
-                        .into(),
-                    s.coords.to_array(),
-                    [0.0; 5],
-                );
-            };
-            (s.coords, rates)
-        } else {
-            (PendulumCoords::from_array(req.q), PendulumCoords::from_array(req.q_dot))
-        };
-        let qdd = PendulumCoords::from_array(req.q_ddot);
-        let mass = if req.mass == 0.0 { model.total_mass } else { req.mass };
-        let gravity = if req.gravity == 0.0 { model.gravity } else { req.gravity };
-        match checked_generalized_forces(&q, &qd, &qdd, mass, gravity) {
-            Ok(f) => PendulumForcesResponse {
-                f_x: f.f_x,
-                f_y: f.f_y,
-                q_alpha: f.q_alpha,
-                q_phi: f.q_phi,
-                f_l: f.f_l,
-                q_used: q.to_array(),
-                q_dot_used: qd.to_array(),
-                success: true,
-                message: format!("ok (mass {mass} kg, gravity {gravity} m/s^2)"),
-            },
-            Err(e) => fail_pendulum(format!("rejected: {e}"), q.to_array(), qd.to_array()),
-        }
+        let current = self.latest.as_ref().map(|s| (Some(s.coords), s.rates));
+        pendulum_forces_with(req, current, model.total_mass, model.gravity, None)
     }
 
     /// JointTorques: inverse dynamics with the pelvis fixed or floating.

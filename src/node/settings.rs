@@ -7,8 +7,19 @@ use biped_model::{Convention, Model};
 /// The node's parameters, typed. Defaults are those of the issue.
 #[derive(Clone, Debug, PartialEq)]
 pub struct NodeParams {
-    /// Robot description YAML; empty = the embedded thesis robot.
+    /// A robot description YAML or a `.urdf`; empty = `robot_description`, else the
+    /// embedded thesis robot.
     pub config_file: String,
+    /// The URDF itself, as robot_state_publisher takes it.
+    pub robot_description: String,
+    /// The pendulum's feet (URDF link names); empty = the robot's own (the thesis
+    /// robot's left_foot and right_foot; none for a URDF).
+    pub left_foot_frame: String,
+    pub right_foot_frame: String,
+    /// The contact point in each foot frame; empty = the foot frame's origin (the thesis
+    /// robot: the point `pivot` names).
+    pub left_foot_contact: Vec<f64>,
+    pub right_foot_contact: Vec<f64>,
     /// thesis | chained; empty = the file's.
     pub axis_convention: String,
     /// left | right | auto
@@ -32,6 +43,11 @@ impl Default for NodeParams {
     fn default() -> Self {
         NodeParams {
             config_file: String::new(),
+            robot_description: String::new(),
+            left_foot_frame: String::new(),
+            right_foot_frame: String::new(),
+            left_foot_contact: Vec::new(),
+            right_foot_contact: Vec::new(),
             axis_convention: String::new(),
             stance_side: "auto".into(),
             pivot: "foot_centre".into(),
@@ -45,8 +61,14 @@ impl Default for NodeParams {
     }
 }
 
-pub const PARAMETER_NAMES: [&str; 10] = [
+pub const PARAMETER_NAMES: [&str; 16] = [
     "config_file",
+    "robot_description",
+    "left_foot_frame",
+    "right_foot_frame",
+    "left_foot_contact",
+    "right_foot_contact",
+    "link_names",
     "axis_convention",
     "stance_side",
     "pivot",
@@ -66,6 +88,15 @@ impl NodeParams {
         for (name, v) in values {
             match name.as_str() {
                 "config_file" => p.config_file = as_string(name, v)?,
+                "robot_description" => p.robot_description = as_string(name, v)?,
+                "left_foot_frame" => p.left_foot_frame = as_string(name, v)?,
+                "right_foot_frame" => p.right_foot_frame = as_string(name, v)?,
+                "left_foot_contact" => p.left_foot_contact = as_point(name, v)?,
+                "right_foot_contact" => p.right_foot_contact = as_point(name, v)?,
+                "link_names" => warnings.push(
+                    "parameter 'link_names' is read-only (the robot's links, in URDF order): the value given is ignored"
+                        .into(),
+                ),
                 "axis_convention" => p.axis_convention = as_string(name, v)?,
                 "stance_side" => p.stance_side = as_string(name, v)?,
                 "pivot" => p.pivot = as_string(name, v)?,
@@ -88,6 +119,11 @@ impl NodeParams {
     pub fn declared(&self) -> Vec<(&'static str, ParameterValue)> {
         vec![
             ("config_file", ParameterValue::String(self.config_file.clone())),
+            ("robot_description", ParameterValue::String(self.robot_description.clone())),
+            ("left_foot_frame", ParameterValue::String(self.left_foot_frame.clone())),
+            ("right_foot_frame", ParameterValue::String(self.right_foot_frame.clone())),
+            ("left_foot_contact", ParameterValue::DoubleArray(self.left_foot_contact.clone())),
+            ("right_foot_contact", ParameterValue::DoubleArray(self.right_foot_contact.clone())),
             ("axis_convention", ParameterValue::String(self.axis_convention.clone())),
             ("stance_side", ParameterValue::String(self.stance_side.clone())),
             ("pivot", ParameterValue::String(self.pivot.clone())),
@@ -99,6 +135,35 @@ impl NodeParams {
             ("use_sim_time", ParameterValue::Boolean(self.use_sim_time)),
         ]
     }
+}
+
+/// A point in a foot frame: three finite doubles (integers accepted), or empty.
+fn as_point(name: &str, v: &ParameterValue) -> Result<Vec<f64>, String> {
+    let values = match v {
+        ParameterValue::DoubleArray(d) => d.clone(),
+        ParameterValue::IntegerArray(i) => i.iter().map(|&x| x as f64).collect(),
+        ParameterValue::NotSet => Vec::new(),
+        ParameterValue::StringArray(s) if s.is_empty() => Vec::new(),
+        other => return Err(format!("parameter '{name}' must be an array of 3 numbers [x, y, z], got {other:?}")),
+    };
+    if !(values.is_empty() || values.len() == 3) || values.iter().any(|x| !x.is_finite()) {
+        return Err(format!("parameter '{name}' must be 3 finite numbers [x, y, z] (metres, in the foot frame), got {values:?}"));
+    }
+    Ok(values)
+}
+
+/// The URDF the parameters name, if any: (text, where from).
+pub fn urdf_source(p: &NodeParams) -> Result<Option<(String, String)>, String> {
+    let file = p.config_file.trim();
+    if file.to_ascii_lowercase().ends_with(".urdf") {
+        let text = std::fs::read_to_string(file)
+            .map_err(|e| format!("parameter 'config_file': cannot read the URDF '{file}': {e}"))?;
+        return Ok(Some((text, format!("'{file}'"))));
+    }
+    if file.is_empty() && !p.robot_description.trim().is_empty() {
+        return Ok(Some((p.robot_description.clone(), "parameter robot_description".into())));
+    }
+    Ok(None)
 }
 
 /// What the parameters select.
@@ -127,6 +192,22 @@ impl Settings {
         };
         let stance = Stance::parse(&p.stance_side).map_err(|e| format!("parameter {e}"))?;
         let pivot = Pivot::parse(&p.pivot).map_err(|e| format!("parameter {e}"))?;
+        // The chain model's pendulum knows its own feet and pivots only.
+        for (param, value, foot) in
+            [("left_foot_frame", &p.left_foot_frame, "left_foot"), ("right_foot_frame", &p.right_foot_frame, "right_foot")]
+        {
+            if !value.is_empty() && value != foot {
+                return Err(format!(
+                    "parameter '{param}': '{value}' is not a foot of the thesis/YAML robot (its feet are left_foot and \
+                     right_foot); give a URDF (robot_description or a .urdf config_file) to use other links"
+                ));
+            }
+        }
+        if !p.left_foot_contact.is_empty() || !p.right_foot_contact.is_empty() {
+            return Err("parameters 'left_foot_contact'/'right_foot_contact' apply to a URDF robot; the thesis/YAML \
+                        robot's contact point is chosen by 'pivot' (foot_centre, ankle, toe)"
+                .into());
+        }
         Ok(Settings {
             model,
             model_source,
@@ -159,7 +240,15 @@ mod tests {
         let (p, _) = NodeParams::from_values(&[("config_file".into(), ParameterValue::NotSet)]).unwrap();
         assert_eq!(p.config_file, "");
         assert!(NodeParams::from_values(&[("base_frame".into(), ParameterValue::String("".into()))]).is_err());
-        assert_eq!(p.declared().len(), PARAMETER_NAMES.len());
+        // link_names is the robot's, declared by the node
+        assert_eq!(p.declared().len() + 1, PARAMETER_NAMES.len());
+        let (p, _) =
+            NodeParams::from_values(&[("left_foot_contact".into(), ParameterValue::DoubleArray(vec![0.1, 0.0, -0.02]))])
+                .unwrap();
+        assert_eq!(p.left_foot_contact, [0.1, 0.0, -0.02]);
+        let bad = NodeParams::from_values(&[("right_foot_contact".into(), ParameterValue::DoubleArray(vec![1.0]))])
+            .unwrap_err();
+        assert!(bad.contains("right_foot_contact") && bad.contains("3"), "{bad}");
     }
 
     #[test]

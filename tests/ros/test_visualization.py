@@ -303,18 +303,21 @@ def test_robot_description_with_namespace_prefix_and_base_frame(start_node, prob
                          and inbox.with_stamp("/markers", stamp) and inbox["/tf_static"])
     robot = URDF.from_xml_string(robot_description(executor, probe, "/robot1/robot_description"))
     base = "robot1/base_link"
-    assert robot.get_root() == base
-    expected = {"robot1/" + c: (base if p == "pelvis" else "robot1/" + p) for c, p in PARENT.items()}
-    assert {j.child: j.parent for j in robot.joints} == expected
+    # The URDF carries no frame_prefix, as robot_state_publisher's (RViz's TF Prefix would
+    # double it); base_frame renames its root as on TF.
+    assert robot.get_root() == "base_link"
+    in_urdf = {c: ("base_link" if p == "pelvis" else p) for c, p in PARENT.items()}
+    assert {j.child: j.parent for j in robot.joints} == in_urdf
     # joint names are not prefixed
     assert {j.name for j in robot.joints if j.type == "revolute"} == set(ref.JOINT_NAMES)
     (tf,) = inbox.with_stamp("/tf", stamp)[:1]
     edges = {t.child_frame_id: t.header.frame_id for t in tf.transforms + inbox["/tf_static"][0].transforms}
-    assert edges == expected
+    assert edges == {"robot1/" + c: "robot1/" + p for c, p in in_urdf.items()}
     relative, _ = urdf_fk(robot, dict(zip(ref.JOINT_NAMES, Q)))
     for t in tf.transforms:
-        close(xyz(t.transform.translation), relative[t.child_frame_id][2])
-        close(ref.matrix_from_quat(xyzw(t.transform.rotation)), relative[t.child_frame_id][1])
+        child = t.child_frame_id[len("robot1/"):]
+        close(xyz(t.transform.translation), relative[child][2])
+        close(ref.matrix_from_quat(xyzw(t.transform.rotation)), relative[child][1])
     (markers,) = inbox.with_stamp("/markers", stamp)[:1]
     assert {m.header.frame_id for m in markers.markers} == {base}
     assert inbox.with_stamp("/capture_point", stamp)[0].header.frame_id == base

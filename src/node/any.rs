@@ -1,0 +1,856 @@
+//! The node on any URDF robot, through the general engine: link poses, CoM, TF as
+//! robot_state_publisher gives it, joint torques, and the pendulum when feet are named.
+//! Everything is sized at startup and filled in place.
+
+use super::input::{Reason, Rejected};
+use super::settings::NodeParams;
+use crate::msgs::*;
+use biped_model::centre_of_mass::com_velocity;
+use biped_model::inverse_dynamics::{rnea, rnea_floating, BaseState};
+use biped_model::kinematics::{forward_kinematics, update_link_poses};
+use biped_model::pendulum::{capture_point, spherical_rates, PendulumCoords, Stance};
+use biped_model::robot::JointType;
+use biped_model::urdf_import::robot_from_urdf;
+use biped_model::{Data, Robot, Transform};
+use nalgebra::Vector3 as V3;
+
+/// The feet of the pendulum: link indices and contact points in each foot's frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Feet {
+    /// [left, right]
+    pub links: [usize; 2],
+    pub contacts: [V3<f64>; 2],
+}
+
+/// What the parameters select for a URDF robot.
+#[derive(Clone, Debug)]
+pub struct AnySettings {
+    pub robot: Robot,
+    /// The URDF as given: published unchanged.
+    pub urdf: String,
+    pub source: String,
+    pub feet: Option<Feet>,
+    /// Why there is no pendulum, when there is none.
+    pub no_feet: String,
+    pub stance: Stance,
+    pub frame_prefix: String,
+    pub publish_tf: bool,
+    pub publish_robot_description: bool,
+    pub publish_markers: bool,
+}
+
+/// NodeParams has checked the values: empty or three finite numbers.
+fn contact(v: &[f64]) -> V3<f64> {
+    if v.len() == 3 {
+        V3::new(v[0], v[1], v[2])
+    } else {
+        V3::zeros()
+    }
+}
+
+impl AnySettings {
+    pub fn from_params(p: &NodeParams, urdf: String, source: String) -> Result<AnySettings, String> {
+        let robot = robot_from_urdf(&urdf).map_err(|e| format!("robot from {source}: {e}"))?;
+        let stance = Stance::parse(&p.stance_side).map_err(|e| format!("parameter {e}"))?;
+        let (left, right) = (p.left_foot_frame.trim(), p.right_foot_frame.trim());
+        let (feet, no_feet) = match (left.is_empty(), right.is_empty()) {
+            (true, true) => (None, "no feet configured (set left_foot_frame and right_foot_frame to URDF links)".to_string()),
+            (false, false) => {
+                let find = |param: &str, name: &str| {
+                    robot.link_index(name).ok_or_else(|| {
+                        format!("parameter '{param}': the URDF has no link '{name}' (its links: {})", link_list(&robot))
+                    })
+                };
+                let links = [find("left_foot_frame", left)?, find("right_foot_frame", right)?];
+                if links[0] == links[1] {
+                    return Err(format!("parameters 'left_foot_frame' and 'right_foot_frame' both name '{left}'"));
+                }
+                let contacts = [
+                    contact(&p.left_foot_contact),
+                    contact(&p.right_foot_contact),
+                ];
+                (Some(Feet { links, contacts }), String::new())
+            }
+            _ => {
+                return Err("parameters 'left_foot_frame' and 'right_foot_frame': give both feet, or neither".into());
+            }
+        };
+        Ok(AnySettings {
+            robot,
+            urdf,
+            source,
+            feet,
+            no_feet,
+            stance,
+            frame_prefix: p.frame_prefix.clone(),
+            publish_tf: p.publish_tf,
+            publish_robot_description: p.publish_robot_description,
+            publish_markers: p.publish_markers,
+        })
+    }
+
+    pub fn link_names(&self) -> Vec<String> {
+        self.robot.links.iter().map(|l| l.name.clone()).collect()
+    }
+}
+
+fn link_list(robot: &Robot) -> String {
+    const SHOWN: usize = 12;
+    let mut s: Vec<&str> = robot.links.iter().take(SHOWN).map(|l| l.name.as_str()).collect();
+    if robot.links.len() > SHOWN {
+        s.push("...");
+    }
+    s.join(", ")
+}
+
+/// Every message one JointState produces.
+#[derive(Clone, Debug, Default)]
+pub struct AnyOutputs {
+    pub link_poses: PoseList,
+    pub com: PointStamped,
+    pub com_velocity: Vector3Stamped,
+    pub has_com_velocity: bool,
+    /// Only with feet.
+    pub pivot: PointStamped,
+    pub coordinates: Vector3Stamped,
+    pub rates: Vector3Stamped,
+    pub has_rates: bool,
+    pub capture_point: PointStamped,
+    pub has_capture_point: bool,
+    pub tf: TfList,
+    pub markers: MarkerList,
+    pub stamp_not_increasing: bool,
+}
+
+/// The markers: one line per joint (parent link origin to child link origin), the CoM,
+/// and with feet the pivot, the leg and the capture point.
+pub const ANY_MARKER_COM: usize = 0;
+pub const ANY_MARKER_PIVOT: usize = 1;
+pub const ANY_MARKER_LEG: usize = 2;
+pub const ANY_MARKER_CAPTURE: usize = 3;
+const ANY_MARKER_FIRST_JOINT: usize = 4;
+
+/// The latest good sample, for the services.
+struct Latest {
+    stamp_ns: i64,
+    have_qd: bool,
+    coords: Option<PendulumCoords>,
+    rates: Option<PendulumCoords>,
+}
+
+pub struct AnyCore {
+    pub(super) settings: AnySettings,
+    data: Data,
+    /// Joints by index: q, q̇ (measured or differenced), the previous q for differences.
+    q: Vec<f64>,
+    qd: Vec<f64>,
+    q_previous: Vec<f64>,
+    seen: Vec<bool>,
+    /// (parent, child) link indices of every movable joint, in joint order.
+    movable: Vec<(usize, usize)>,
+    /// (parent, child) link index of every joint, movable then fixed, for the markers.
+    edges: Vec<(usize, usize)>,
+    root_frame: FrameId,
+    out: AnyOutputs,
+    latest: Option<Latest>,
+}
+
+fn transform(t: &Transform) -> crate::msgs::Transform {
+    crate::msgs::Transform { translation: vector(&t.translation), rotation: Quaternion::from_xyzw(t.quaternion_xyzw()) }
+}
+
+fn pose(t: &Transform) -> Pose {
+    Pose { position: point(&t.translation), orientation: Quaternion::from_xyzw(t.quaternion_xyzw()) }
+}
+
+impl AnyCore {
+    pub fn new(settings: AnySettings) -> AnyCore {
+        let robot = &settings.robot;
+        let n = robot.nq();
+        let prefix = &settings.frame_prefix;
+        let frame = |i: usize| FrameId::new(&format!("{prefix}{}", robot.links[i].name));
+        let link = |name: &str| robot.link_index(name).expect("the engine names only its own links");
+        let movable: Vec<(usize, usize)> =
+            robot.joints.iter().map(|j| (link(&j.parent_link), link(&j.child_link))).collect();
+        let mut edges = movable.clone();
+        edges.extend(robot.fixed_joints.iter().map(|j| (link(&j.parent_link), link(&j.child_link))));
+        let root_frame = FrameId::new(&format!("{prefix}{}", robot.root_link()));
+        let base = OutHeader { stamp: Time::ZERO, frame_id: root_frame.clone() };
+
+        let mut out = AnyOutputs::default();
+        out.link_poses.header = base.clone();
+        out.link_poses.poses = SharedSeq::new(vec![Pose::default(); robot.links.len()]);
+        for h in [&mut out.com.header, &mut out.pivot.header, &mut out.capture_point.header] {
+            *h = base.clone();
+        }
+        for h in [&mut out.com_velocity.header, &mut out.coordinates.header, &mut out.rates.header] {
+            *h = base.clone();
+        }
+        out.tf.transforms = SharedSeq::new(
+            movable
+                .iter()
+                .map(|&(p, c)| TransformStamped {
+                    header: OutHeader { stamp: Time::ZERO, frame_id: frame(p) },
+                    child_frame_id: frame(c),
+                    transform: transform(&Transform::IDENTITY),
+                })
+                .collect(),
+        );
+        out.markers.markers = SharedSeq::new(init_markers(&base, robot, edges.len(), settings.feet.is_some()));
+        AnyCore {
+            data: Data::new(robot),
+            q: vec![0.0; n],
+            qd: vec![0.0; n],
+            q_previous: vec![0.0; n],
+            seen: vec![false; n],
+            movable,
+            edges,
+            root_frame,
+            out,
+            latest: None,
+            settings,
+        }
+    }
+
+    pub fn robot(&self) -> &Robot {
+        &self.settings.robot
+    }
+
+    pub fn root_frame(&self) -> &FrameId {
+        &self.root_frame
+    }
+
+    pub fn has_feet(&self) -> bool {
+        self.settings.feet.is_some()
+    }
+
+    /// The fixed joints, from their URDF origins, as robot_state_publisher's /tf_static.
+    pub fn static_transforms(&self, stamp: Time) -> TfList {
+        let prefix = &self.settings.frame_prefix;
+        TfList {
+            transforms: SharedSeq::new(
+                self.settings
+                    .robot
+                    .fixed_joints
+                    .iter()
+                    .map(|j| TransformStamped {
+                        header: OutHeader { stamp, frame_id: FrameId::new(&format!("{prefix}{}", j.parent_link)) },
+                        child_frame_id: FrameId::new(&format!("{prefix}{}", j.child_link)),
+                        transform: transform(&j.origin),
+                    })
+                    .collect(),
+            ),
+        }
+    }
+
+    /// The URDF as given: TF frame names get the prefix, the description does not (RViz
+    /// applies its own TF Prefix to it).
+    pub fn robot_description(&self) -> String {
+        self.settings.urdf.clone()
+    }
+
+    /// Reads `values` by `names` into `out` (joint order); unknown names are ignored,
+    /// every joint must be named once.
+    fn by_name(
+        robot: &Robot,
+        seen: &mut [bool],
+        names: &[String],
+        values: &[f64],
+        what: &str,
+        out: &mut [f64],
+    ) -> Result<(), Rejected> {
+        let fail = |reason, message| Err(Rejected { reason, message });
+        if values.len() != names.len() {
+            return fail(
+                Reason::Lengths,
+                format!("{what} has {} values but name has {} (the arrays must match)", values.len(), names.len()),
+            );
+        }
+        seen.iter_mut().for_each(|s| *s = false);
+        let mut known = 0;
+        for (name, &v) in names.iter().zip(values) {
+            let Some(i) = robot.joints.iter().position(|j| j.name == *name) else { continue };
+            if seen[i] {
+                return fail(Reason::DuplicateJoint, format!("joint '{name}' appears more than once"));
+            }
+            if !v.is_finite() {
+                return fail(Reason::NonFinite, format!("{what} of '{name}' must be a finite number, got {v}"));
+            }
+            seen[i] = true;
+            out[i] = v;
+            known += 1;
+        }
+        if known < robot.nq() {
+            let missing: Vec<&str> =
+                robot.joints.iter().zip(seen.iter()).filter(|(_, s)| !**s).map(|(j, _)| j.name.as_str()).collect();
+            let (reason, hint) = if known == 0 {
+                (Reason::NoKnownJoint, format!(": is this the robot '{}' of the URDF?", robot.name))
+            } else {
+                (Reason::MissingJoint, String::new())
+            };
+            return fail(
+                reason,
+                format!(
+                    "{what}: {} of the robot's {} joints are missing ({}{}){hint}",
+                    missing.len(),
+                    robot.nq(),
+                    missing.iter().take(12).copied().collect::<Vec<_>>().join(", "),
+                    if missing.len() > 12 { ", ..." } else { "" }
+                ),
+            );
+        }
+        Ok(())
+    }
+
+    /// One JointState: every output, stamped with its stamp.
+    pub fn process(&mut self, js: &JointState) -> Result<&AnyOutputs, Rejected> {
+        let robot = &self.settings.robot;
+        std::mem::swap(&mut self.q, &mut self.q_previous);
+        let read = Self::by_name(robot, &mut self.seen, &js.name, &js.position, "position", &mut self.q);
+        if let Err(e) = read {
+            std::mem::swap(&mut self.q, &mut self.q_previous);
+            return Err(e);
+        }
+        let stamp_ns = js.header.stamp.to_nanos();
+        let mut stamp_not_increasing = false;
+        let have_qd = if !js.velocity.is_empty() {
+            if let Err(e) = Self::by_name(robot, &mut self.seen, &js.name, &js.velocity, "velocity", &mut self.qd) {
+                std::mem::swap(&mut self.q, &mut self.q_previous);
+                return Err(e);
+            }
+            true
+        } else {
+            // Backward differences of q between samples with increasing stamps.
+            match &self.latest {
+                Some(l) if stamp_ns > l.stamp_ns => {
+                    let dt = (stamp_ns - l.stamp_ns) as f64 * 1e-9;
+                    for ((v, q), q0) in self.qd.iter_mut().zip(&self.q).zip(&self.q_previous) {
+                        *v = (q - q0) / dt;
+                    }
+                    true
+                }
+                Some(l) => {
+                    // The same sample again keeps the velocities it had.
+                    let same = stamp_ns == l.stamp_ns && self.q == self.q_previous;
+                    stamp_not_increasing = !same;
+                    same && l.have_qd
+                }
+                None => false,
+            }
+        };
+        let data = &mut self.data;
+        forward_kinematics(robot, data, &self.q).map_err(domain)?;
+        update_link_poses(robot, data);
+        let com = data.com;
+        let com_vel = if have_qd { Some(com_velocity(robot, data, &self.q, &self.qd).map_err(domain)?) } else { None };
+
+        // The pendulum: pivot on the stance foot, CoM relative to it.
+        let mut pendulum = None;
+        if let Some(feet) = &self.settings.feet {
+            let pivots = [0, 1].map(|s| data.link_pose[feet.links[s]].act(&feet.contacts[s]));
+            let side = match self.settings.stance {
+                Stance::Left => 0,
+                Stance::Right => 1,
+                Stance::Auto => usize::from(pivots[0].z >= pivots[1].z),
+            };
+            let a = pivots[side];
+            let d = com - a;
+            let l = d.norm();
+            if !(l > 0.0) {
+                return Err(Rejected {
+                    reason: Reason::Pendulum,
+                    message: "the CoM coincides with the pivot: the pendulum is undefined".into(),
+                });
+            }
+            let coords = PendulumCoords {
+                x: a.x,
+                y: a.y,
+                alpha: (d.z / l).clamp(-1.0, 1.0).acos(),
+                phi: d.y.atan2(d.x),
+                l,
+            };
+            let rates = com_vel.map(|cv| {
+                let av = point_velocity(robot, data, robot.links[feet.links[side]].body, &a, &self.qd);
+                let mut r = spherical_rates(&d, &(cv - av));
+                r.x = av.x;
+                r.y = av.y;
+                r
+            });
+            pendulum = Some((a, coords, rates));
+        }
+        self.latest = Some(Latest {
+            stamp_ns,
+            have_qd,
+            coords: pendulum.map(|p| p.1),
+            rates: pendulum.and_then(|p| p.2),
+        });
+
+        let stamp = js.header.stamp;
+        let out = &mut self.out;
+        out.stamp_not_increasing = stamp_not_increasing;
+        out.link_poses.header.stamp = stamp;
+        for (slot, p) in out.link_poses.poses.fill().iter_mut().zip(&data.link_pose) {
+            *slot = pose(p);
+        }
+        out.com.header.stamp = stamp;
+        out.com.point = point(&com);
+        out.has_com_velocity = com_vel.is_some();
+        out.com_velocity.header.stamp = stamp;
+        out.com_velocity.vector = vector(&com_vel.unwrap_or_default());
+        let mut xi = None;
+        if let Some((a, c, r)) = pendulum {
+            out.pivot.header.stamp = stamp;
+            out.pivot.point = point(&a);
+            out.coordinates.header.stamp = stamp;
+            out.coordinates.vector = Vector3 { x: c.alpha, y: c.phi, z: c.l };
+            out.has_rates = r.is_some();
+            let r = r.unwrap_or_default();
+            out.rates.header.stamp = stamp;
+            out.rates.vector = Vector3 { x: r.alpha, y: r.phi, z: r.l };
+            xi = com_vel.and_then(|v| capture_point(&com, &v, a.z, robot.gravity));
+            out.has_capture_point = xi.is_some();
+            out.capture_point.header.stamp = stamp;
+            out.capture_point.point = point(&xi.unwrap_or_default());
+        }
+        if self.settings.publish_tf {
+            for (t, &(p, c)) in out.tf.transforms.fill().iter_mut().zip(&self.movable) {
+                t.header.stamp = stamp;
+                t.transform = transform(&data.link_pose[p].relative(&data.link_pose[c]));
+            }
+        }
+        if self.settings.publish_markers {
+            let m = out.markers.markers.fill();
+            for mk in m.iter_mut() {
+                mk.header.stamp = stamp;
+            }
+            m[ANY_MARKER_COM].pose.position = point(&com);
+            if let Some((a, _, _)) = pendulum {
+                m[ANY_MARKER_PIVOT].pose.position = point(&a);
+                set_line(&mut m[ANY_MARKER_LEG], &a, &com);
+                let c = &mut m[ANY_MARKER_CAPTURE];
+                match xi {
+                    Some(x) => {
+                        c.action = marker::ADD;
+                        c.pose.position = point(&x);
+                    }
+                    None => c.action = marker::DELETE,
+                }
+            }
+            for (k, &(p, c)) in self.edges.iter().enumerate() {
+                set_line(
+                    &mut m[ANY_MARKER_FIRST_JOINT + k],
+                    &data.link_pose[p].translation,
+                    &data.link_pose[c].translation,
+                );
+            }
+        }
+        Ok(&self.out)
+    }
+
+    /// JointTorques with the robot's own joint names: root fixed, or floating with the
+    /// request's base state.
+    pub fn joint_torques(&mut self, req: &JointTorquesRequest) -> JointTorquesResponse {
+        let fail = |message: String| JointTorquesResponse { success: false, message, ..Default::default() };
+        let robot = &self.settings.robot;
+        let n = robot.nq();
+        let names: Vec<String>;
+        let (mut q, mut qd, mut qdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        if req.use_current_state {
+            let Some(latest) = &self.latest else {
+                return fail("use_current_state: no valid JointState has been received yet".into());
+            };
+            if !latest.have_qd {
+                return fail(
+                    "use_current_state: the joint velocities are not known yet (the JointStates carry no velocities, \
+                     and estimating them needs two samples with increasing stamps)"
+                        .into(),
+                );
+            }
+            if !(req.acceleration.is_empty() || req.acceleration.len() == n) {
+                return fail(format!(
+                    "rejected: with use_current_state, acceleration must be empty or hold {n} values in the robot's \
+                     joint order (see joint_torques without use_current_state for names), got {}",
+                    req.acceleration.len()
+                ));
+            }
+            q.copy_from_slice(&self.q);
+            qd.copy_from_slice(&self.qd);
+            if !req.acceleration.is_empty() {
+                qdd.copy_from_slice(&req.acceleration);
+            }
+            names = robot.joint_names().map(str::to_string).collect();
+        } else {
+            for name in &req.name {
+                if robot.joint_index(name).is_none() {
+                    return fail(format!("rejected: unknown joint name '{name}' (this robot's joints: {})", {
+                        let v: Vec<&str> = robot.joint_names().collect();
+                        v.join(", ")
+                    }));
+                }
+            }
+            let mut seen = vec![false; n];
+            let mut read = |values: &[f64], what: &str, optional: bool, out: &mut [f64]| -> Result<(), String> {
+                if optional && values.is_empty() {
+                    return Ok(());
+                }
+                if values.len() != req.name.len() {
+                    return Err(format!("rejected: {what}: expected {} values, got {}", req.name.len(), values.len()));
+                }
+                Self::by_name(robot, &mut seen, &req.name, values, what, out).map_err(|e| format!("rejected: {}", e.message))
+            };
+            let parsed = read(&req.position, "position", false, &mut q)
+                .and_then(|_| read(&req.velocity, "velocity", true, &mut qd))
+                .and_then(|_| read(&req.acceleration, "acceleration", true, &mut qdd));
+            if let Err(m) = parsed {
+                return fail(m);
+            }
+            names = req.name.clone();
+        }
+        let data = &mut self.data;
+        let wrench = if req.floating_base {
+            let (p, o) = (&req.base_pose.position, &req.base_pose.orientation);
+            let (v, a) = (&req.base_velocity, &req.base_acceleration);
+            let base = BaseState {
+                position: [p.x, p.y, p.z],
+                orientation: [o.x, o.y, o.z, o.w],
+                velocity: [v.linear.x, v.linear.y, v.linear.z, v.angular.x, v.angular.y, v.angular.z],
+                acceleration: [a.linear.x, a.linear.y, a.linear.z, a.angular.x, a.angular.y, a.angular.z],
+            };
+            match rnea_floating(robot, data, &base, &q, &qd, &qdd) {
+                Ok(w) => Wrench { force: Vector3 { x: w[0], y: w[1], z: w[2] }, torque: Vector3 { x: w[3], y: w[4], z: w[5] } },
+                Err(e) => return fail(format!("rejected: {e}")),
+            }
+        } else {
+            if let Err(e) = rnea(robot, data, &q, &qd, &qdd) {
+                return fail(format!("rejected: {e}"));
+            }
+            Wrench::default()
+        };
+        let effort = names.iter().map(|n| robot.joint_index(n).map_or(f64::NAN, |i| data.tau[i])).collect();
+        JointTorquesResponse {
+            name: names,
+            effort,
+            base_wrench: wrench,
+            success: true,
+            message: format!("ok ({} base)", if req.floating_base { "floating" } else { "fixed" }),
+        }
+    }
+
+    /// PendulumForces on this robot: from the request, or the current pendulum state.
+    pub fn pendulum_forces(&self, req: &PendulumForcesRequest) -> PendulumForcesResponse {
+        let current = self.latest.as_ref().map(|l| (l.coords, l.rates));
+        super::services::pendulum_forces_with(
+            req,
+            current,
+            self.settings.robot.total_mass,
+            self.settings.robot.gravity,
+            if self.has_feet() { None } else { Some(self.settings.no_feet.as_str()) },
+        )
+    }
+}
+
+fn domain(e: biped_model::Error) -> Rejected {
+    Rejected { reason: Reason::Pendulum, message: e.to_string() }
+}
+
+/// Velocity (root frame) of the point `p` fixed to `body`, from the joints above it.
+fn point_velocity(robot: &Robot, data: &Data, body: usize, p: &V3<f64>, qd: &[f64]) -> V3<f64> {
+    let mut v = V3::zeros();
+    let mut b = body;
+    while b != 0 {
+        let j = b - 1;
+        let joint = &robot.joints[j];
+        let pose = &data.body_pose[b];
+        let axis = pose.rotation * joint.axis;
+        v += match joint.kind {
+            JointType::Prismatic => axis * qd[j],
+            _ => axis.cross(&(p - pose.translation)) * qd[j],
+        };
+        b = joint.parent;
+    }
+    v
+}
+
+fn set_line(m: &mut Marker, a: &V3<f64>, b: &V3<f64>) {
+    m.points.items[0] = point(a);
+    m.points.items[1] = point(b);
+    m.points.len = 2;
+}
+
+fn init_markers(header: &OutHeader, robot: &Robot, edges: usize, feet: bool) -> Vec<Marker> {
+    use super::markers::{CAPTURE_COLOUR, COM_COLOUR, LEG_COLOUR, PIVOT_COLOUR};
+    // Sized from the robot: its total height at rest is unknown, so from the mass's cube root
+    // (1 kg: 0.1 m spheres) — a visual scale only.
+    let size = 0.1 * robot.total_mass.max(1e-3).cbrt();
+    let mut m = vec![Marker::default(); ANY_MARKER_FIRST_JOINT + edges];
+    for mk in m.iter_mut() {
+        mk.header = header.clone();
+        mk.action = marker::ADD;
+    }
+    let ball = Vector3 { x: size, y: size, z: size };
+    let com = &mut m[ANY_MARKER_COM];
+    com.ns = FrameId::new("com");
+    com.kind = marker::SPHERE;
+    com.scale = ball;
+    com.color = ColorRgba::from_rgba(COM_COLOUR);
+    let pendulum = FrameId::new("pendulum");
+    let pivot = &mut m[ANY_MARKER_PIVOT];
+    pivot.ns = pendulum.clone();
+    pivot.kind = marker::CUBE;
+    pivot.scale = Vector3 { x: 0.5 * size, y: 0.5 * size, z: 0.5 * size };
+    pivot.color = ColorRgba::from_rgba(PIVOT_COLOUR);
+    let leg = &mut m[ANY_MARKER_LEG];
+    leg.ns = pendulum;
+    leg.id = 1;
+    leg.kind = marker::LINE_STRIP;
+    leg.scale = Vector3 { x: 0.1 * size, y: 0.0, z: 0.0 };
+    leg.color = ColorRgba::from_rgba(LEG_COLOUR);
+    let capture = &mut m[ANY_MARKER_CAPTURE];
+    capture.ns = FrameId::new("capture_point");
+    capture.kind = marker::CYLINDER;
+    capture.scale = Vector3 { x: size, y: size, z: 0.05 * size };
+    capture.color = ColorRgba::from_rgba(CAPTURE_COLOUR);
+    capture.action = marker::DELETE;
+    if !feet {
+        for k in [ANY_MARKER_PIVOT, ANY_MARKER_LEG, ANY_MARKER_CAPTURE] {
+            m[k].action = marker::DELETE;
+        }
+    }
+    let joints = FrameId::new("joints");
+    for (k, mk) in m[ANY_MARKER_FIRST_JOINT..].iter_mut().enumerate() {
+        mk.ns = joints.clone();
+        mk.id = k as i32;
+        mk.kind = marker::LINE_STRIP;
+        mk.scale = Vector3 { x: 0.2 * size, y: 0.0, z: 0.0 };
+        mk.color = ColorRgba::from_rgba([0.2, 0.4, 0.9, 1.0]);
+    }
+    m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::node::outputs::tests::counting::allocations;
+    use serde_json::Value;
+    use std::collections::HashMap;
+
+    const GOLD: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/gold/urdf/");
+
+    fn gold() -> Value {
+        serde_json::from_str(&std::fs::read_to_string(format!("{GOLD}gold.json")).unwrap()).unwrap()
+    }
+
+    fn core_for(file: &str, p: NodeParams) -> AnyCore {
+        let urdf = std::fs::read_to_string(format!("{GOLD}{file}")).unwrap();
+        AnyCore::new(AnySettings::from_params(&p, urdf, file.into()).unwrap())
+    }
+
+    fn floats(v: &Value) -> Vec<f64> {
+        v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
+    }
+
+    fn joint_state(values: &Value, velocities: Option<&Value>, sec: i32) -> JointState {
+        let m = values.as_object().unwrap();
+        let mut js = JointState::default();
+        js.header.stamp = Time::new(sec, 0);
+        // reversed, with an unknown joint: mapped by name
+        js.name.push("gripper".into());
+        js.position.push(f64::NAN);
+        if velocities.is_some() {
+            js.velocity.push(0.0);
+        }
+        for (k, v) in m.iter().rev() {
+            js.name.push(k.clone());
+            js.position.push(v.as_f64().unwrap());
+            if let Some(qd) = velocities {
+                js.velocity.push(qd[k].as_f64().unwrap());
+            }
+        }
+        js
+    }
+
+    fn close(a: f64, b: f64, what: &str) {
+        assert!((a - b).abs() <= 1e-9, "{what}: {a} vs {b}");
+    }
+
+    /// The quaternion's rotation matrix, for sign-free comparisons.
+    fn rot(q: [f64; 4]) -> nalgebra::Matrix3<f64> {
+        nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[3], q[0], q[1], q[2]))
+            .to_rotation_matrix()
+            .into_inner()
+    }
+
+    #[test]
+    fn urdf_robots_match_pinocchio() {
+        let g = gold();
+        for robot in ["bolt", "simple_humanoid_classical", "random_tree_2"] {
+            let r = &g[robot];
+            let mut c = core_for(r["file"].as_str().unwrap(), NodeParams::default());
+            let names: Vec<String> = c.settings.link_names();
+            assert_eq!(names.len(), r["cases"][0]["links"].as_object().unwrap().len());
+            let statics = c.static_transforms(Time::new(1, 0));
+            for (i, case) in r["cases"].as_array().unwrap().iter().enumerate() {
+                let out = c.process(&joint_state(&case["q"], Some(&case["qd"]), i as i32 + 1)).unwrap().clone();
+                assert_eq!(out.link_poses.header.frame_id.as_str(), r["root"].as_str().unwrap());
+                // TF edges composed from the root reproduce every link's pose
+                let mut edges: HashMap<String, (String, Transform)> = HashMap::new();
+                for t in out.tf.transforms.as_slice().iter().chain(statics.transforms.as_slice()) {
+                    let tr = &t.transform;
+                    let q = [tr.rotation.x, tr.rotation.y, tr.rotation.z, tr.rotation.w];
+                    let pose = Transform::new(rot(q), V3::new(tr.translation.x, tr.translation.y, tr.translation.z));
+                    edges.insert(t.child_frame_id.as_str().into(), (t.header.frame_id.as_str().into(), pose));
+                }
+                for (k, name) in names.iter().enumerate() {
+                    let want = &case["links"][name];
+                    let (p, q) = (floats(&want["position"]), floats(&want["orientation"]));
+                    let got = &out.link_poses.poses.as_slice()[k];
+                    let gq = &got.orientation;
+                    let (gp, gr) = ([got.position.x, got.position.y, got.position.z], rot([gq.x, gq.y, gq.z, gq.w]));
+                    let mut chain = Transform::IDENTITY;
+                    let mut at = name.clone();
+                    while let Some((parent, t)) = edges.get(&at) {
+                        chain = t.compose(&chain);
+                        at = parent.clone();
+                    }
+                    assert_eq!(at, r["root"].as_str().unwrap(), "{robot}: TF chain of {name}");
+                    for a in 0..3 {
+                        close(gp[a], p[a], &format!("{robot} {name} position"));
+                        close(chain.translation[a], p[a], &format!("{robot} {name} TF chain"));
+                    }
+                    assert!((gr - rot([q[0], q[1], q[2], q[3]])).amax() <= 1e-9, "{robot} {name} rotation");
+                    assert!((chain.rotation - rot([q[0], q[1], q[2], q[3]])).amax() <= 1e-9, "{robot} {name} TF rotation");
+                }
+                let com = floats(&case["com"]);
+                close(out.com.point.x, com[0], "com x");
+                close(out.com.point.y, com[1], "com y");
+                close(out.com.point.z, com[2], "com z");
+                assert!(out.has_com_velocity);
+
+                // torques by name, fixed and floating
+                let by_name = |key: &str| -> (Vec<String>, Vec<f64>) {
+                    let m = case[key].as_object().unwrap();
+                    (m.keys().cloned().collect(), m.values().map(|v| v.as_f64().unwrap()).collect())
+                };
+                let (jn, q) = by_name("q");
+                let value = |key: &str| jn.iter().map(|n| case[key][n].as_f64().unwrap()).collect::<Vec<f64>>();
+                let req = JointTorquesRequest {
+                    name: jn.clone(),
+                    position: q,
+                    velocity: value("qd"),
+                    acceleration: value("qdd"),
+                    ..Default::default()
+                };
+                let resp = c.joint_torques(&req);
+                assert!(resp.success, "{}", resp.message);
+                for (n, t) in resp.name.iter().zip(&resp.effort) {
+                    close(*t, case["tau_fixed"][n].as_f64().unwrap(), &format!("{robot} tau_fixed {n}"));
+                }
+                let (bp, bv, ba) = (floats(&case["base_pose"]), floats(&case["base_velocity"]), floats(&case["base_acceleration"]));
+                let v3 = |v: &[f64]| Vector3 { x: v[0], y: v[1], z: v[2] };
+                let floating = JointTorquesRequest {
+                    floating_base: true,
+                    base_pose: Pose {
+                        position: Point { x: bp[0], y: bp[1], z: bp[2] },
+                        orientation: Quaternion::from_xyzw([bp[3], bp[4], bp[5], bp[6]]),
+                    },
+                    base_velocity: Twist { linear: v3(&bv[..3]), angular: v3(&bv[3..]) },
+                    base_acceleration: Accel { linear: v3(&ba[..3]), angular: v3(&ba[3..]) },
+                    ..req
+                };
+                let resp = c.joint_torques(&floating);
+                assert!(resp.success, "{}", resp.message);
+                for (n, t) in resp.name.iter().zip(&resp.effort) {
+                    close(*t, case["tau_floating"][n].as_f64().unwrap(), &format!("{robot} tau_floating {n}"));
+                }
+                let w = floats(&case["base_wrench"]);
+                let rw = &resp.base_wrench;
+                for (a, b) in [rw.force.x, rw.force.y, rw.force.z, rw.torque.x, rw.torque.y, rw.torque.z].iter().zip(&w) {
+                    close(*a, *b, "base wrench");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn feet_pendulum_and_bad_input() {
+        let g = gold();
+        let case = &g["bolt"]["cases"][0];
+        let p = NodeParams { left_foot_frame: "FL_FOOT".into(), right_foot_frame: "FR_FOOT".into(), ..Default::default() };
+        let mut c = core_for("bolt.urdf", p.clone());
+        let out = c.process(&joint_state(&case["q"], Some(&case["qd"]), 1)).unwrap().clone();
+        // pivot = the lower foot's origin; α, φ, l of CoM − pivot
+        let foot = |n: &str| floats(&case["links"][n]["position"]);
+        let (l, r) = (foot("FL_FOOT"), foot("FR_FOOT"));
+        let a = if l[2] < r[2] { l.clone() } else { r.clone() };
+        close(out.pivot.point.z, a[2], "pivot z");
+        let d = V3::new(out.com.point.x - a[0], out.com.point.y - a[1], out.com.point.z - a[2]);
+        close(out.coordinates.vector.z, d.norm(), "l");
+        close(out.coordinates.vector.x, (d.z / d.norm()).acos(), "alpha");
+        close(out.coordinates.vector.y, d.y.atan2(d.x), "phi");
+        assert!(out.has_rates && out.has_capture_point);
+        // the rates agree with finite differences of the coordinates along q + t q̇
+        let dt = 1e-6;
+        let mut moved = case["q"].clone();
+        for (k, v) in moved.as_object_mut().unwrap().iter_mut() {
+            *v = (v.as_f64().unwrap() + dt * case["qd"][k].as_f64().unwrap()).into();
+        }
+        let mut c2 = core_for("bolt.urdf", NodeParams { stance_side: if l[2] < r[2] { "left" } else { "right" }.into(), ..p });
+        let later = c2.process(&joint_state(&moved, Some(&case["qd"]), 2)).unwrap().clone();
+        for (rate, a, b) in [
+            (out.rates.vector.x, out.coordinates.vector.x, later.coordinates.vector.x),
+            (out.rates.vector.z, out.coordinates.vector.z, later.coordinates.vector.z),
+        ] {
+            assert!((rate - (b - a) / dt).abs() < 1e-5, "{rate} vs {}", (b - a) / dt);
+        }
+
+        // feet must be links of the URDF, both or neither
+        let urdf = std::fs::read_to_string(format!("{GOLD}bolt.urdf")).unwrap();
+        let bad = |p: NodeParams| AnySettings::from_params(&p, urdf.clone(), "bolt".into()).unwrap_err();
+        let e = bad(NodeParams { left_foot_frame: "left_foot".into(), right_foot_frame: "FR_FOOT".into(), ..Default::default() });
+        assert!(e.contains("left_foot_frame") && e.contains("no link 'left_foot'") && e.contains("FL_FOOT"), "{e}");
+        let e = bad(NodeParams { left_foot_frame: "FL_FOOT".into(), ..Default::default() });
+        assert!(e.contains("both feet"), "{e}");
+        let e = AnySettings::from_params(&NodeParams::default(), "<robot name='x'><link name='a'/>".into(), "text".into())
+            .unwrap_err();
+        assert!(e.starts_with("robot from text: ") && !e.contains('\n'), "{e}");
+        // no feet: no pendulum, said why
+        let c = core_for("bolt.urdf", NodeParams::default());
+        assert!(!c.has_feet() && c.settings.no_feet.contains("left_foot_frame"));
+
+        // JointStates of another robot, short and non-finite ones
+        let mut c = core_for("bolt.urdf", NodeParams::default());
+        let other = JointState { name: vec!["elbow".into()], position: vec![0.0], ..Default::default() };
+        assert_eq!(c.process(&other).unwrap_err().reason, Reason::NoKnownJoint);
+        let mut js = joint_state(&case["q"], None, 3);
+        js.position.pop();
+        assert_eq!(c.process(&js).unwrap_err().reason, Reason::Lengths);
+        let mut js = joint_state(&case["q"], None, 3);
+        js.position[1] = f64::INFINITY;
+        assert_eq!(c.process(&js).unwrap_err().reason, Reason::NonFinite);
+        let mut js = joint_state(&case["q"], None, 3);
+        js.name.pop();
+        js.position.pop();
+        let e = c.process(&js).unwrap_err();
+        assert!(e.reason == Reason::MissingJoint && e.message.contains("1 of the robot's 6 joints"), "{}", e.message);
+        // and good input still works after bad
+        assert!(c.process(&joint_state(&case["q"], None, 4)).is_ok());
+    }
+
+    #[test]
+    fn urdf_hot_path_does_not_allocate() {
+        let g = gold();
+        let case = &g["simple_humanoid_classical"]["cases"][0];
+        let mut c = core_for("simple_humanoid_classical.urdf", NodeParams::default());
+        let with_v = joint_state(&case["q"], Some(&case["qd"]), 1);
+        let without: Vec<JointState> = (2..40).map(|s| joint_state(&case["q"], None, s)).collect();
+        c.process(&with_v).unwrap();
+        let n = allocations(|| {
+            for js in std::iter::repeat(&with_v).take(20).chain(&without) {
+                let out = c.process(js).unwrap();
+                // what the publisher takes, dropped again before the next sample
+                std::hint::black_box((out.link_poses.clone(), out.tf.clone(), out.markers.clone(), out.com.clone()));
+            }
+        });
+        assert_eq!(n, 0, "allocations on the JointState path");
+    }
+}
