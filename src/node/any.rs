@@ -803,6 +803,29 @@ mod tests {
             assert!((rate - (b - a) / dt).abs() < 1e-5, "{rate} vs {}", (b - a) / dt);
         }
 
+        // markers: a line per joint from parent link origin to child link origin, the CoM,
+        // the pivot, the leg and the capture point
+        let m = out.markers.markers.as_slice();
+        let r = c.robot();
+        assert_eq!(m.len(), ANY_MARKER_FIRST_JOINT + r.nq() + r.fixed_joints.len());
+        assert_eq!(m[ANY_MARKER_COM].pose.position, out.com.point);
+        assert_eq!(m[ANY_MARKER_PIVOT].pose.position, out.pivot.point);
+        assert_eq!(m[ANY_MARKER_LEG].points.as_slice(), [out.pivot.point, out.com.point]);
+        assert_eq!((m[ANY_MARKER_CAPTURE].action, m[ANY_MARKER_CAPTURE].pose.position), (marker::ADD, out.capture_point.point));
+        let knee = r.joints.iter().position(|j| j.child_link == "FL_LOWER_LEG").unwrap();
+        let at = |n: &str| {
+            let p = floats(&case["links"][n]["position"]);
+            (p[0], p[1], p[2])
+        };
+        let line = m[ANY_MARKER_FIRST_JOINT + knee].points.as_slice();
+        let (a, b) = (at(&r.joints[knee].parent_link), at("FL_LOWER_LEG"));
+        for (got, want) in [(line[0], a), (line[1], b)] {
+            close(got.x, want.0, "marker");
+            close(got.y, want.1, "marker");
+            close(got.z, want.2, "marker");
+        }
+        assert!(m.iter().all(|mk| mk.header.frame_id.as_str() == "base_link" && mk.header.stamp == Time::new(1, 0)));
+
         // feet must be links of the URDF, both or neither
         let urdf = std::fs::read_to_string(format!("{GOLD}bolt.urdf")).unwrap();
         let bad = |p: NodeParams| AnySettings::from_params(&p, urdf.clone(), "bolt".into()).unwrap_err();

@@ -40,14 +40,14 @@ const WATCHDOG_PERIOD: Duration = Duration::from_secs(1);
 pub const PROGRAM: Program = Program { name: "biped_dynamics_node", usage: USAGE };
 
 const USAGE: &str = "\
-biped_dynamics_node: kinematics, CoM, inverted pendulum, TF and inverse dynamics of the
-7-link, 8-joint biped, as a ROS 2 node.
+biped_dynamics_node: kinematics, CoM, inverted pendulum, TF and inverse dynamics of a
+biped, as a ROS 2 node: the 7-link, 8-joint thesis robot by default, or any URDF tree.
 
 usage: biped_dynamics_node [--ros-args [-r FROM:=TO] [-p NAME:=VALUE] [--params-file FILE]
                            [--log-level LEVEL] [--disable-rosout-logs] ... [--]]
 
 subscribes   joint_states           sensor_msgs/JointState (mapped by joint name)
-publishes    link_poses             geometry_msgs/PoseArray (pelvis, right thigh/shank/foot, left ...)
+publishes    link_poses             geometry_msgs/PoseArray (every link, in the order of parameter link_names)
              com                    geometry_msgs/PointStamped
              com_velocity           geometry_msgs/Vector3Stamped
              pendulum/pivot         geometry_msgs/PointStamped
@@ -55,11 +55,14 @@ publishes    link_poses             geometry_msgs/PoseArray (pelvis, right thigh
              pendulum/rates         geometry_msgs/Vector3Stamped (alpha', phi', l')
              capture_point          geometry_msgs/PointStamped (xi = c + c'/omega, omega = sqrt(g/h))
              markers                visualization_msgs/MarkerArray (links, CoM, pendulum, capture point)
-             robot_description      std_msgs/String (URDF, chained convention; transient local, once)
+             robot_description      std_msgs/String (the URDF, without frame_prefix; transient local, once)
              /tf, /tf_static        tf2_msgs/TFMessage
 services     ~/pendulum_forces      biped_dynamics_interfaces/srv/PendulumForces
              ~/joint_torques        biped_dynamics_interfaces/srv/JointTorques
-parameters   config_file (''), axis_convention ('' | thesis | chained), stance_side (auto),
+parameters   robot_description (URDF text), config_file ('' | FILE.urdf | FILE.yaml),
+             left_foot_frame, right_foot_frame (URDF links), left_foot_contact, right_foot_contact
+             ([x, y, z] in the foot frame), link_names (read-only),
+             axis_convention ('' | thesis | chained), stance_side (auto),
              pivot (foot_centre | ankle | toe), base_frame (pelvis), frame_prefix (''),
              publish_tf (true), publish_robot_description (true), publish_markers (true),
              use_sim_time (false; true: /tf_static stamped with /clock)

@@ -264,6 +264,31 @@ mod tests {
     }
 
     #[test]
+    fn urdf_from_either_parameter() {
+        let p = |config_file: &str, robot_description: &str| NodeParams {
+            config_file: config_file.into(),
+            robot_description: robot_description.into(),
+            ..Default::default()
+        };
+        assert_eq!(urdf_source(&p("", "")).unwrap(), None);
+        assert_eq!(urdf_source(&p("", "<robot/>")).unwrap(), Some(("<robot/>".into(), "parameter robot_description".into())));
+        // a YAML config_file wins over robot_description, and is not a URDF
+        assert_eq!(urdf_source(&p("config/thesis.yaml", "<robot/>")).unwrap(), None);
+        let bolt = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/gold/urdf/bolt.urdf");
+        let (text, source) = urdf_source(&p(bolt, "<robot/>")).unwrap().unwrap();
+        assert!(text.contains("<robot name=\"bolt\"") && source.contains("bolt.urdf"));
+        let e = urdf_source(&p("/nonexistent/r.URDF", "")).unwrap_err();
+        assert!(e.contains("config_file") && e.contains("/nonexistent/r.URDF"), "{e}");
+        // the thesis robot's feet are its own; contacts are chosen by `pivot`
+        let e = Settings::from_params(&NodeParams { left_foot_frame: "FL_FOOT".into(), ..Default::default() }).unwrap_err();
+        assert!(e.contains("left_foot_frame") && e.contains("URDF"), "{e}");
+        let same = NodeParams { left_foot_frame: "left_foot".into(), right_foot_frame: "right_foot".into(), ..Default::default() };
+        assert!(Settings::from_params(&same).is_ok());
+        let e = Settings::from_params(&NodeParams { right_foot_contact: vec![0.0; 3], ..Default::default() }).unwrap_err();
+        assert!(e.contains("pivot"), "{e}");
+    }
+
+    #[test]
     fn settings_errors_are_clear() {
         let bad = |p: NodeParams| Settings::from_params(&p).unwrap_err();
         assert!(bad(NodeParams { axis_convention: "weird".into(), ..Default::default() }).contains("axis_convention"));

@@ -59,6 +59,19 @@ def subscribe(node, inbox):
     node.create_subscription(TFMessage, "/tf_static", inbox.callback("/tf_static"), latched)
 
 
+def read_link_names(executor, probe):
+    """`link_names` through rclpy's own parameter client."""
+    from rclpy.parameter import parameter_value_to_python
+    from rclpy.parameter_client import AsyncParameterClient
+
+    client = AsyncParameterClient(probe, DEFAULT_NAME)
+    assert client.wait_for_services(timeout_sec=TIMEOUT)
+    future = client.get_parameters(["link_names"])
+    assert spin_until(executor, future.done, TIMEOUT)
+    (value,) = future.result().values
+    return parameter_value_to_python(value)
+
+
 def matrix(q):
     return ref.matrix_from_quat(np.asarray(q, dtype=float))
 
@@ -106,7 +119,7 @@ def test_urdf_robot_matches_pinocchio(start_node, probe, executor, robot, how):
 
     gold = GOLD[robot]
     node = start_on(start_node, robot, how, "-p", "frame_prefix:=r1/")
-    link_names = get_parameters(executor, probe, ["link_names"])["link_names"]
+    link_names = read_link_names(executor, probe)
     assert set(link_names) == set(gold["cases"][0]["links"])
     urdf_links = [line.split('"')[1] for line in (GOLD_DIR / gold["file"]).read_text().splitlines()
                   if line.strip().startswith("<link name=")]
@@ -225,3 +238,11 @@ def test_bad_robot_is_one_line_and_exit_2(args, needle):
     assert len(errors) == 1, out
     assert needle in errors[0], out
     assert "panicked" not in out, out
+
+
+def test_thesis_robot_link_names(start_node, probe, executor):
+    start_node()
+    assert read_link_names(executor, probe) == ["pelvis", "right_thigh", "right_shank", "right_foot",
+                                                 "left_thigh", "left_shank", "left_foot"]
+    got = get_parameters(executor, probe, ["left_foot_frame", "left_foot_contact"])
+    assert got["left_foot_frame"] == "" and list(got["left_foot_contact"]) == [], got
