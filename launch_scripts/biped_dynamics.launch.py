@@ -27,6 +27,10 @@ ARGUMENTS = [
      "ROS parameter file for the node (the usual '/**: ros__parameters:' format)"),
     ("config_file", "",
      "robot description YAML for the node and the demo gait; empty = the embedded thesis robot"),
+    ("urdf_file", "",
+     "URDF of the robot: its text becomes the node's robot_description parameter (as robot_state_publisher's "
+     "launch files pass it) and wins over config_file for the node; the demo gait drives only the thesis/YAML "
+     "robots"),
     ("demo", "false",
      "true: also run biped_demo_gait, which publishes a walking motion on <namespace>/joint_states and prints "
      "what the node computes from it"),
@@ -48,12 +52,17 @@ def launch_setup(context):
     common = {"use_sim_time": _true(v["use_sim_time"])}
     if v["config_file"]:
         common["config_file"] = v["config_file"]
+    node_params = dict(common)
+    if v["urdf_file"]:
+        with open(v["urdf_file"], encoding="utf-8") as f:
+            node_params["robot_description"] = f.read()
+        node_params.pop("config_file", None)
     actions = [
         Node(
             executable=os.path.join(v["bin_dir"], "biped_dynamics_node"),
             name="biped_dynamics_node",
             namespace=v["namespace"],
-            parameters=[v["params_file"], common],
+            parameters=[v["params_file"], node_params],
             respawn=_true(v["respawn"]),
             respawn_delay=float(v["respawn_delay"]),
             output="screen",

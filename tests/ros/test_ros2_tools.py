@@ -129,11 +129,24 @@ def test_ros2_launch_runs_the_node_and_the_demo_in_the_default_namespace(launch)
         assert re.search(rf"\[INFO\] \[{name}-\d+\]: process has finished cleanly", text), text[-3000:]
 
 
+def test_ros2_launch_with_a_urdf_file(launch):
+    bolt = REPO / "tests" / "data" / "gold" / "urdf" / "bolt.urdf"
+    run = launch(f"urdf_file:={bolt}")
+    started = lambda t: [line for line in t.splitlines() if "started /biped/biped_dynamics_node" in line]  # noqa: E731
+    assert run.wait_for(lambda t: started(t) or "FATAL" in t), run.text()[-3000:]
+    (line,) = started(run.text())
+    assert "robot 'bolt'" in line and "6 joints, 9 links" in line and "(URDF)" in line, line
+    res = ros2("param", "get", "/biped/biped_dynamics_node", "link_names")
+    assert "FL_FOOT" in res.stdout and "base_link" in res.stdout, res.stdout
+    assert run.stop() == 0, run.text()[-3000:]
+
+
 def test_ros2_launch_describes_every_argument():
     res = ros2("launch", str(LAUNCH_FILE), "--show-args")
     args = re.findall(r"^\s+'([a-z_]+)':\n\s+(.+)$", res.stdout, flags=re.M)
     names = [a for a, _ in args]
-    for expected in ("namespace", "params_file", "config_file", "demo", "respawn", "bin_dir", "use_sim_time"):
+    for expected in ("namespace", "params_file", "config_file", "urdf_file", "demo", "respawn", "bin_dir",
+                     "use_sim_time"):
         assert expected in names, res.stdout
     for name, description in args:
         assert "no description given" not in description, (name, res.stdout)
