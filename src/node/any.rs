@@ -796,7 +796,16 @@ mod tests {
         }
         let mut c2 = core_for("bolt.urdf", NodeParams { stance_side: if l[2] < r[2] { "left" } else { "right" }.into(), ..p });
         let later = c2.process(&joint_state(&moved, Some(&case["qd"]), 2)).unwrap().clone();
+        // J_com q̇ against the CoM's own finite difference
+        for (v, a, b) in [
+            (out.com_velocity.vector.x, out.com.point.x, later.com.point.x),
+            (out.com_velocity.vector.y, out.com.point.y, later.com.point.y),
+            (out.com_velocity.vector.z, out.com.point.z, later.com.point.z),
+        ] {
+            assert!((v - (b - a) / dt).abs() < 1e-5, "com velocity {v} vs {}", (b - a) / dt);
+        }
         for (rate, a, b) in [
+            (out.rates.vector.y, out.coordinates.vector.y, later.coordinates.vector.y),
             (out.rates.vector.x, out.coordinates.vector.x, later.coordinates.vector.x),
             (out.rates.vector.z, out.coordinates.vector.z, later.coordinates.vector.z),
         ] {
