@@ -246,3 +246,39 @@ def test_thesis_robot_link_names(start_node, probe, executor):
                                                  "left_thigh", "left_shank", "left_foot"]
     got = get_parameters(executor, probe, ["left_foot_frame", "left_foot_contact"])
     assert got["left_foot_frame"] == "" and list(got["left_foot_contact"]) == [], got
+
+
+def test_markers_for_any_tree(start_node, probe, executor):
+    from visualization_msgs.msg import MarkerArray
+
+    gold = GOLD["bolt"]
+    start_on(start_node, "bolt", "robot_description", "-p", "left_foot_frame:=FL_FOOT",
+             "-p", "right_foot_frame:=FR_FOOT")
+    inbox = Inbox()
+    probe.create_subscription(MarkerArray, "/markers", inbox.callback("/markers"), 10)
+    pub = js_publisher(probe)
+    case = gold["cases"][1]
+    stamp = (60, 1)
+    assert publish_until(executor, pub, joint_state(case["q"], case["qd"], stamp),
+                         lambda: [m for m in inbox["/markers"] if m.markers and
+                                  (m.markers[0].header.stamp.sec, m.markers[0].header.stamp.nanosec) == stamp])
+    (msg,) = [m for m in inbox["/markers"] if (m.markers[0].header.stamp.sec, m.markers[0].header.stamp.nanosec)
+              == stamp][:1]
+    by_ns = {}
+    for m in msg.markers:
+        by_ns.setdefault(m.ns, []).append(m)
+        assert m.header.frame_id == gold["root"]
+    (com,) = by_ns["com"]
+    close(xyz(com.pose.position), case["com"])
+    # one line per joint (6 movable, 2 fixed): parent link origin to child link origin
+    positions = {n: np.asarray(link["position"]) for n, link in case["links"].items()}
+    lines = [(xyz(m.points[0]), xyz(m.points[1])) for m in by_ns["joints"]]
+    assert len(lines) == 8
+    urdf = (GOLD_DIR / gold["file"]).read_text()
+    import xml.etree.ElementTree as ET
+
+    for j in ET.fromstring(urdf).iter("joint"):
+        a, b = positions[j.find("parent").get("link")], positions[j.find("child").get("link")]
+        assert any(np.abs(p - a).max() <= 1e-9 and np.abs(q - b).max() <= 1e-9 for p, q in lines), j.get("name")
+    assert {m.id for m in by_ns["pendulum"]} == {0, 1}
+    assert len(by_ns["capture_point"]) == 1
