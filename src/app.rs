@@ -45,7 +45,7 @@ pub fn main<P>(
     serve: impl FnOnce(Start, P, async_signal::Signals, &mut Logger) -> Result<(), String>,
 ) -> i32 {
     let fatal = |msg: &str, code: i32| {
-        eprintln!("{}", format_line(LogLevel::Fatal, program.name, msg));
+        crate::logging::write_stderr(&format_line(LogLevel::Fatal, program.name, &crate::logging::clip(msg)));
         code
     };
     let cl = match args::parse(argv) {
@@ -237,7 +237,7 @@ impl Spin {
         executor
             .spawn(async move {
                 if let Err(e) = spinner.spin().await {
-                    eprintln!("{}", format_line(LogLevel::Error, &name, &format!("node spinner stopped: {e}")));
+                    crate::logging::write_stderr(&format_line(LogLevel::Error, &name, &format!("node spinner stopped: {e}")));
                 }
             })
             .detach();

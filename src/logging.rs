@@ -4,6 +4,30 @@ pub use ros2_client::log::LogLevel;
 use ros2_client::rosout::{NodeLoggingHandle, RosoutRaw};
 use std::time::{SystemTime, UNIX_EPOCH};
 
+/// The longest message logged: a message quoting a hostile input (a 1 MB joint name)
+/// is cut there, with a marker saying how much was left out.
+pub const MAX_LOG_MESSAGE_BYTES: usize = 2048;
+
+/// `msg` cut to [`MAX_LOG_MESSAGE_BYTES`] on a character boundary, marked.
+pub fn clip(msg: &str) -> std::borrow::Cow<'_, str> {
+    if msg.len() <= MAX_LOG_MESSAGE_BYTES {
+        return std::borrow::Cow::Borrowed(msg);
+    }
+    let mut end = MAX_LOG_MESSAGE_BYTES;
+    while !msg.is_char_boundary(end) {
+        end -= 1;
+    }
+    std::borrow::Cow::Owned(format!("{}… [{} more bytes]", &msg[..end], msg.len() - end))
+}
+
+/// One line on stderr. A reader that went away (`node 2>&1 | head`) or a full disk must
+/// not stop the node: `eprintln!` would panic there, so the error is dropped.
+pub fn write_stderr(line: &str) {
+    use std::io::Write;
+    let mut err = std::io::stderr().lock();
+    let _ = writeln!(err, "{line}");
+}
+
 pub struct Logger {
     /// The ROS logger name: the node's namespace and name joined by '.' ("robot1.dyn").
     name: String,
@@ -25,12 +49,13 @@ impl Logger {
         if level < self.level {
             return;
         }
+        let msg = clip(msg);
         if self.stderr {
-            eprintln!("{}", format_line(level, &self.name, msg));
+            write_stderr(&format_line(level, &self.name, &msg));
         }
         if let Some(h) = &self.rosout {
             // rcl stamps /rosout with the system clock even with use_sim_time.
-            h.rosout_raw(ros2_client::builtin_interfaces::Time::now(), level, &self.name, msg, file!(), "main", line!());
+            h.rosout_raw(ros2_client::builtin_interfaces::Time::now(), level, &self.name, &msg, file!(), "main", line!());
         }
     }
 
@@ -61,7 +86,7 @@ impl log::Log for LibraryLog {
                 log::Level::Info => LogLevel::Info,
                 log::Level::Debug | log::Level::Trace => LogLevel::Debug,
             };
-            eprintln!("{}", format_line(level, record.target(), &record.args().to_string()));
+            write_stderr(&format_line(level, record.target(), &clip(&record.args().to_string())));
         }
     }
     fn flush(&self) {}
@@ -129,5 +154,20 @@ mod tests {
         assert_eq!(logger_name("/robot1/sim", "dyn"), "robot1.sim.dyn");
         let l = format_line(LogLevel::Warn, "dyn", "hello");
         assert!(l.starts_with("[WARN] [") && l.ends_with("] [dyn]: hello"), "{l}");
+    }
+}
+
+#[cfg(test)]
+mod clip_tests {
+    use super::*;
+
+    #[test]
+    fn long_messages_are_cut_on_a_character_boundary_with_a_marker() {
+        assert_eq!(clip("short"), "short");
+        let long = "é".repeat(MAX_LOG_MESSAGE_BYTES); // two bytes each
+        let cut = clip(&long);
+        assert!(cut.len() < MAX_LOG_MESSAGE_BYTES + 40, "{}", cut.len());
+        assert!(cut.ends_with(&format!("… [{} more bytes]", long.len() - MAX_LOG_MESSAGE_BYTES)), "{}", &cut[cut.len() - 40..]);
+        assert!(long.starts_with(cut.split('…').next().unwrap()));
     }
 }
