@@ -79,23 +79,11 @@ impl Publishers {
             coordinates: publisher(node, &n.coordinates, "geometry_msgs", "Vector3Stamped", q())?,
             rates: publisher(node, &n.rates, "geometry_msgs", "Vector3Stamped", q())?,
             capture_point: publisher(node, &n.capture_point, "geometry_msgs", "PointStamped", q())?,
-            markers: match s.publish_markers {
-                true => Some(publisher(node, &n.markers, "visualization_msgs", "MarkerArray", q())?),
-                false => None,
-            },
+            markers: optional(s.publish_markers, node, &n.markers, "visualization_msgs", "MarkerArray", q())?,
             // tf2_ros's TransformBroadcaster keeps 100.
-            tf: match s.publish_tf {
-                true => Some(publisher(node, &n.tf, "tf2_msgs", "TFMessage", reliable_volatile(100))?),
-                false => None,
-            },
-            tf_static: match s.publish_tf {
-                true => Some(publisher(node, &n.tf_static, "tf2_msgs", "TFMessage", latched())?),
-                false => None,
-            },
-            robot_description: match s.publish_robot_description {
-                true => Some(publisher(node, &n.robot_description, "std_msgs", "String", latched())?),
-                false => None,
-            },
+            tf: optional(s.publish_tf, node, &n.tf, "tf2_msgs", "TFMessage", reliable_volatile(100))?,
+            tf_static: optional(s.publish_tf, node, &n.tf_static, "tf2_msgs", "TFMessage", latched())?,
+            robot_description: optional(s.publish_robot_description, node, &n.robot_description, "std_msgs", "String", latched())?,
         })
     }
 
@@ -123,15 +111,17 @@ impl Publishers {
     }
 }
 
+/// A publisher that a setting (or the robot) may switch off.
 fn optional<M: serde::Serialize>(
     on: bool,
     node: &mut Node,
     topic: &str,
     package: &str,
     ty: &str,
+    qos: ros2_client::QosProfile,
 ) -> Result<Option<Publisher<M>>, String> {
     if on {
-        Ok(Some(publisher(node, topic, package, ty, reliable_volatile(10))?))
+        Ok(Some(publisher(node, topic, package, ty, qos)?))
     } else {
         Ok(None)
     }
@@ -160,26 +150,14 @@ impl AnyPublishers {
             link_poses: publisher(node, &n.link_poses, "geometry_msgs", "PoseArray", q())?,
             com: publisher(node, &n.com, "geometry_msgs", "PointStamped", q())?,
             com_velocity: publisher(node, &n.com_velocity, "geometry_msgs", "Vector3Stamped", q())?,
-            pivot: optional(feet, node, &n.pivot, "geometry_msgs", "PointStamped")?,
-            coordinates: optional(feet, node, &n.coordinates, "geometry_msgs", "Vector3Stamped")?,
-            rates: optional(feet, node, &n.rates, "geometry_msgs", "Vector3Stamped")?,
-            capture_point: optional(feet, node, &n.capture_point, "geometry_msgs", "PointStamped")?,
-            markers: match s.publish_markers {
-                true => Some(publisher(node, &n.markers, "visualization_msgs", "MarkerArray", q())?),
-                false => None,
-            },
-            tf: match s.publish_tf {
-                true => Some(publisher(node, &n.tf, "tf2_msgs", "TFMessage", reliable_volatile(100))?),
-                false => None,
-            },
-            tf_static: match s.publish_tf {
-                true => Some(publisher(node, &n.tf_static, "tf2_msgs", "TFMessage", latched())?),
-                false => None,
-            },
-            robot_description: match s.publish_robot_description {
-                true => Some(publisher(node, &n.robot_description, "std_msgs", "String", latched())?),
-                false => None,
-            },
+            pivot: optional(feet, node, &n.pivot, "geometry_msgs", "PointStamped", q())?,
+            coordinates: optional(feet, node, &n.coordinates, "geometry_msgs", "Vector3Stamped", q())?,
+            rates: optional(feet, node, &n.rates, "geometry_msgs", "Vector3Stamped", q())?,
+            capture_point: optional(feet, node, &n.capture_point, "geometry_msgs", "PointStamped", q())?,
+            markers: optional(s.publish_markers, node, &n.markers, "visualization_msgs", "MarkerArray", q())?,
+            tf: optional(s.publish_tf, node, &n.tf, "tf2_msgs", "TFMessage", reliable_volatile(100))?,
+            tf_static: optional(s.publish_tf, node, &n.tf_static, "tf2_msgs", "TFMessage", latched())?,
+            robot_description: optional(s.publish_robot_description, node, &n.robot_description, "std_msgs", "String", latched())?,
         })
     }
 
