@@ -35,7 +35,7 @@ def main() -> int:
     ap.add_argument("--first-file", required=True)
     ap.add_argument("--out", required=True)
     ap.add_argument("--check-every", type=int, default=500)
-    ap.add_argument("--type", choices=["point", "joint_state"], default="point",
+    ap.add_argument("--type", choices=["point", "relay", "joint_state"], default="point",
                     help="point: geometry_msgs/PointStamped (a node's com); joint_state: "
                          "sensor_msgs/JointState (the publisher's own topic, no node in between)")
     args = ap.parse_args()
@@ -84,7 +84,7 @@ def main() -> int:
             samples.append(bytes(data))
 
     qos = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
-    msg_type = PointStamped if args.type == "point" else JointState
+    msg_type = JointState if args.type == "joint_state" else PointStamped
     sub = node.create_subscription(msg_type, args.topic, on_msg, qos, raw=True)
     ex = SingleThreadedExecutor()
     ex.add_node(node)
@@ -108,7 +108,10 @@ def main() -> int:
     for data in samples:
         m = deserialize_message(data, msg_type)
         s = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
-        if msg_type is PointStamped:
+        if args.type == "relay":  # examples/relay.rs: the first three positions
+            expected = bl.joint_angles(s)[:3]
+            got = np.array([m.point.x, m.point.y, m.point.z])
+        elif msg_type is PointStamped:
             expected = bl.ref.com(robot, bl.joint_angles(s))
             got = np.array([m.point.x, m.point.y, m.point.z])
         else:

@@ -70,7 +70,8 @@ SOAK = {"soak_seconds": 600.0, "soak_rate": 1000.0, "targets": "ours", "warmup":
 
 TARGET_LABEL = {"ours": "ours (Rust node)", "ours_lean": "ours, no tf/markers", "baseline": "rclpy baseline",
                 "baseline_udp": "rclpy baseline, UDPv4 only",
-                "direct": "no node (JointState straight to the probe)"}
+                "direct": "no node (JointState straight to the probe)",
+                "relay": "minimal ros2-client relay", "relay_hook": "minimal relay, on the DDS thread"}
 
 
 # --------------------------------------------------------------------------------------
@@ -95,15 +96,28 @@ class Target:
             self.cmd = [PY, str(HERE / "baseline_node.py"), "--ros-args", "-r", f"__ns:={self.ns}"]
             if name == "baseline_udp":
                 self.env["FASTDDS_BUILTIN_TRANSPORTS"] = "UDPv4"
+        elif name in ("relay", "relay_hook"):  # the floor: examples/relay.rs, same transport and crates
+            self.ns = f"/bench_{name}"
+            self.node = None
+            self.cmd = [str(node_bin.parent / "examples" / "relay"), "--ns", self.ns]
+            if name == "relay_hook":
+                self.cmd.append("--hook")
         elif name == "direct":  # diagnostic: no node, the probe subscribes joint_states itself
             self.ns = "/bench_direct"
             self.node = None
             self.cmd = None
         else:
-            raise SystemExit(f"unknown target {name!r} (ours, ours_lean, baseline, baseline_udp, direct)")
+            raise SystemExit(f"unknown target {name!r} (ours, ours_lean, baseline, baseline_udp, relay, relay_hook, "
+                             "direct)")
         self.proc: subprocess.Popen | None = None
         self.log_path = workdir / f"{name}.log"
         self.samples: list[dict] = []
+
+    @property
+    def probe_type(self) -> str:
+        if self.cmd is None:
+            return "joint_state"
+        return "relay" if self.name.startswith("relay") else "point"
 
     @property
     def js_topic(self) -> str:
@@ -198,7 +212,7 @@ def run_load(target: Target, label: str, rate: float | None, seconds: float, war
     sub_log = open(workdir / f"{tag}-sub.log", "w", encoding="utf-8")
     sub = subprocess.Popen([PY, str(HERE / "com_subscriber.py"), "--topic", target.com_topic,
                             "--ready", str(ready), "--first-file", str(first), "--out", str(sub_out),
-                            "--type", "joint_state" if target.cmd is None else "point"],
+                            "--type", target.probe_type],
                            stdout=sub_log, stderr=subprocess.STDOUT, cwd=HERE,
                            preexec_fn=die_with_parent)
     try:
@@ -330,6 +344,12 @@ def rss_summary(t: Target, windows: list[dict]) -> dict:
             "threads": s[-1].get("threads")}
 
 
+def cpu_us_per_msg(r: dict):
+    """The target's CPU time per JointState: its share of a core over the window divided by the rate."""
+    c, rate = r.get("node_cpu_percent"), r.get("achieved_rate")
+    return None if c is None or not rate else c / 100.0 * 1e6 / rate
+
+
 def render(res: dict) -> str:
     names = res["config"]["targets"]
     base = "baseline" if "baseline" in names else None
@@ -359,6 +379,7 @@ def render(res: dict) -> str:
         ("latency p99", lambda r: r.get("latency_us", {}).get("p99"), 0),
         ("latency max", lambda r: r.get("latency_us", {}).get("max"), 0),
         ("node CPU %", lambda r: r.get("node_cpu_percent"), 2),
+        ("node CPU µs/msg", cpu_us_per_msg, 1),
         ("node RSS (MiB, end)", lambda r: (r["node_rss_kb_after"] / 1024) if r.get("node_rss_kb_after") else None, 1),
         ("machine busy % (2 cores)", lambda r: r.get("machine_busy_percent"), 0),
     ]
@@ -462,6 +483,14 @@ def evaluate(res: dict) -> list[dict]:
                     "measured": f"{r['lost']} lost of {r['published']:,} over {r['window_s']:.0f} s",
                     "verdict": ("met" if r["lost"] == 0 else f"missed ({r['lost']} lost, {r['lost_percent']:.3f} %)")
                     + ("" if full else " (window shorter than 60 s: indicative)")})
+        us = cpu_us_per_msg(r)
+        if us is not None:
+            out.append({"target": "node CPU ≤ 60 µs per JointState at 1 kHz (issue 10; aim 45)",
+                        "measured": f"{us:.1f} µs ({r['node_cpu_percent']:.2f} % of a core)"
+                        + "".join(f"; {TARGET_LABEL[o]} {cpu_us_per_msg(loads[k][o]):.1f} µs"
+                                  for o in names if o != "ours" and loads[k].get(o, {}).get("ok")
+                                  and cpu_us_per_msg(loads[k][o]) is not None),
+                        "verdict": "met" if us <= 60.0 else f"missed (by {us - 60.0:.1f} µs)"})
         c = r["node_cpu_percent"]
         out.append({"target": "node CPU < 5 % of one core at 1 kHz",
                     "measured": f"{c:.2f} %",
@@ -608,7 +637,7 @@ def main() -> int:
         for kind in (("pendulum", "torques") if calls > 0 else ()):
             res["services"][kind] = {}
             for t in targets:
-                if t.cmd is None:
+                if t.node is None:
                     continue
                 print(f"[bench] service {kind} × {calls} on {t.name} ...", flush=True)
                 r = run_service(t, kind, calls, workdir)
