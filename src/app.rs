@@ -132,6 +132,8 @@ fn prepare(cl: CommandLine, default_name: &str) -> Result<Start, String> {
 pub struct Joined {
     pub domain: u16,
     pub range: String,
+    /// The participant under the context, for its event-loop hook (node::hot).
+    pub participant: ros2_client::dds::rustdds::DomainParticipant,
 }
 
 /// The ROS context on the domain and discovery range the environment asks for
@@ -159,7 +161,7 @@ pub fn join(
     }
     let participant =
         builder.build().map_err(|e| format!("cannot create the DDS participant on domain {domain}: {e}"))?;
-    let context = ros2_client::Context::from_domain_participant(participant)
+    let context = ros2_client::Context::from_domain_participant(participant.clone())
         .map_err(|e| format!("cannot create the ROS context: {e}"))?;
     // Parameters are fixed at startup: the validator refuses changes once running.
     let running = Arc::new(AtomicBool::new(false));
@@ -183,7 +185,7 @@ pub fn join(
     if start.cl.rosout {
         log.attach_rosout(node.logging_handle());
     }
-    Ok((context, node, Joined { domain, range }))
+    Ok((context, node, Joined { domain, range, participant }))
 }
 
 /// With `use_sim_time`, a reader of /clock (rosgraph_msgs/Clock, best effort, last one

@@ -1,7 +1,7 @@
 //! Topics, publishers, subscriptions and service QoS under resolved names, and publishing
 //! that reports failures without flooding the log.
 
-use crate::logging::Logger;
+use crate::logging::{LogLevel, LogSink};
 use crate::throttle::Throttle;
 use ros2_client::qos::{Durability, History, Reliability, WhenFull};
 use ros2_client::{MessageTypeName, Name, Node, Publisher, QosProfile, Subscription};
@@ -83,26 +83,10 @@ pub fn suppressed(n: u64) -> String {
 }
 
 /// Publishes, reporting failures at most once per throttle period.
-pub fn send<M: Serialize>(p: &Publisher<M>, m: M, topic: &str, throttle: &mut Throttle<1>, log: &Logger) {
+pub fn send<M: Serialize>(p: &Publisher<M>, m: M, topic: &str, throttle: &mut Throttle<1>, log: &dyn LogSink) {
     if let Err(e) = p.publish(m) {
         if let Some(n) = throttle.check(0, Instant::now()) {
-            log.warn(&format!("could not publish on {topic}: {e}{}", suppressed(n)));
+            log.log(LogLevel::Warn, &format!("could not publish on {topic}: {e}{}", suppressed(n)));
         }
-    }
-}
-
-/// As `send`, but only when someone listens: the outputs are volatile, so a message
-/// nobody has matched is lost anyway, and serialising the nine outputs of every
-/// JointState is most of the node's CPU (tests/bench/README.md).
-pub fn send_heard<M: Serialize>(
-    node: &Node,
-    p: &Publisher<M>,
-    m: impl FnOnce() -> M,
-    topic: &str,
-    throttle: &mut Throttle<1>,
-    log: &Logger,
-) {
-    if p.get_subscription_count(node) > 0 {
-        send(p, m(), topic, throttle, log);
     }
 }

@@ -28,6 +28,18 @@ pub fn write_stderr(line: &str) {
     let _ = writeln!(err, "{line}");
 }
 
+/// Where a line goes: the [`Logger`] itself, or (node::hook) a queue to the thread
+/// that owns it.
+pub trait LogSink {
+    fn log(&self, level: LogLevel, msg: &str);
+}
+
+impl LogSink for Logger {
+    fn log(&self, level: LogLevel, msg: &str) {
+        Logger::log(self, level, msg)
+    }
+}
+
 pub struct Logger {
     /// The ROS logger name: the node's namespace and name joined by '.' ("robot1.dyn").
     name: String,

@@ -11,6 +11,7 @@
 //! `outputs`, `markers` and `services`, the plumbing both programs share in [`crate::app`].
 
 pub mod any;
+pub mod hot;
 pub mod input;
 pub mod markers;
 pub mod outputs;
@@ -21,17 +22,20 @@ pub mod settings;
 use crate::app::{self, Program, Spin, Start, STOPPED};
 use crate::clock::Clock;
 use crate::endpoints::{send, service_qos, suppressed, topic};
-use crate::logging::Logger;
+use crate::logging::{LogSink, Logger};
 use crate::msgs::*;
 use crate::throttle::Throttle;
 use futures::{FutureExt, StreamExt};
 use any::{AnyCore, AnySettings};
-use input::{Rejected, NUM_REASONS};
-use outputs::Core;
+use hot::{lock, Hot};
+use input::Rejected;
+use outputs::{Core, NUM_FIXED};
 use publishers::{AnyPublishers, Names, Publishers};
 use ros2_client::qos::{History, Reliability};
 use ros2_client::{Name, QosProfile, ServiceMapping, ServiceTypeName};
 use settings::{NodeParams, Settings};
+use ros2_client::Publisher;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 const THROTTLE_PERIOD: Duration = Duration::from_secs(2);
@@ -104,7 +108,7 @@ fn plan(start: &Start) -> Result<((NodeParams, Chosen), Vec<String>), String> {
 }
 
 /// The node's work for the robot it runs: the chain model's or the general engine's.
-enum Engine {
+pub enum Engine {
     Chain(Core, Publishers),
     Urdf(AnyCore, AnyPublishers),
 }
@@ -114,48 +118,30 @@ impl Engine {
     /// velocities and a stamp not after the previous one.
     fn joint_state(
         &mut self,
-        node: &ros2_client::Node,
         js: &JointState,
         n: &Names,
         th: &mut Throttle<1>,
-        log: &Logger,
+        log: &dyn LogSink,
     ) -> Result<bool, Rejected> {
         match self {
             Engine::Chain(core, p) => {
                 let out = core.process(js)?;
-                p.publish(node, out, n, th, log);
+                p.publish(out, n, th, log);
                 Ok(out.stamp_not_increasing)
             }
             Engine::Urdf(core, p) => {
                 let out = core.process(js)?;
-                p.publish(node, out, n, th, log);
+                p.publish(out, n, th, log);
                 Ok(out.stamp_not_increasing)
             }
         }
     }
 
-    fn send_static(&mut self, stamp: Time, topic: &str, th: &mut Throttle<1>, log: &Logger) {
+    /// Which outputs have a subscriber, after a change of the graph.
+    fn refresh(&mut self, node: &ros2_client::Node) {
         match self {
-            Engine::Chain(core, p) => {
-                if let Some(pb) = &p.tf_static {
-                    send(pb, core.static_transforms(stamp), topic, th, log);
-                }
-            }
-            Engine::Urdf(core, p) => {
-                if let Some(pb) = &p.tf_static {
-                    send(pb, core.static_transforms(stamp), topic, th, log);
-                }
-            }
-        }
-    }
-
-    fn send_description(&self, topic: &str, th: &mut Throttle<1>, log: &Logger) {
-        let (publisher, text) = match self {
-            Engine::Chain(core, p) => (&p.robot_description, core.robot_description()),
-            Engine::Urdf(core, p) => (&p.robot_description, core.robot_description()),
-        };
-        if let Some(pb) = publisher {
-            send(pb, StringMsg { data: text }, topic, th, log);
+            Engine::Chain(_, p) => p.refresh(node),
+            Engine::Urdf(_, p) => p.refresh(node),
         }
     }
 
@@ -170,6 +156,62 @@ impl Engine {
         match self {
             Engine::Chain(core, _) => core.joint_torques(req),
             Engine::Urdf(core, _) => core.joint_torques(req),
+        }
+    }
+}
+
+/// The transient-local outputs, written from the async side only and never under the
+/// engine's lock: a reliable write may wait for acknowledgements, which the event-loop
+/// thread handles, and that thread may be waiting for the lock.
+struct Latched {
+    tf_static: StaticTf,
+    /// Kept alive: a late subscriber gets the URDF from this writer's history.
+    _robot_description: Option<Publisher<StringMsg>>,
+}
+
+enum StaticTf {
+    Chain(Option<Publisher<TfMessage<NUM_FIXED>>>),
+    Urdf(Option<Publisher<TfList>>),
+}
+
+impl Latched {
+    /// Takes the latched publishers out of the engine, sending the URDF once.
+    fn take(engine: &mut Engine, topic: &str, th: &mut Throttle<1>, log: &Logger) -> Latched {
+        let (text, description, tf_static) = match engine {
+            Engine::Chain(core, p) => {
+                (core.robot_description(), p.robot_description.take(), StaticTf::Chain(p.tf_static.take()))
+            }
+            Engine::Urdf(core, p) => {
+                (core.robot_description(), p.robot_description.take(), StaticTf::Urdf(p.tf_static.take()))
+            }
+        };
+        if let Some(pb) = &description {
+            send(pb, StringMsg { data: text }, topic, th, log);
+        }
+        Latched { tf_static, _robot_description: description }
+    }
+
+    fn send_static(&self, hot: &Mutex<Hot>, stamp: Time, topic: &str, th: &mut Throttle<1>, log: &Logger) {
+        match &self.tf_static {
+            StaticTf::Chain(Some(pb)) => {
+                let m = match &mut lock(hot).engine {
+                    Engine::Chain(core, _) => Some(core.static_transforms(stamp)),
+                    Engine::Urdf(..) => None,
+                };
+                if let Some(m) = m {
+                    send(pb, m, topic, th, log);
+                }
+            }
+            StaticTf::Urdf(Some(pb)) => {
+                let m = match &lock(hot).engine {
+                    Engine::Urdf(core, _) => Some(core.static_transforms(stamp)),
+                    Engine::Chain(..) => None,
+                };
+                if let Some(m) = m {
+                    send(pb, m, topic, th, log);
+                }
+            }
+            StaticTf::Chain(None) | StaticTf::Urdf(None) => {}
         }
     }
 }
@@ -214,7 +256,7 @@ fn serve(
 
     let clock = Clock::new(params.use_sim_time);
     let (context, mut node, joined) = app::join(log, &start, declared)?;
-    let (domain, range) = (joined.domain, joined.range);
+    let (domain, range, participant) = (joined.domain, joined.range, joined.participant);
 
     // Input: a best-effort reader matches both reliable and best-effort writers.
     let js_qos = QosProfile::subscription_default()
@@ -350,70 +392,47 @@ fn serve(
     }
 
     let mut publish_throttle = Throttle::<1>::new(THROTTLE_PERIOD);
-    engine.send_description(&t_description, &mut publish_throttle, log);
+    let latched = Latched::take(&mut engine, &t_description, &mut publish_throttle, log);
+    engine.refresh(&node);
+    let hot = Arc::new(Mutex::new(Hot::new(engine, n.clone())));
     // With use_sim_time the fixed frames wait for the first /clock: stamped at zero they
     // would be older than any simulated lookup.
     if clock.is_simulated() {
         log.info("use_sim_time: stamping with /clock; /tf_static is published when the first /clock arrives");
     } else {
-        engine.send_static(clock.now(), &t_tf_static, &mut publish_throttle, log);
+        latched.send_static(&hot, clock.now(), &t_tf_static, &mut publish_throttle, log);
+    }
+
+    // From here on JointStates are handled on RustDDS's event-loop thread (node::hot).
+    let (queued_log, hook_log) = hot::log_queue();
+    {
+        let hot = Arc::clone(&hot);
+        participant.set_user_traffic_hook(Some(Box::new(move || hot::on_traffic(&hot, &js_sub, &queued_log))));
     }
 
     let log_ref: &Logger = log;
     let mut dds_died = false;
     let main_loop = async {
-        let mut drop_throttle = Throttle::<NUM_REASONS>::new(THROTTLE_PERIOD);
-        let mut read_throttle = Throttle::<3>::new(THROTTLE_PERIOD);
+        let mut read_throttle = Throttle::<2>::new(THROTTLE_PERIOD);
         let mut service_throttle = Throttle::<2>::new(THROTTLE_PERIOD);
-        let mut rates_throttle = Throttle::<1>::new(THROTTLE_PERIOD);
-        let mut first = true;
-        let js_stream = js_sub.async_stream();
         let pf_stream = pf_server.receive_request_stream();
         let jt_stream = jt_server.receive_request_stream();
         let clock_stream = app::stream_of(&clock_sub);
+        // Subscriber counts change only on graph events; the spinner updates them before
+        // it sends the event. The channel drops events when full, so the watchdog's tick
+        // refreshes too.
+        let graph = futures::stream::iter(node.status_receiver()).flatten().fuse();
+        let mut hook_log = hook_log.fuse();
         let mut signals = signals.fuse();
         let mut watchdog = StreamExt::fuse(smol::Timer::interval(WATCHDOG_PERIOD));
-        futures::pin_mut!(js_stream, pf_stream, jt_stream, clock_stream);
+        futures::pin_mut!(pf_stream, jt_stream, clock_stream, graph);
         loop {
             futures::select! {
-                sample = js_stream.select_next_some() => match sample {
-                    Ok((js, _info)) => match engine.joint_state(&node, &js, &n, &mut publish_throttle, log_ref) {
-                        Ok(stamp_not_increasing) => {
-                            if first {
-                                first = false;
-                                log_ref.info(&format!(
-                                    "first valid JointState (stamp {}, {} velocities)",
-                                    stamp_text(js.header.stamp),
-                                    if js.velocity.is_empty() { "without" } else { "with" }
-                                ));
-                            }
-                            if stamp_not_increasing {
-                                if let Some(n) = rates_throttle.check(0, Instant::now()) {
-                                    log_ref.warn(&format!(
-                                        "JointState on {t_joint_states} without velocities and with a stamp ({}) \
-                                         not after the previous one: {t_com_velocity} and {t_rates} need velocities \
-                                         or increasing stamps, none published for it{}",
-                                        stamp_text(js.header.stamp),
-                                        suppressed(n)
-                                    ));
-                                }
-                            }
-                        }
-                        Err(rejected) => {
-                            if let Some(n) = drop_throttle.check(rejected.reason as usize, Instant::now()) {
-                                log_ref.warn(&format!("dropped a JointState on {t_joint_states}: {}{}", rejected.message, suppressed(n)));
-                            }
-                        }
-                    },
-                    Err(e) => {
-                        if let Some(n) = read_throttle.check(0, Instant::now()) {
-                            log_ref.warn(&format!("could not read a JointState on {t_joint_states}: {e}{}", suppressed(n)));
-                        }
-                    }
-                },
+                line = hook_log.select_next_some() => log_ref.log(line.0, &line.1),
+                _ = graph.select_next_some() => lock(&hot).engine.refresh(&node),
                 request = pf_stream.select_next_some() => match request {
                     Ok((id, req)) => {
-                        let resp = engine.pendulum_forces(&req);
+                        let resp = lock(&hot).engine.pendulum_forces(&req);
                         if !resp.success {
                             if let Some(n) = service_throttle.check(0, Instant::now()) {
                                 log_ref.warn(&format!("{s_pendulum}: {}{}", resp.message, suppressed(n)));
@@ -424,14 +443,14 @@ fn serve(
                         }
                     }
                     Err(e) => {
-                        if let Some(n) = read_throttle.check(1, Instant::now()) {
+                        if let Some(n) = read_throttle.check(0, Instant::now()) {
                             log_ref.warn(&format!("{s_pendulum}: could not read a request: {e}{}", suppressed(n)));
                         }
                     }
                 },
                 request = jt_stream.select_next_some() => match request {
                     Ok((id, req)) => {
-                        let resp = engine.joint_torques(&req);
+                        let resp = lock(&hot).engine.joint_torques(&req);
                         if !resp.success {
                             if let Some(n) = service_throttle.check(1, Instant::now()) {
                                 log_ref.warn(&format!("{s_torques}: {}{}", resp.message, suppressed(n)));
@@ -442,14 +461,14 @@ fn serve(
                         }
                     }
                     Err(e) => {
-                        if let Some(n) = read_throttle.check(2, Instant::now()) {
+                        if let Some(n) = read_throttle.check(1, Instant::now()) {
                             log_ref.warn(&format!("{s_torques}: could not read a request: {e}{}", suppressed(n)));
                         }
                     }
                 },
                 m = clock_stream.select_next_some() => if let Ok((m, _)) = m {
                     if clock.set(m.clock) {
-                        engine.send_static(clock.now(), &t_tf_static, &mut publish_throttle, log_ref);
+                        latched.send_static(&hot, clock.now(), &t_tf_static, &mut publish_throttle, log_ref);
                     }
                 },
                 signal = signals.select_next_some() => {
@@ -466,13 +485,18 @@ fn serve(
                         dds_died = true;
                         break;
                     }
+                    lock(&hot).engine.refresh(&node);
                 }
             }
         }
     };
     spin.run_until(&node, main_loop.fuse());
-    drop((js_sub, engine, pf_server, jt_server, clock_sub));
+    // The hook owns the JointState reader and a handle on the engine; removing it waits
+    // for a running call, and drops them here, before the node and the participant.
+    participant.set_user_traffic_hook(None);
+    drop((hot, latched, pf_server, jt_server, clock_sub));
     drop(node);
+    drop(participant);
     drop(context);
     if dds_died {
         return Err(format!("{STOPPED}: RustDDS's threads died (see the error above); restart the node"));
@@ -480,8 +504,3 @@ fn serve(
     Ok(())
 }
 
-/// `sec.nanosec` of a stamp, as rcl prints one.
-fn stamp_text(t: Time) -> String {
-    let n = t.to_nanos();
-    format!("{}.{:09}", n.div_euclid(1_000_000_000), n.rem_euclid(1_000_000_000))
-}

@@ -1,11 +1,15 @@
 //! The node's topic and service names, as resolved once at startup, and its publishers.
+//!
+//! The per-JointState outputs are written from RustDDS's event-loop thread, which has no
+//! `Node`: whether anyone listens is cached in each [`Output`] and refreshed by the async
+//! side on graph events (`refresh`), instead of nine lookups per message.
 
 use super::markers::NUM_MARKERS;
 use super::any::{AnyOutputs, AnySettings};
 use super::outputs::{Outputs, NUM_FIXED, NUM_MOVABLE};
 use super::settings::Settings;
-use crate::endpoints::{latched, publisher, reliable_volatile, send_heard};
-use crate::logging::Logger;
+use crate::endpoints::{latched, publisher, reliable_volatile, send};
+use crate::logging::LogSink;
 use crate::msgs::*;
 use crate::names::Resolver;
 use crate::throttle::Throttle;
@@ -13,6 +17,7 @@ use biped_model::NUM_LINKS;
 use ros2_client::{Node, Publisher};
 
 /// Every name the node uses, after namespace expansion and remapping.
+#[derive(Clone)]
 pub struct Names {
     pub joint_states: String,
     pub link_poses: String,
@@ -52,17 +57,64 @@ impl Names {
     }
 }
 
-/// The per-JointState outputs, and the two published once.
+/// A per-JointState output, written only while a subscriber is matched: the outputs are
+/// volatile, so a message nobody has matched is lost anyway, and serialising the nine
+/// outputs of every JointState is most of the node's CPU (tests/bench/README.md).
+pub struct Output<M: serde::Serialize> {
+    publisher: Publisher<M>,
+    heard: bool,
+}
+
+impl<M: serde::Serialize> Output<M> {
+    fn new(publisher: Publisher<M>) -> Output<M> {
+        Output { publisher, heard: false }
+    }
+
+    /// Re-reads the matched subscriber count (ros2-client's, kept by the node's spinner).
+    pub fn refresh(&mut self, node: &Node) {
+        self.heard = self.publisher.get_subscription_count(node) > 0;
+    }
+
+    pub fn send(&self, m: impl FnOnce() -> M, topic: &str, th: &mut Throttle<1>, log: &dyn LogSink) {
+        if self.heard {
+            send(&self.publisher, m(), topic, th, log);
+        }
+    }
+}
+
+fn output<M: serde::Serialize>(
+    node: &mut Node,
+    topic: &str,
+    package: &str,
+    ty: &str,
+    qos: ros2_client::QosProfile,
+) -> Result<Output<M>, String> {
+    Ok(Output::new(publisher(node, topic, package, ty, qos)?))
+}
+
+fn optional_output<M: serde::Serialize>(
+    on: bool,
+    node: &mut Node,
+    topic: &str,
+    package: &str,
+    ty: &str,
+    qos: ros2_client::QosProfile,
+) -> Result<Option<Output<M>>, String> {
+    Ok(optional(on, node, topic, package, ty, qos)?.map(Output::new))
+}
+
+/// The per-JointState outputs, and the two published once (taken out by the node: they
+/// are written from the async side, never under the engine's lock).
 pub struct Publishers {
-    link_poses: Publisher<PoseArray<NUM_LINKS>>,
-    com: Publisher<PointStamped>,
-    com_velocity: Publisher<Vector3Stamped>,
-    pivot: Publisher<PointStamped>,
-    coordinates: Publisher<Vector3Stamped>,
-    rates: Publisher<Vector3Stamped>,
-    capture_point: Publisher<PointStamped>,
-    markers: Option<Publisher<MarkerArray<NUM_MARKERS>>>,
-    tf: Option<Publisher<TfMessage<NUM_MOVABLE>>>,
+    link_poses: Output<PoseArray<NUM_LINKS>>,
+    com: Output<PointStamped>,
+    com_velocity: Output<Vector3Stamped>,
+    pivot: Output<PointStamped>,
+    coordinates: Output<Vector3Stamped>,
+    rates: Output<Vector3Stamped>,
+    capture_point: Output<PointStamped>,
+    markers: Option<Output<MarkerArray<NUM_MARKERS>>>,
+    tf: Option<Output<TfMessage<NUM_MOVABLE>>>,
     /// One message holding every static transform, as tf2_ros's StaticTransformBroadcaster.
     pub tf_static: Option<Publisher<TfMessage<NUM_FIXED>>>,
     pub robot_description: Option<Publisher<StringMsg>>,
@@ -72,41 +124,53 @@ impl Publishers {
     pub fn create(node: &mut Node, n: &Names, s: &Settings) -> Result<Publishers, String> {
         let q = || reliable_volatile(10);
         Ok(Publishers {
-            link_poses: publisher(node, &n.link_poses, "geometry_msgs", "PoseArray", q())?,
-            com: publisher(node, &n.com, "geometry_msgs", "PointStamped", q())?,
-            com_velocity: publisher(node, &n.com_velocity, "geometry_msgs", "Vector3Stamped", q())?,
-            pivot: publisher(node, &n.pivot, "geometry_msgs", "PointStamped", q())?,
-            coordinates: publisher(node, &n.coordinates, "geometry_msgs", "Vector3Stamped", q())?,
-            rates: publisher(node, &n.rates, "geometry_msgs", "Vector3Stamped", q())?,
-            capture_point: publisher(node, &n.capture_point, "geometry_msgs", "PointStamped", q())?,
-            markers: optional(s.publish_markers, node, &n.markers, "visualization_msgs", "MarkerArray", q())?,
+            link_poses: output(node, &n.link_poses, "geometry_msgs", "PoseArray", q())?,
+            com: output(node, &n.com, "geometry_msgs", "PointStamped", q())?,
+            com_velocity: output(node, &n.com_velocity, "geometry_msgs", "Vector3Stamped", q())?,
+            pivot: output(node, &n.pivot, "geometry_msgs", "PointStamped", q())?,
+            coordinates: output(node, &n.coordinates, "geometry_msgs", "Vector3Stamped", q())?,
+            rates: output(node, &n.rates, "geometry_msgs", "Vector3Stamped", q())?,
+            capture_point: output(node, &n.capture_point, "geometry_msgs", "PointStamped", q())?,
+            markers: optional_output(s.publish_markers, node, &n.markers, "visualization_msgs", "MarkerArray", q())?,
             // tf2_ros's TransformBroadcaster keeps 100.
-            tf: optional(s.publish_tf, node, &n.tf, "tf2_msgs", "TFMessage", reliable_volatile(100))?,
+            tf: optional_output(s.publish_tf, node, &n.tf, "tf2_msgs", "TFMessage", reliable_volatile(100))?,
             tf_static: optional(s.publish_tf, node, &n.tf_static, "tf2_msgs", "TFMessage", latched())?,
             robot_description: optional(s.publish_robot_description, node, &n.robot_description, "std_msgs", "String", latched())?,
         })
     }
 
     /// One JointState's outputs, each only if known and heard.
-    pub fn publish(&self, node: &Node, out: &Outputs, n: &Names, th: &mut Throttle<1>, log: &Logger) {
-        send_heard(node, &self.link_poses, || out.link_poses.clone(), &n.link_poses, th, log);
-        send_heard(node, &self.com, || out.com.clone(), &n.com, th, log);
-        if out.has_com_velocity {
-            send_heard(node, &self.com_velocity, || out.com_velocity.clone(), &n.com_velocity, th, log);
+    pub fn refresh(&mut self, node: &Node) {
+        for o in [&mut self.com, &mut self.pivot, &mut self.capture_point] {
+            o.refresh(node);
         }
-        send_heard(node, &self.pivot, || out.pivot.clone(), &n.pivot, th, log);
-        send_heard(node, &self.coordinates, || out.coordinates.clone(), &n.coordinates, th, log);
+        for o in [&mut self.com_velocity, &mut self.coordinates, &mut self.rates] {
+            o.refresh(node);
+        }
+        self.link_poses.refresh(node);
+        self.markers.iter_mut().for_each(|o| o.refresh(node));
+        self.tf.iter_mut().for_each(|o| o.refresh(node));
+    }
+
+    pub fn publish(&self, out: &Outputs, n: &Names, th: &mut Throttle<1>, log: &dyn LogSink) {
+        self.link_poses.send(|| out.link_poses.clone(), &n.link_poses, th, log);
+        self.com.send(|| out.com.clone(), &n.com, th, log);
+        if out.has_com_velocity {
+            self.com_velocity.send(|| out.com_velocity.clone(), &n.com_velocity, th, log);
+        }
+        self.pivot.send(|| out.pivot.clone(), &n.pivot, th, log);
+        self.coordinates.send(|| out.coordinates.clone(), &n.coordinates, th, log);
         if out.has_rates {
-            send_heard(node, &self.rates, || out.rates.clone(), &n.rates, th, log);
+            self.rates.send(|| out.rates.clone(), &n.rates, th, log);
         }
         if out.has_capture_point {
-            send_heard(node, &self.capture_point, || out.capture_point.clone(), &n.capture_point, th, log);
+            self.capture_point.send(|| out.capture_point.clone(), &n.capture_point, th, log);
         }
         if let Some(p) = &self.markers {
-            send_heard(node, p, || out.markers.clone(), &n.markers, th, log);
+            p.send(|| out.markers.clone(), &n.markers, th, log);
         }
         if let Some(p) = &self.tf {
-            send_heard(node, p, || out.tf.clone(), &n.tf, th, log);
+            p.send(|| out.tf.clone(), &n.tf, th, log);
         }
     }
 }
@@ -129,15 +193,15 @@ fn optional<M: serde::Serialize>(
 
 /// The publishers of a URDF robot: sized by the robot; the pendulum's only with feet.
 pub struct AnyPublishers {
-    link_poses: Publisher<PoseList>,
-    com: Publisher<PointStamped>,
-    com_velocity: Publisher<Vector3Stamped>,
-    pivot: Option<Publisher<PointStamped>>,
-    coordinates: Option<Publisher<Vector3Stamped>>,
-    rates: Option<Publisher<Vector3Stamped>>,
-    capture_point: Option<Publisher<PointStamped>>,
-    markers: Option<Publisher<MarkerList>>,
-    tf: Option<Publisher<TfList>>,
+    link_poses: Output<PoseList>,
+    com: Output<PointStamped>,
+    com_velocity: Output<Vector3Stamped>,
+    pivot: Option<Output<PointStamped>>,
+    coordinates: Option<Output<Vector3Stamped>>,
+    rates: Option<Output<Vector3Stamped>>,
+    capture_point: Option<Output<PointStamped>>,
+    markers: Option<Output<MarkerList>>,
+    tf: Option<Output<TfList>>,
     pub tf_static: Option<Publisher<TfList>>,
     pub robot_description: Option<Publisher<StringMsg>>,
 }
@@ -147,43 +211,55 @@ impl AnyPublishers {
         let q = || reliable_volatile(10);
         let feet = s.feet.is_some();
         Ok(AnyPublishers {
-            link_poses: publisher(node, &n.link_poses, "geometry_msgs", "PoseArray", q())?,
-            com: publisher(node, &n.com, "geometry_msgs", "PointStamped", q())?,
-            com_velocity: publisher(node, &n.com_velocity, "geometry_msgs", "Vector3Stamped", q())?,
-            pivot: optional(feet, node, &n.pivot, "geometry_msgs", "PointStamped", q())?,
-            coordinates: optional(feet, node, &n.coordinates, "geometry_msgs", "Vector3Stamped", q())?,
-            rates: optional(feet, node, &n.rates, "geometry_msgs", "Vector3Stamped", q())?,
-            capture_point: optional(feet, node, &n.capture_point, "geometry_msgs", "PointStamped", q())?,
-            markers: optional(s.publish_markers, node, &n.markers, "visualization_msgs", "MarkerArray", q())?,
-            tf: optional(s.publish_tf, node, &n.tf, "tf2_msgs", "TFMessage", reliable_volatile(100))?,
+            link_poses: output(node, &n.link_poses, "geometry_msgs", "PoseArray", q())?,
+            com: output(node, &n.com, "geometry_msgs", "PointStamped", q())?,
+            com_velocity: output(node, &n.com_velocity, "geometry_msgs", "Vector3Stamped", q())?,
+            pivot: optional_output(feet, node, &n.pivot, "geometry_msgs", "PointStamped", q())?,
+            coordinates: optional_output(feet, node, &n.coordinates, "geometry_msgs", "Vector3Stamped", q())?,
+            rates: optional_output(feet, node, &n.rates, "geometry_msgs", "Vector3Stamped", q())?,
+            capture_point: optional_output(feet, node, &n.capture_point, "geometry_msgs", "PointStamped", q())?,
+            markers: optional_output(s.publish_markers, node, &n.markers, "visualization_msgs", "MarkerArray", q())?,
+            tf: optional_output(s.publish_tf, node, &n.tf, "tf2_msgs", "TFMessage", reliable_volatile(100))?,
             tf_static: optional(s.publish_tf, node, &n.tf_static, "tf2_msgs", "TFMessage", latched())?,
             robot_description: optional(s.publish_robot_description, node, &n.robot_description, "std_msgs", "String", latched())?,
         })
     }
 
-    pub fn publish(&self, node: &Node, out: &AnyOutputs, n: &Names, th: &mut Throttle<1>, log: &Logger) {
-        send_heard(node, &self.link_poses, || out.link_poses.clone(), &n.link_poses, th, log);
-        send_heard(node, &self.com, || out.com.clone(), &n.com, th, log);
+    pub fn refresh(&mut self, node: &Node) {
+        for o in [Some(&mut self.com), self.pivot.as_mut(), self.capture_point.as_mut()].into_iter().flatten() {
+            o.refresh(node);
+        }
+        for o in [Some(&mut self.com_velocity), self.coordinates.as_mut(), self.rates.as_mut()].into_iter().flatten() {
+            o.refresh(node);
+        }
+        self.link_poses.refresh(node);
+        self.markers.iter_mut().for_each(|o| o.refresh(node));
+        self.tf.iter_mut().for_each(|o| o.refresh(node));
+    }
+
+    pub fn publish(&self, out: &AnyOutputs, n: &Names, th: &mut Throttle<1>, log: &dyn LogSink) {
+        self.link_poses.send(|| out.link_poses.clone(), &n.link_poses, th, log);
+        self.com.send(|| out.com.clone(), &n.com, th, log);
         if out.has_com_velocity {
-            send_heard(node, &self.com_velocity, || out.com_velocity.clone(), &n.com_velocity, th, log);
+            self.com_velocity.send(|| out.com_velocity.clone(), &n.com_velocity, th, log);
         }
         if let Some(p) = &self.pivot {
-            send_heard(node, p, || out.pivot.clone(), &n.pivot, th, log);
+            p.send(|| out.pivot.clone(), &n.pivot, th, log);
         }
         if let Some(p) = &self.coordinates {
-            send_heard(node, p, || out.coordinates.clone(), &n.coordinates, th, log);
+            p.send(|| out.coordinates.clone(), &n.coordinates, th, log);
         }
         if let (Some(p), true) = (&self.rates, out.has_rates) {
-            send_heard(node, p, || out.rates.clone(), &n.rates, th, log);
+            p.send(|| out.rates.clone(), &n.rates, th, log);
         }
         if let (Some(p), true) = (&self.capture_point, out.has_capture_point) {
-            send_heard(node, p, || out.capture_point.clone(), &n.capture_point, th, log);
+            p.send(|| out.capture_point.clone(), &n.capture_point, th, log);
         }
         if let Some(p) = &self.markers {
-            send_heard(node, p, || out.markers.clone(), &n.markers, th, log);
+            p.send(|| out.markers.clone(), &n.markers, th, log);
         }
         if let Some(p) = &self.tf {
-            send_heard(node, p, || out.tf.clone(), &n.tf, th, log);
+            p.send(|| out.tf.clone(), &n.tf, th, log);
         }
     }
 }

@@ -91,18 +91,28 @@ def thread_ticks(pid: int | str) -> dict[str, list]:
             continue
         name = stat[stat.index("(") + 1:stat.rindex(")")]
         fields = stat[stat.rindex(")") + 2:].split()
-        out[tid] = [name, int(fields[11]), int(fields[12])]
+        # voluntary context switches: how often the thread went to sleep, i.e. was woken
+        wakes = 0
+        try:
+            with open(f"/proc/{pid}/task/{tid}/status", encoding="ascii", errors="replace") as f:
+                for line in f:
+                    if line.startswith("voluntary_ctxt_switches:"):
+                        wakes = int(line.split()[1])
+        except FileNotFoundError:
+            pass
+        out[tid] = [name, int(fields[11]), int(fields[12]), wakes]
     return out
 
 
 def thread_cpu_percent(a: dict, b: dict, seconds: float) -> list[dict]:
     """CPU (% of one core) of each thread between two thread_ticks samples, busiest first."""
     rows = []
-    for tid, (name, u1, s1) in b.items():
-        _, u0, s0 = a.get(tid, [name, 0, 0])
+    for tid, (name, u1, s1, w1) in b.items():
+        _, u0, s0, w0 = a.get(tid, [name, 0, 0, 0])
         rows.append({"tid": int(tid), "name": name,
                      "user": 100.0 * (u1 - u0) / CLK_TCK / seconds,
-                     "sys": 100.0 * (s1 - s0) / CLK_TCK / seconds})
+                     "sys": 100.0 * (s1 - s0) / CLK_TCK / seconds,
+                     "wakeups": w1 - w0})
     rows.sort(key=lambda r: -(r["user"] + r["sys"]))
     return rows
 

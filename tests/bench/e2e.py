@@ -265,7 +265,8 @@ def run_load(target: Target, label: str, rate: float | None, seconds: float, war
         "node_cpu_percent": p["node_cpu_percent"],
         "node_cpu_split_percent": p.get("node_cpu_split_percent"),
         "node_threads_cpu_percent": [x for x in p.get("node_threads_cpu_percent", [])
-                                     if x["user"] + x["sys"] > 0][:8],
+                                     if x["user"] + x["sys"] > 0 or x.get("wakeups")][:8],
+        "node_wakeups": sum(x.get("wakeups", 0) for x in p.get("node_threads_cpu_percent", [])),
         "node_rss_kb_before": (p.get("node_before") or {}).get("rss_kb"),
         "node_rss_kb_after": (p.get("node_after") or {}).get("rss_kb"),
         "node_threads": (p.get("node_after") or {}).get("threads"),
@@ -380,6 +381,8 @@ def render(res: dict) -> str:
         ("latency max", lambda r: r.get("latency_us", {}).get("max"), 0),
         ("node CPU %", lambda r: r.get("node_cpu_percent"), 2),
         ("node CPU µs/msg", cpu_us_per_msg, 1),
+        ("node thread wake-ups / msg", lambda r: r["node_wakeups"] / r["published"]
+         if r.get("node_wakeups") is not None and r.get("published") else None, 2),
         ("node RSS (MiB, end)", lambda r: (r["node_rss_kb_after"] / 1024) if r.get("node_rss_kb_after") else None, 1),
         ("machine busy % (2 cores)", lambda r: r.get("machine_busy_percent"), 0),
     ]
@@ -626,7 +629,7 @@ def main() -> int:
                 if r.get("ok"):
                     lu = r["latency_us"]
                     sp = r.get("node_cpu_split_percent") or {}
-                    thr = ", ".join(f"{x['name']} {x['user']:.1f}u+{x['sys']:.1f}s"
+                    thr = ", ".join(f"{x['name']} {x['user']:.1f}u+{x['sys']:.1f}s {x.get('wakeups', 0)}w"
                                     for x in r.get("node_threads_cpu_percent", [])[:4])
                     print(f"[bench]         {r['achieved_rate']:.0f} msg/s, lost {r['lost']}/{r['published']}, "
                           f"latency p50 {lu.get('p50', 0):.0f} p99 {lu.get('p99', 0):.0f} max {lu.get('max', 0):.0f} µs, "

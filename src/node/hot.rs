@@ -1,0 +1,150 @@
+//! The JointState path, run on RustDDS's event-loop thread.
+//!
+//! Handing each sample to the main thread and each output back costs two thread
+//! wake-ups per JointState, more than the work itself (issue 10). So the node installs
+//! [`on_traffic`] as the participant's user-traffic hook
+//! (`DomainParticipant::set_user_traffic_hook`, vendor/rustdds/PATCHES.md): it takes the
+//! JointStates right where RustDDS has put them and its writes go out in the same loop
+//! iteration. The async side (services, parameters, /clock, signals, the watchdog) shares
+//! the engine through one mutex, which it takes only for a service call, a graph event or
+//! /clock, so the hook almost never waits. The hook logs through a queue: a log line may
+//! go to /rosout, and a write that can block does not belong on the event-loop thread.
+
+use super::input::{Rejected, NUM_REASONS};
+use super::publishers::Names;
+use super::Engine;
+use crate::endpoints::suppressed;
+use crate::logging::{LogLevel, LogSink};
+use crate::msgs::{JointState, Time};
+use crate::throttle::Throttle;
+use futures::channel::mpsc::{UnboundedReceiver, UnboundedSender};
+use ros2_client::Subscription;
+use std::sync::{Mutex, MutexGuard};
+use std::time::{Duration, Instant};
+
+const THROTTLE_PERIOD: Duration = Duration::from_secs(2);
+
+/// The reader keeps the last 10; more takes than that in one wake-up would mean a
+/// reader that keeps answering with errors, which must not hold the event loop.
+const MAX_TAKES_PER_WAKE: usize = 64;
+
+/// The engine and the state of its JointState path, behind the one lock both sides take.
+pub struct Hot {
+    pub engine: Engine,
+    names: Names,
+    publish_throttle: Throttle<1>,
+    drop_throttle: Throttle<NUM_REASONS>,
+    rates_throttle: Throttle<1>,
+    read_throttle: Throttle<1>,
+    first: bool,
+}
+
+/// A poisoned lock means a panic on the other side, which already stops the node (the
+/// watchdog sees the event-loop thread gone, or the main thread unwinds); the engine's
+/// state is consistent between messages, so it is used as it is rather than panicking
+/// again.
+pub fn lock(hot: &Mutex<Hot>) -> MutexGuard<'_, Hot> {
+    hot.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+impl Hot {
+    pub fn new(engine: Engine, names: Names) -> Hot {
+        Hot {
+            engine,
+            names,
+            publish_throttle: Throttle::new(THROTTLE_PERIOD),
+            drop_throttle: Throttle::new(THROTTLE_PERIOD),
+            rates_throttle: Throttle::new(THROTTLE_PERIOD),
+            read_throttle: Throttle::new(THROTTLE_PERIOD),
+            first: true,
+        }
+    }
+
+    /// One JointState through the engine, its outputs published, what is worth saying logged.
+    pub fn joint_state(&mut self, js: &JointState, log: &dyn LogSink) {
+        let n = &self.names;
+        match self.engine.joint_state(js, n, &mut self.publish_throttle, log) {
+            Ok(stamp_not_increasing) => {
+                if self.first {
+                    self.first = false;
+                    log.log(
+                        LogLevel::Info,
+                        &format!(
+                            "first valid JointState (stamp {}, {} velocities)",
+                            stamp_text(js.header.stamp),
+                            if js.velocity.is_empty() { "without" } else { "with" }
+                        ),
+                    );
+                }
+                if stamp_not_increasing {
+                    if let Some(k) = self.rates_throttle.check(0, Instant::now()) {
+                        log.log(
+                            LogLevel::Warn,
+                            &format!(
+                                "JointState on {} without velocities and with a stamp ({}) not after the previous \
+                                 one: {} and {} need velocities or increasing stamps, none published for it{}",
+                                n.joint_states,
+                                stamp_text(js.header.stamp),
+                                n.com_velocity,
+                                n.rates,
+                                suppressed(k)
+                            ),
+                        );
+                    }
+                }
+            }
+            Err(Rejected { reason, message }) => {
+                if let Some(k) = self.drop_throttle.check(reason as usize, Instant::now()) {
+                    log.log(
+                        LogLevel::Warn,
+                        &format!("dropped a JointState on {}: {message}{}", n.joint_states, suppressed(k)),
+                    );
+                }
+            }
+        }
+    }
+
+    fn read_error(&mut self, e: &dyn std::fmt::Display, log: &dyn LogSink) {
+        if let Some(k) = self.read_throttle.check(0, Instant::now()) {
+            log.log(
+                LogLevel::Warn,
+                &format!("could not read a JointState on {}: {e}{}", self.names.joint_states, suppressed(k)),
+            );
+        }
+    }
+}
+
+/// The hook: every JointState the reader holds, through the engine. Locks only when
+/// there is one (the hook also runs for datagrams of other topics and for ACKNACKs).
+pub fn on_traffic(hot: &Mutex<Hot>, joint_states: &Subscription<JointState>, log: &QueuedLog) {
+    let mut guard: Option<MutexGuard<'_, Hot>> = None;
+    for _ in 0..MAX_TAKES_PER_WAKE {
+        match joint_states.take() {
+            Ok(Some((js, _info))) => guard.get_or_insert_with(|| lock(hot)).joint_state(&js, log),
+            Ok(None) => break,
+            Err(e) => guard.get_or_insert_with(|| lock(hot)).read_error(&e, log),
+        }
+    }
+}
+
+/// Log lines from the event-loop thread, for the async side to write.
+pub struct QueuedLog(UnboundedSender<(LogLevel, String)>);
+
+/// The queue; every line the hook sends is throttled, so it stays short.
+pub fn log_queue() -> (QueuedLog, UnboundedReceiver<(LogLevel, String)>) {
+    let (tx, rx) = futures::channel::mpsc::unbounded();
+    (QueuedLog(tx), rx)
+}
+
+impl LogSink for QueuedLog {
+    fn log(&self, level: LogLevel, msg: &str) {
+        // Gone only once the async side has stopped, and then nobody would read it.
+        let _ = self.0.unbounded_send((level, msg.to_string()));
+    }
+}
+
+/// `sec.nanosec` of a stamp, as rcl prints one.
+pub fn stamp_text(t: Time) -> String {
+    let n = t.to_nanos();
+    format!("{}.{:09}", n.div_euclid(1_000_000_000), n.rem_euclid(1_000_000_000))
+}
