@@ -108,7 +108,7 @@ def main() -> int:
     for data in samples:
         m = deserialize_message(data, msg_type)
         s = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
-        if args.type == "relay":  # examples/relay.rs: the first three positions
+        if args.type == "relay":  # biped_bench_relay: the first three positions
             expected = bl.joint_angles(s)[:3]
             got = np.array([m.point.x, m.point.y, m.point.z])
         elif msg_type is PointStamped:

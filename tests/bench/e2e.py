@@ -96,10 +96,10 @@ class Target:
             self.cmd = [PY, str(HERE / "baseline_node.py"), "--ros-args", "-r", f"__ns:={self.ns}"]
             if name == "baseline_udp":
                 self.env["FASTDDS_BUILTIN_TRANSPORTS"] = "UDPv4"
-        elif name in ("relay", "relay_hook"):  # the floor: examples/relay.rs, same transport and crates
+        elif name in ("relay", "relay_hook"):  # the floor: src/bin/biped_bench_relay.rs, same crates
             self.ns = f"/bench_{name}"
             self.node = None
-            self.cmd = [str(node_bin.parent / "examples" / "relay"), "--ns", self.ns]
+            self.cmd = [str(node_bin.parent / "biped_bench_relay"), "--ns", self.ns]
             if name == "relay_hook":
                 self.cmd.append("--hook")
         elif name == "direct":  # diagnostic: no node, the probe subscribes joint_states itself

@@ -23,7 +23,7 @@ export PATH="$HOME/.cargo/bin:$PATH"
 
 bash tests/ros/setup_ros_env.sh
 if [ "${BENCH_SKIP_BUILD:-0}" != 1 ]; then
-    cargo build --release --bin biped_dynamics_node --example relay
+    cargo build --release --bin biped_dynamics_node --bin biped_bench_relay
 fi
 echo "[run_e2e] uptime: $(uptime)"
 # PYTHONDONTWRITEBYTECODE: no __pycache__ in the source tree

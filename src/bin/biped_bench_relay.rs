@@ -1,9 +1,10 @@
 //! The cheapest ros2-client node of the node's shape: JointState in, PointStamped out
 //! (x, y, z = the first three positions, the input's stamp and frame_id), nothing else.
 //! It is the floor the benchmark (tests/bench/e2e.py, targets `relay` and `relay_hook`)
-//! holds the node against, on the same machine in the same run.
+//! holds the node against, on the same machine in the same run, and what
+//! tests/ros/test_event_loop_hook.py checks both RustDDS paths with.
 //!
-//!     relay [--hook] [--ns /NS]      subscribes NS/joint_states, publishes NS/com
+//!     biped_bench_relay [--hook] [--ns /NS]     subscribes NS/joint_states, publishes NS/com
 //!
 //! Default: the usual ros2-client way, an async stream on the main thread, so every
 //! sample crosses from RustDDS's event-loop thread to the main thread and every write
@@ -28,7 +29,7 @@ fn main() {
     let hook = args.iter().any(|a| a == "--hook");
     let ns = args.iter().position(|a| a == "--ns").and_then(|i| args.get(i + 1)).map_or("/", String::as_str);
     if let Err(e) = run(hook, ns) {
-        eprintln!("relay: {e}");
+        biped_dynamics::logging::write_stderr(&format!("biped_bench_relay: {e}"));
         std::process::exit(1);
     }
 }
