@@ -9,3 +9,7 @@
     base_frame: pelvis         # name of the root frame (TF, link_poses, markers)
     frame_prefix: ""           # e.g. "robot1/" for several robots in one TF tree
     publish_tf: true
+    use_imu: false             # true: base orientation from sensor_msgs/Imu on `imu`; CoM and pendulum in footprint_frame
+    imu_frame: ""              # the link the IMU is fixed to; "" = the root link
+    footprint_frame: base_footprint  # REP-120's gravity-aligned frame on the floor between the feet
+    footprint_heading: base    # base (REP-120: the base's yaw) | world (the IMU world's east)

@@ -165,6 +165,30 @@ pub struct JointState {
 }
 impl Message for JointState {}
 
+/// sensor_msgs/Imu, as received (the covariances are fixed arrays of 9: no length on the
+/// wire).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Imu {
+    pub header: Header,
+    pub orientation: Quaternion,
+    pub orientation_covariance: [f64; 9],
+    pub angular_velocity: Vector3,
+    pub angular_velocity_covariance: [f64; 9],
+    pub linear_acceleration: Vector3,
+    pub linear_acceleration_covariance: [f64; 9],
+}
+impl Message for Imu {}
+
+/// An engine transform as a message transform (TF's parent → child).
+pub fn tf_transform(t: &biped_model::Transform) -> Transform {
+    Transform { translation: vector(&t.translation), rotation: Quaternion::from_xyzw(t.quaternion_xyzw()) }
+}
+
+/// An engine transform as a message pose.
+pub fn pose_of(t: &biped_model::Transform) -> Pose {
+    Pose { position: point(&t.translation), orientation: Quaternion::from_xyzw(t.quaternion_xyzw()) }
+}
+
 /// A nalgebra vector as a message point.
 pub fn point(v: &nalgebra::Vector3<f64>) -> Point {
     Point { x: v.x, y: v.y, z: v.z }

@@ -26,6 +26,7 @@ pub mod data;
 pub mod description;
 pub mod error;
 pub mod estimate;
+pub mod footprint;
 pub mod frames;
 pub mod gait;
 pub mod inverse_dynamics;

@@ -307,16 +307,22 @@ pub fn robot_pendulum(kin: &Kinematics, stance: Stance, pivot: Pivot) -> Result<
 /// Jacobians, then the spherical coordinates' rates. φ̇ is 0 where the leg is vertical.
 pub fn robot_pendulum_rates(model: &Model, kin: &Kinematics, pendulum: &RobotPendulum, qd: &JointVector) -> PendulumCoords {
     let com_vel = com_velocity(model, kin, qd);
+    let pivot_vel = pivot_velocity(kin, pendulum, qd);
+    let mut rates = spherical_rates(&(kin.com - pendulum.pivot), &(com_vel - pivot_vel));
+    rates.x = pivot_vel.x;
+    rates.y = pivot_vel.y;
+    rates
+}
+
+/// The pivot's velocity in the frame of `kin`, through its stance leg's joints.
+pub fn pivot_velocity(kin: &Kinematics, pendulum: &RobotPendulum, qd: &JointVector) -> Vector3<f64> {
     let diff = leg_differentials(kin, pendulum.stance);
     let j0 = pendulum.stance.first_joint();
     let mut pivot_vel = Vector3::zeros();
     for k in 0..4 {
         pivot_vel += diff.foot_point(kin, pendulum.stance, &pendulum.pivot, k) * qd[j0 + k];
     }
-    let mut rates = spherical_rates(&(kin.com - pendulum.pivot), &(com_vel - pivot_vel));
-    rates.x = pivot_vel.x;
-    rates.y = pivot_vel.y;
-    rates
+    pivot_vel
 }
 
 /// Rates between two samples `dt` seconds apart (backward difference), for joint states

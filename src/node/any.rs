@@ -2,12 +2,14 @@
 //! robot_state_publisher gives it, joint torques, and the pendulum when feet are named.
 //! Everything is sized at startup and filled in place.
 
-use super::input::{Reason, Rejected};
+use super::gravity::{Gravity, ImuSettings};
+use super::input::{check_outputs, Reason, Rejected};
 use super::settings::NodeParams;
 use crate::msgs::*;
 use biped_model::centre_of_mass::com_velocity;
 use biped_model::inverse_dynamics::{rnea, rnea_floating, BaseState};
 use biped_model::kinematics::{forward_kinematics, update_link_poses};
+use biped_model::footprint::{ground_pendulum, Footprint};
 use biped_model::pendulum::{capture_point, spherical_rates, PendulumCoords, Stance};
 use biped_model::robot::JointType;
 use biped_model::urdf_import::robot_from_urdf;
@@ -37,6 +39,8 @@ pub struct AnySettings {
     pub publish_tf: bool,
     pub publish_robot_description: bool,
     pub publish_markers: bool,
+    /// With `use_imu`: the IMU parameters and the index of the IMU's link.
+    pub imu: Option<(ImuSettings, usize)>,
 }
 
 /// NodeParams has checked the values: empty or three finite numbers.
@@ -75,7 +79,26 @@ impl AnySettings {
                 return Err("parameters 'left_foot_frame' and 'right_foot_frame': give both feet, or neither".into());
             }
         };
+        let imu = match p.imu()? {
+            None => None,
+            Some(s) => {
+                let link = if s.imu_frame.is_empty() {
+                    0
+                } else {
+                    robot.link_index(&s.imu_frame).ok_or_else(|| {
+                        format!("parameter 'imu_frame': the URDF has no link '{}' (its links: {})", s.imu_frame, link_list(&robot))
+                    })?
+                };
+                if feet.is_none() {
+                    return Err("parameter 'use_imu': the footprint frame stands on the feet; set left_foot_frame and \
+                                right_foot_frame too"
+                        .into());
+                }
+                Some((s, link))
+            }
+        };
         Ok(AnySettings {
+            imu,
             robot,
             urdf,
             source,
@@ -153,14 +176,9 @@ pub struct AnyCore {
     root_frame: FrameId,
     out: AnyOutputs,
     latest: Option<Latest>,
-}
-
-fn transform(t: &Transform) -> crate::msgs::Transform {
-    crate::msgs::Transform { translation: vector(&t.translation), rotation: Quaternion::from_xyzw(t.quaternion_xyzw()) }
-}
-
-fn pose(t: &Transform) -> Pose {
-    Pose { position: point(&t.translation), orientation: Quaternion::from_xyzw(t.quaternion_xyzw()) }
+    /// With `use_imu`: the latest base orientation; the pendulum outputs are then in its
+    /// footprint frame.
+    gravity: Option<Gravity>,
 }
 
 impl AnyCore {
@@ -177,25 +195,29 @@ impl AnyCore {
         let root_frame = FrameId::new(&format!("{prefix}{}", robot.root_link()));
         let base = OutHeader { stamp: Time::ZERO, frame_id: root_frame.clone() };
 
+        let gravity = settings.imu.as_ref().map(|(s, link)| Gravity::new(s.clone(), *link, prefix));
+        let ground = OutHeader { stamp: Time::ZERO, frame_id: gravity.as_ref().map_or(root_frame.clone(), |g| g.frame_id.clone()) };
         let mut out = AnyOutputs::default();
         out.link_poses.header = base.clone();
         out.link_poses.poses = SharedSeq::new(vec![Pose::default(); robot.links.len()]);
         for h in [&mut out.com.header, &mut out.pivot.header, &mut out.capture_point.header] {
-            *h = base.clone();
+            *h = ground.clone();
         }
         for h in [&mut out.com_velocity.header, &mut out.coordinates.header, &mut out.rates.header] {
-            *h = base.clone();
+            *h = ground.clone();
         }
-        out.tf.transforms = SharedSeq::new(
-            movable
-                .iter()
-                .map(|&(p, c)| TransformStamped {
-                    header: OutHeader { stamp: Time::ZERO, frame_id: frame(p) },
-                    child_frame_id: frame(c),
-                    transform: transform(&Transform::IDENTITY),
-                })
-                .collect(),
-        );
+        let mut tf: Vec<TransformStamped> = movable
+            .iter()
+            .map(|&(p, c)| TransformStamped {
+                header: OutHeader { stamp: Time::ZERO, frame_id: frame(p) },
+                child_frame_id: frame(c),
+                transform: tf_transform(&Transform::IDENTITY),
+            })
+            .collect();
+        if let Some(g) = &gravity {
+            tf.push(TransformStamped { header: base.clone(), child_frame_id: g.frame_id.clone(), transform: Default::default() });
+        }
+        out.tf.transforms = SharedSeq::new(tf);
         out.markers.markers = SharedSeq::new(init_markers(&base, robot, edges.len(), settings.feet.is_some()));
         AnyCore {
             data: Data::new(robot),
@@ -208,6 +230,7 @@ impl AnyCore {
             root_frame,
             out,
             latest: None,
+            gravity,
             settings,
         }
     }
@@ -236,7 +259,7 @@ impl AnyCore {
                     .map(|j| TransformStamped {
                         header: OutHeader { stamp, frame_id: FrameId::new(&format!("{prefix}{}", j.parent_link)) },
                         child_frame_id: FrameId::new(&format!("{prefix}{}", j.child_link)),
-                        transform: transform(&j.origin),
+                        transform: tf_transform(&j.origin),
                     })
                     .collect(),
             ),
@@ -344,45 +367,72 @@ impl AnyCore {
         let com = data.com;
         let com_vel = if have_qd { Some(com_velocity(robot, data, &self.q, &self.qd).map_err(domain)?) } else { None };
 
-        // The pendulum: pivot on the stance foot, CoM relative to it.
+        // The pendulum: pivot on the stance foot, CoM relative to it. With an IMU, "lower"
+        // and "vertical" are gravity's (the footprint frame); without, the root frame's.
         let mut pendulum = None;
+        let mut ground = None;
+        let mut pivot_root = V3::zeros();
         if let Some(feet) = &self.settings.feet {
             let pivots = [0, 1].map(|s| data.link_pose[feet.links[s]].act(&feet.contacts[s]));
+            if let Some(g) = &self.gravity {
+                let attitude = g
+                    .attitude(&data.link_pose[g.link].rotation)
+                    .ok_or_else(|| Rejected { reason: Reason::NoImu, message: g.waiting() })?;
+                ground = Some(Footprint::new(&attitude, g.settings.heading, &pivots));
+            }
+            let height = |p: &V3<f64>| ground.as_ref().map_or(p.z, |f| f.height(p));
             let side = match self.settings.stance {
                 Stance::Left => 0,
                 Stance::Right => 1,
-                Stance::Auto => usize::from(pivots[0].z >= pivots[1].z),
+                Stance::Auto => usize::from(height(&pivots[0]) >= height(&pivots[1])),
             };
             let a = pivots[side];
-            let d = com - a;
-            let l = d.norm();
-            if !(l > 0.0) {
-                return Err(Rejected {
-                    reason: Reason::Pendulum,
-                    message: "the CoM coincides with the pivot: the pendulum is undefined".into(),
-                });
-            }
-            let coords = PendulumCoords {
-                x: a.x,
-                y: a.y,
-                alpha: (d.z / l).clamp(-1.0, 1.0).acos(),
-                phi: d.y.atan2(d.x),
-                l,
-            };
-            let rates = com_vel.map(|cv| {
-                let av = point_velocity(robot, data, robot.links[feet.links[side]].body, &a, &self.qd);
-                let mut r = spherical_rates(&d, &(cv - av));
-                r.x = av.x;
-                r.y = av.y;
-                r
+            pivot_root = a;
+            let pivot_vel = || point_velocity(robot, data, robot.links[feet.links[side]].body, &a, &self.qd);
+            pendulum = Some(match &ground {
+                Some(f) => {
+                    let gp = ground_pendulum(f, &com, &a, com_vel.map(|cv| (cv, pivot_vel()))).map_err(domain)?;
+                    (gp.pivot, gp.com, gp.coords, gp.rates, gp.com_velocity)
+                }
+                None => {
+                    let d = com - a;
+                    let l = d.norm();
+                    if !(l > 0.0) {
+                        return Err(Rejected {
+                            reason: Reason::Pendulum,
+                            message: "the CoM coincides with the pivot: the pendulum is undefined".into(),
+                        });
+                    }
+                    let coords = PendulumCoords {
+                        x: a.x,
+                        y: a.y,
+                        alpha: (d.z / l).clamp(-1.0, 1.0).acos(),
+                        phi: d.y.atan2(d.x),
+                        l,
+                    };
+                    let rates = com_vel.map(|cv| {
+                        let av = pivot_vel();
+                        let mut r = spherical_rates(&d, &(cv - av));
+                        r.x = av.x;
+                        r.y = av.y;
+                        r
+                    });
+                    (a, com, coords, rates, com_vel)
+                }
             });
-            pendulum = Some((a, coords, rates));
         }
+        // What is published: in the footprint frame with an IMU.
+        let (com_out, com_vel_out) = match &pendulum {
+            Some((_, c, _, _, v)) => (*c, *v),
+            None => (com, com_vel),
+        };
+        let xi = pendulum.and_then(|(a, c, _, _, v)| v.and_then(|v| capture_point(&c, &v, a.z, robot.gravity)));
+        check_outputs(com_vel_out, pendulum.and_then(|p| p.3), xi)?;
         self.latest = Some(Latest {
             stamp_ns,
             have_qd,
-            coords: pendulum.map(|p| p.1),
-            rates: pendulum.and_then(|p| p.2),
+            coords: pendulum.map(|p| p.2),
+            rates: pendulum.and_then(|p| p.3),
         });
 
         let stamp = js.header.stamp;
@@ -390,15 +440,14 @@ impl AnyCore {
         out.stamp_not_increasing = stamp_not_increasing;
         out.link_poses.header.stamp = stamp;
         for (slot, p) in out.link_poses.poses.fill().iter_mut().zip(&data.link_pose) {
-            *slot = pose(p);
+            *slot = pose_of(p);
         }
         out.com.header.stamp = stamp;
-        out.com.point = point(&com);
-        out.has_com_velocity = com_vel.is_some();
+        out.com.point = point(&com_out);
+        out.has_com_velocity = com_vel_out.is_some();
         out.com_velocity.header.stamp = stamp;
-        out.com_velocity.vector = vector(&com_vel.unwrap_or_default());
-        let mut xi = None;
-        if let Some((a, c, r)) = pendulum {
+        out.com_velocity.vector = vector(&com_vel_out.unwrap_or_default());
+        if let Some((a, _, c, r, _)) = pendulum {
             out.pivot.header.stamp = stamp;
             out.pivot.point = point(&a);
             out.coordinates.header.stamp = stamp;
@@ -407,15 +456,20 @@ impl AnyCore {
             let r = r.unwrap_or_default();
             out.rates.header.stamp = stamp;
             out.rates.vector = Vector3 { x: r.alpha, y: r.phi, z: r.l };
-            xi = com_vel.and_then(|v| capture_point(&com, &v, a.z, robot.gravity));
             out.has_capture_point = xi.is_some();
             out.capture_point.header.stamp = stamp;
             out.capture_point.point = point(&xi.unwrap_or_default());
         }
         if self.settings.publish_tf {
-            for (t, &(p, c)) in out.tf.transforms.fill().iter_mut().zip(&self.movable) {
+            let tf = out.tf.transforms.fill();
+            for (t, &(p, c)) in tf.iter_mut().zip(&self.movable) {
                 t.header.stamp = stamp;
-                t.transform = transform(&data.link_pose[p].relative(&data.link_pose[c]));
+                t.transform = tf_transform(&data.link_pose[p].relative(&data.link_pose[c]));
+            }
+            if let Some(f) = &ground {
+                let t = &mut tf[self.movable.len()];
+                t.header.stamp = stamp;
+                t.transform = tf_transform(&f.pose);
             }
         }
         if self.settings.publish_markers {
@@ -423,12 +477,13 @@ impl AnyCore {
             for mk in m.iter_mut() {
                 mk.header.stamp = stamp;
             }
+            // Drawn with the links, in the root frame.
             m[ANY_MARKER_COM].pose.position = point(&com);
-            if let Some((a, _, _)) = pendulum {
-                m[ANY_MARKER_PIVOT].pose.position = point(&a);
-                set_line(&mut m[ANY_MARKER_LEG], &a, &com);
+            if pendulum.is_some() {
+                m[ANY_MARKER_PIVOT].pose.position = point(&pivot_root);
+                set_line(&mut m[ANY_MARKER_LEG], &pivot_root, &com);
                 let c = &mut m[ANY_MARKER_CAPTURE];
-                match xi {
+                match xi.map(|x| ground.as_ref().map_or(x, |f| f.pose.act(&x))) {
                     Some(x) => {
                         c.action = marker::ADD;
                         c.pose.position = point(&x);
@@ -445,6 +500,14 @@ impl AnyCore {
             }
         }
         Ok(&self.out)
+    }
+
+    /// An Imu message: the base orientation for the next JointStates.
+    pub fn imu(&mut self, m: &Imu) -> Result<(), String> {
+        match &mut self.gravity {
+            Some(g) => g.update(m),
+            None => Err("use_imu is false".into()),
+        }
     }
 
     /// JointTorques with the robot's own joint names: root fixed, or floating with the
@@ -866,6 +929,40 @@ mod tests {
         assert!(e.reason == Reason::MissingJoint && e.message.contains("1 of the robot's 6 joints"), "{}", e.message);
         // and good input still works after bad
         assert!(c.process(&joint_state(&case["q"], None, 4)).is_ok());
+    }
+
+    #[test]
+    fn overflowing_velocities_are_refused_and_the_imu_path_is_served_in_place() {
+        let g = gold();
+        let case = &g["bolt"]["cases"][0];
+        let p = NodeParams { left_foot_frame: "FL_FOOT".into(), right_foot_frame: "FR_FOOT".into(), ..Default::default() };
+        let mut c = core_for("bolt.urdf", p.clone());
+        let mut huge = case["qd"].clone();
+        for v in huge.as_object_mut().unwrap().values_mut() {
+            *v = f64::MAX.into();
+        }
+        let e = c.process(&joint_state(&case["q"], Some(&huge), 1)).unwrap_err();
+        assert_eq!(e.reason, Reason::Overflow, "{}", e.message);
+        assert!(e.message.contains("not finite"), "{}", e.message);
+        let out = c.process(&joint_state(&case["q"], Some(&case["qd"]), 2)).unwrap();
+        assert!(out.has_capture_point && out.capture_point.point.x.is_finite());
+
+        let mut c = core_for("bolt.urdf", NodeParams { use_imu: true, ..p });
+        let js = joint_state(&case["q"], Some(&case["qd"]), 3);
+        assert_eq!(c.process(&js).unwrap_err().reason, Reason::NoImu);
+        let imu = Imu { orientation: Quaternion { x: 0.1, y: -0.2, z: 0.3, w: 1.0 }, ..Default::default() };
+        c.imu(&imu).unwrap();
+        let out = c.process(&js).unwrap();
+        assert_eq!(out.com.header.frame_id.as_str(), "base_footprint");
+        assert_eq!(out.tf.transforms.as_slice().last().unwrap().child_frame_id.as_str(), "base_footprint");
+        let n = allocations(|| {
+            for _ in 0..20 {
+                c.imu(&imu).unwrap();
+                let out = c.process(&js).unwrap();
+                std::hint::black_box((out.tf.clone(), out.markers.clone(), out.com.clone()));
+            }
+        });
+        assert_eq!(n, 0, "allocations on the IMU path");
     }
 
     #[test]

@@ -12,14 +12,43 @@ pub enum Reason {
     Pendulum = 4,
     /// Not one of the names is a configured joint: most likely the wrong robot description.
     NoKnownJoint = 5,
+    /// `use_imu` and no Imu yet.
+    NoImu = 6,
+    /// Finite inputs whose outputs are not (velocities of 1e308).
+    Overflow = 7,
 }
 
-pub const NUM_REASONS: usize = 6;
+pub const NUM_REASONS: usize = 8;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Rejected {
     pub reason: Reason,
     pub message: String,
+}
+
+/// The velocity outputs of a sample, refused when finite inputs made them infinite or NaN
+/// (a velocity of 1e308 times a lever arm): never published as inf/NaN.
+pub fn check_outputs(
+    com_velocity: Option<nalgebra::Vector3<f64>>,
+    rates: Option<biped_model::pendulum::PendulumCoords>,
+    capture_point: Option<nalgebra::Vector3<f64>>,
+) -> Result<(), Rejected> {
+    let bad = |what: &str| Rejected {
+        reason: Reason::Overflow,
+        message: format!(
+            "the {what} is not finite (the velocities are too large for finite results); nothing published for it"
+        ),
+    };
+    if com_velocity.is_some_and(|v| !v.iter().all(|x| x.is_finite())) {
+        return Err(bad("CoM velocity"));
+    }
+    if rates.is_some_and(|r| !r.to_array().iter().all(|x| x.is_finite())) {
+        return Err(bad("pendulum rate"));
+    }
+    if capture_point.is_some_and(|v| !v.iter().all(|x| x.is_finite())) {
+        return Err(bad("capture point"));
+    }
+    Ok(())
 }
 
 pub fn classify(e: Error) -> Rejected {

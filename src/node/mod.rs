@@ -11,6 +11,7 @@
 //! `outputs`, `markers` and `services`, the plumbing both programs share in [`crate::app`].
 
 pub mod any;
+pub mod gravity;
 pub mod input;
 pub mod markers;
 pub mod outputs;
@@ -47,6 +48,7 @@ usage: biped_dynamics_node [--ros-args [-r FROM:=TO] [-p NAME:=VALUE] [--params-
                            [--log-level LEVEL] [--disable-rosout-logs] ... [--]]
 
 subscribes   joint_states           sensor_msgs/JointState (mapped by joint name)
+             imu                    sensor_msgs/Imu (only with use_imu: the base orientation, ENU)
 publishes    link_poses             geometry_msgs/PoseArray (every link, in the order of parameter link_names)
              com                    geometry_msgs/PointStamped
              com_velocity           geometry_msgs/Vector3Stamped
@@ -65,7 +67,9 @@ parameters   robot_description (URDF text), config_file ('' | FILE.urdf | FILE.y
              axis_convention ('' | thesis | chained), stance_side (auto),
              pivot (foot_centre | ankle | toe), base_frame (pelvis), frame_prefix (''),
              publish_tf (true), publish_robot_description (true), publish_markers (true),
-             use_sim_time (false; true: /tf_static stamped with /clock)
+             use_sim_time (false; true: /tf_static stamped with /clock),
+             use_imu (false), imu_frame (root link), footprint_frame (base_footprint),
+             footprint_heading (base | world)
 environment  ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE (LOCALHOST keeps DDS on 127.0.0.1);
              no DDS security: --enclave and ROS_SECURITY_ENABLE=true are refused
 ";
@@ -134,6 +138,31 @@ impl Engine {
         }
     }
 
+    fn imu(&mut self, m: &Imu) -> Result<(), String> {
+        match self {
+            Engine::Chain(core, _) => core.imu(m),
+            Engine::Urdf(core, _) => core.imu(m),
+        }
+    }
+
+    /// The IMU's frame and the footprint frame, for the startup line.
+    fn imu_line(&self) -> Option<String> {
+        let (s, link) = match self {
+            Engine::Chain(core, _) => core.settings().imu.as_ref().map(|(s, l)| (s, l.name().to_string()))?,
+            Engine::Urdf(core, _) => core.settings.imu.as_ref().map(|(s, l)| (s, core.robot().links[*l].name.clone()))?,
+        };
+        Some(format!(
+            "use_imu: base orientation from sensor_msgs/Imu on {{imu}} (IMU fixed to '{link}'); com, com_velocity, pivot, \
+             pendulum and capture point in the gravity-aligned frame '{}' (REP-120: z up, {}, origin between the feet on \
+             the floor), published on TF as a child of the root; JointStates wait for the first Imu",
+            s.footprint_frame,
+            match s.heading {
+                biped_model::footprint::Heading::Base => "x along the base's heading",
+                biped_model::footprint::Heading::World => "x along the IMU world's east (footprint_heading world)",
+            }
+        ))
+    }
+
     fn send_static(&mut self, stamp: Time, topic: &str, th: &mut Throttle<1>, log: &Logger) {
         match self {
             Engine::Chain(core, p) => {
@@ -196,6 +225,7 @@ fn serve(
         tf_static: t_tf_static,
         pendulum_forces: s_pendulum,
         joint_torques: s_torques,
+        imu: t_imu,
     } = &n;
     let resolver = &start.resolver;
     let (publish_tf, publish_markers, publish_description) = match &chosen {
@@ -259,6 +289,17 @@ fn serve(
         )
         .map_err(|e| format!("service '{s_torques}': {e}"))?;
 
+    let imu_sub = match engine.imu_line() {
+        Some(_) => {
+            // Sensor data: a best-effort reader matches both kinds of IMU drivers.
+            let qos = QosProfile::subscription_default()
+                .reliability(Reliability::BestEffort)
+                .history(History::KeepLast { depth: 5 });
+            let t = topic(&node, &t_imu, "sensor_msgs", "Imu", &qos)?;
+            Some(node.create_subscription::<Imu>(&t, Some(qos)).map_err(|e| format!("subscription on '{t_imu}': {e}"))?)
+        }
+        None => None,
+    };
     let clock_sub = app::clock_input(&mut node, &clock)?;
     let spin = Spin::start(&mut node, PROGRAM.name)?;
 
@@ -349,6 +390,9 @@ fn serve(
         }
     }
 
+    if let Some(line) = engine.imu_line() {
+        log.info(&line.replace("{imu}", t_imu));
+    }
     let mut publish_throttle = Throttle::<1>::new(THROTTLE_PERIOD);
     engine.send_description(&t_description, &mut publish_throttle, log);
     // With use_sim_time the fixed frames wait for the first /clock: stamped at zero they
@@ -363,7 +407,9 @@ fn serve(
     let mut dds_died = false;
     let main_loop = async {
         let mut drop_throttle = Throttle::<NUM_REASONS>::new(THROTTLE_PERIOD);
-        let mut read_throttle = Throttle::<3>::new(THROTTLE_PERIOD);
+        let mut read_throttle = Throttle::<4>::new(THROTTLE_PERIOD);
+        let mut imu_throttle = Throttle::<1>::new(THROTTLE_PERIOD);
+        let mut first_imu = true;
         let mut service_throttle = Throttle::<2>::new(THROTTLE_PERIOD);
         let mut rates_throttle = Throttle::<1>::new(THROTTLE_PERIOD);
         let mut first = true;
@@ -371,9 +417,10 @@ fn serve(
         let pf_stream = pf_server.receive_request_stream();
         let jt_stream = jt_server.receive_request_stream();
         let clock_stream = app::stream_of(&clock_sub);
+        let imu_stream = app::stream_of(&imu_sub);
         let mut signals = signals.fuse();
         let mut watchdog = StreamExt::fuse(smol::Timer::interval(WATCHDOG_PERIOD));
-        futures::pin_mut!(js_stream, pf_stream, jt_stream, clock_stream);
+        futures::pin_mut!(js_stream, pf_stream, jt_stream, clock_stream, imu_stream);
         loop {
             futures::select! {
                 sample = js_stream.select_next_some() => match sample {
@@ -447,6 +494,26 @@ fn serve(
                         }
                     }
                 },
+                m = imu_stream.select_next_some() => match m {
+                    Ok((m, _)) => match engine.imu(&m) {
+                        Ok(()) => {
+                            if first_imu {
+                                first_imu = false;
+                                log_ref.info(&format!("first valid Imu on {t_imu} (stamp {})", stamp_text(m.header.stamp)));
+                            }
+                        }
+                        Err(e) => {
+                            if let Some(n) = imu_throttle.check(0, Instant::now()) {
+                                log_ref.warn(&format!("dropped an Imu on {t_imu}: {e}{}", suppressed(n)));
+                            }
+                        }
+                    },
+                    Err(e) => {
+                        if let Some(n) = read_throttle.check(3, Instant::now()) {
+                            log_ref.warn(&format!("could not read an Imu on {t_imu}: {e}{}", suppressed(n)));
+                        }
+                    }
+                },
                 m = clock_stream.select_next_some() => if let Ok((m, _)) = m {
                     if clock.set(m.clock) {
                         engine.send_static(clock.now(), &t_tf_static, &mut publish_throttle, log_ref);
@@ -471,7 +538,7 @@ fn serve(
         }
     };
     spin.run_until(&node, main_loop.fuse());
-    drop((js_sub, engine, pf_server, jt_server, clock_sub));
+    drop((js_sub, engine, pf_server, jt_server, clock_sub, imu_sub));
     drop(node);
     drop(context);
     if dds_died {

@@ -1,7 +1,8 @@
 //! A JointState in, every output message out: kinematics, CoM, pendulum, TF and markers,
 //! filled in place so that the hot path does not allocate.
 
-use super::input::{classify, classify_joint_state, Rejected};
+use super::gravity::Gravity;
+use super::input::{check_outputs, classify, classify_joint_state, Reason, Rejected};
 use super::markers::{init_markers, update_markers, NUM_MARKERS};
 use super::settings::Settings;
 use crate::msgs::*;
@@ -9,11 +10,12 @@ use biped_model::chain::{forward_kinematics, Kinematics};
 use biped_model::com::com_velocity;
 use biped_model::estimate::{FiniteDifferences, NoRates, Rates, Sample as Differenced};
 use biped_model::frames::{FramePose, FrameTree, NUM_FRAMES};
-use biped_model::pendulum::{capture_point, robot_pendulum, robot_pendulum_rates, PendulumCoords};
+use biped_model::footprint::{ground_pendulum, Footprint};
+use biped_model::pendulum::{capture_point, pivot_velocity, robot_pendulum, robot_pendulum_rates, PendulumCoords, Stance};
 use biped_model::rnea::DynamicsWorkspace;
 use biped_model::so3::quaternion_xyzw;
 use biped_model::urdf::urdf;
-use biped_model::{JointVector, Link, Model, NUM_LINKS};
+use biped_model::{JointVector, Link, Model, Side, NUM_LINKS};
 
 /// Frames that move with a joint (on /tf) and fixed ones (on /tf_static).
 pub const NUM_MOVABLE: usize = 8;
@@ -40,7 +42,8 @@ pub struct Outputs {
     pub pivot: PointStamped,
     pub coordinates: Vector3Stamped,
     pub rates: Vector3Stamped,
-    pub tf: TfMessage<NUM_MOVABLE>,
+    /// The movable joints' transforms, then with an IMU the footprint frame's.
+    pub tf: TfList,
     /// ξ = c + ċ/ω on the pivot's ground plane; known with the CoM velocity.
     pub capture_point: PointStamped,
     pub has_capture_point: bool,
@@ -68,6 +71,9 @@ pub struct Core {
     pub(super) latest: Option<Sample>,
     differences: FiniteDifferences,
     pub(super) ws: DynamicsWorkspace,
+    /// With `use_imu`: the latest base orientation; the pendulum outputs are then in its
+    /// footprint frame.
+    pub(super) gravity: Option<Gravity>,
 }
 
 fn transform(p: &FramePose) -> Transform {
@@ -95,22 +101,30 @@ impl Core {
             format!("internal: the frame tree has {} fixed frames, expected {NUM_FIXED}", v.len())
         })?;
 
+        let gravity = settings.imu.as_ref().map(|(s, link)| Gravity::new(s.clone(), *link as usize, &settings.frame_prefix));
         let mut out = Outputs::default();
         let base = OutHeader { stamp: Time::ZERO, frame_id: frame_ids[0].clone() };
+        let ground = OutHeader { stamp: Time::ZERO, frame_id: gravity.as_ref().map_or(frame_ids[0].clone(), |g| g.frame_id.clone()) };
         out.link_poses.header = base.clone();
-        out.com.header = base.clone();
-        out.com_velocity.header = base.clone();
-        out.pivot.header = base.clone();
-        out.coordinates.header = base.clone();
-        out.capture_point.header = base.clone();
         init_markers(&mut out.markers, &base, &settings.model);
-        out.rates.header = base;
-        for (k, &i) in movable.iter().enumerate() {
-            let parent = tree.frames[i].parent.unwrap_or(0);
-            let t = &mut out.tf.transforms.0[k];
-            t.header.frame_id = frame_ids[parent].clone();
-            t.child_frame_id = frame_ids[i].clone();
+        for h in [&mut out.com.header, &mut out.pivot.header, &mut out.capture_point.header] {
+            *h = ground.clone();
         }
+        for h in [&mut out.com_velocity.header, &mut out.coordinates.header, &mut out.rates.header] {
+            *h = ground.clone();
+        }
+        let mut tf: Vec<TransformStamped> = movable
+            .iter()
+            .map(|&i| TransformStamped {
+                header: OutHeader { stamp: Time::ZERO, frame_id: frame_ids[tree.frames[i].parent.unwrap_or(0)].clone() },
+                child_frame_id: frame_ids[i].clone(),
+                transform: Transform::default(),
+            })
+            .collect();
+        if let Some(g) = &gravity {
+            tf.push(TransformStamped { header: base.clone(), child_frame_id: g.frame_id.clone(), transform: Transform::default() });
+        }
+        out.tf.transforms = SharedSeq::new(tf);
         Ok(Core {
             settings,
             kin: Kinematics::new(),
@@ -122,6 +136,7 @@ impl Core {
             out,
             latest: None,
             differences: FiniteDifferences::new(),
+            gravity,
             ws: DynamicsWorkspace::new(),
         })
     }
@@ -180,27 +195,51 @@ impl Core {
             Some(model.joint_vector_from_names(&js.name, &js.velocity, "velocity", true).map_err(classify)?)
         };
         forward_kinematics(model, &mut self.kin, &q);
-        let pendulum = robot_pendulum(&self.kin, self.settings.stance, self.settings.pivot).map_err(classify)?;
-        let com = self.kin.com;
-        let sample = Differenced {
-            stamp_ns: js.header.stamp.to_nanos(),
-            q,
-            com,
-            stance: pendulum.stance,
-            coords: pendulum.coords,
+        let kin = &self.kin;
+        let com_root = kin.com;
+        // With an IMU, "lower" and "vertical" are gravity's (the footprint frame); without,
+        // the pelvis frame's.
+        let ground = match &self.gravity {
+            None => None,
+            Some(g) => {
+                let attitude = g
+                    .attitude(&kin.link_rotation[g.link])
+                    .ok_or_else(|| Rejected { reason: Reason::NoImu, message: g.waiting() })?;
+                let soles = [Side::Left, Side::Right].map(|s| self.settings.pivot.point(kin, s));
+                Some(Footprint::new(&attitude, g.settings.heading, &soles))
+            }
         };
+        let stance = match (&ground, self.settings.stance) {
+            (Some(f), Stance::Auto) => {
+                let [l, r] = [Side::Left, Side::Right].map(|s| f.height(&self.settings.pivot.point(kin, s)));
+                if l < r { Stance::Left } else { Stance::Right }
+            }
+            (_, s) => s,
+        };
+        let pendulum = robot_pendulum(kin, stance, self.settings.pivot).map_err(classify)?;
+        let (com, pivot, coords, measured_rates) = match &ground {
+            None => (
+                com_root,
+                pendulum.pivot,
+                pendulum.coords,
+                measured.map(|qd| (com_velocity(model, kin, &qd), robot_pendulum_rates(model, kin, &pendulum, &qd))),
+            ),
+            Some(f) => {
+                let velocities =
+                    measured.map(|qd| (com_velocity(model, kin, &qd), pivot_velocity(kin, &pendulum, &qd)));
+                let gp = ground_pendulum(f, &com_root, &pendulum.pivot, velocities).map_err(classify)?;
+                (gp.com, gp.pivot, gp.coords, gp.com_velocity.zip(gp.rates))
+            }
+        };
+        let sample = Differenced { stamp_ns: js.header.stamp.to_nanos(), q, com, stance: pendulum.stance, coords };
         let mut stamp_not_increasing = false;
-        let rates = match &measured {
-            Some(qd) => {
-                let rates = Rates {
-                    qd: Some(*qd),
-                    com_velocity: Some(com_velocity(model, &self.kin, qd)),
-                    pendulum: Some(robot_pendulum_rates(model, &self.kin, &pendulum, qd)),
-                };
+        let rates = match (&measured, measured_rates) {
+            (Some(qd), Some((v, r))) => {
+                let rates = Rates { qd: Some(*qd), com_velocity: Some(v), pendulum: Some(r) };
                 self.differences.record(&sample, rates);
                 rates
             }
-            None => match self.differences.update(&sample) {
+            _ => match self.differences.update(&sample) {
                 Ok(r) => r,
                 Err(NoRates::StampNotIncreasing) => {
                     stamp_not_increasing = true;
@@ -210,7 +249,9 @@ impl Core {
             },
         };
         let (com_vel, rates_p) = (rates.com_velocity, rates.pendulum);
-        self.latest = Some(Sample { q, qd: rates.qd, coords: pendulum.coords, rates: rates_p });
+        let xi = com_vel.and_then(|v| capture_point(&com, &v, pivot.z, model.gravity));
+        check_outputs(com_vel, rates_p, xi)?;
+        self.latest = Some(Sample { q, qd: rates.qd, coords, rates: rates_p });
         let rates = rates_p;
 
         let stamp = js.header.stamp;
@@ -218,17 +259,16 @@ impl Core {
         out.link_poses.header.stamp = stamp;
         for (k, link) in Link::ALL.iter().enumerate() {
             out.link_poses.poses.0[k] = Pose {
-                position: point(&self.kin.link_origin(*link)),
-                orientation: Quaternion::from_xyzw(quaternion_xyzw(&self.kin.link_rotation[*link as usize])),
+                position: point(&kin.link_origin(*link)),
+                orientation: Quaternion::from_xyzw(quaternion_xyzw(&kin.link_rotation[*link as usize])),
             };
         }
         out.com.header.stamp = stamp;
         out.com.point = point(&com);
         out.pivot.header.stamp = stamp;
-        out.pivot.point = point(&pendulum.pivot);
+        out.pivot.point = point(&pivot);
         out.coordinates.header.stamp = stamp;
-        let c = &pendulum.coords;
-        out.coordinates.vector = Vector3 { x: c.alpha, y: c.phi, z: c.l };
+        out.coordinates.vector = Vector3 { x: coords.alpha, y: coords.phi, z: coords.l };
         out.stamp_not_increasing = stamp_not_increasing;
         out.has_com_velocity = com_vel.is_some();
         out.com_velocity.header.stamp = stamp;
@@ -237,22 +277,39 @@ impl Core {
         let r = rates.unwrap_or_default();
         out.rates.header.stamp = stamp;
         out.rates.vector = Vector3 { x: r.alpha, y: r.phi, z: r.l };
-        let xi = com_vel.and_then(|v| capture_point(&com, &v, pendulum.pivot.z, model.gravity));
         out.has_capture_point = xi.is_some();
         out.capture_point.header.stamp = stamp;
         out.capture_point.point = point(&xi.unwrap_or_default());
         if self.settings.publish_markers {
-            update_markers(&mut out.markers, stamp, &self.kin, &com, &pendulum.pivot, xi);
+            // Drawn with the links, in the root frame.
+            let xi_root = match &ground {
+                Some(f) => xi.map(|x| f.pose.act(&x)),
+                None => xi,
+            };
+            update_markers(&mut out.markers, stamp, kin, &com_root, &pendulum.pivot, xi_root);
         }
         if self.settings.publish_tf {
-            self.tree.relative_poses(&self.kin, &mut self.relative);
-            for (k, &i) in self.movable.iter().enumerate() {
-                let t = &mut out.tf.transforms.0[k];
+            self.tree.relative_poses(kin, &mut self.relative);
+            let tf = out.tf.transforms.fill();
+            for (t, &i) in tf.iter_mut().zip(&self.movable) {
                 t.header.stamp = stamp;
                 t.transform = transform(&self.relative[i]);
             }
+            if let Some(f) = &ground {
+                let t = &mut tf[NUM_MOVABLE];
+                t.header.stamp = stamp;
+                t.transform = tf_transform(&f.pose);
+            }
         }
         Ok(&self.out)
+    }
+
+    /// An Imu message: the base orientation for the next JointStates.
+    pub fn imu(&mut self, m: &Imu) -> Result<(), String> {
+        match &mut self.gravity {
+            Some(g) => g.update(m),
+            None => Err("use_imu is false".into()),
+        }
     }
 
     /// The URDF of the `chained` model, its root link called `base_frame` as on TF. Without
@@ -396,6 +453,17 @@ pub(crate) mod tests {
         assert!(!c.has_state());
         assert!(c.process(&joint_state(&Q, None, 1, 0)).is_ok());
         assert!(c.has_state());
+    }
+
+    #[test]
+    fn overflowing_velocities_are_refused_by_name() {
+        // Finite input (issue 10 item 6): 1e308 rad/s gives an infinite CoM velocity.
+        let mut c = core();
+        let e = c.process(&joint_state(&Q, Some(&[1e308; 8]), 1, 0)).unwrap_err();
+        assert_eq!(e.reason, Reason::Overflow, "{}", e.message);
+        assert!(e.message.contains("not finite"), "{}", e.message);
+        assert!(!c.has_state());
+        assert!(c.process(&joint_state(&Q, Some(&QD), 2, 0)).unwrap().has_capture_point);
     }
 
     #[test]

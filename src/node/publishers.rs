@@ -2,7 +2,7 @@
 
 use super::markers::NUM_MARKERS;
 use super::any::{AnyOutputs, AnySettings};
-use super::outputs::{Outputs, NUM_FIXED, NUM_MOVABLE};
+use super::outputs::{Outputs, NUM_FIXED};
 use super::settings::Settings;
 use crate::endpoints::{latched, publisher, reliable_volatile, send_heard};
 use crate::logging::Logger;
@@ -28,6 +28,7 @@ pub struct Names {
     pub tf_static: String,
     pub pendulum_forces: String,
     pub joint_torques: String,
+    pub imu: String,
 }
 
 impl Names {
@@ -48,6 +49,7 @@ impl Names {
             tf_static: r.resolve("/tf_static")?,
             pendulum_forces: r.resolve("~/pendulum_forces")?,
             joint_torques: r.resolve("~/joint_torques")?,
+            imu: r.resolve("imu")?,
         })
     }
 }
@@ -62,7 +64,7 @@ pub struct Publishers {
     rates: Publisher<Vector3Stamped>,
     capture_point: Publisher<PointStamped>,
     markers: Option<Publisher<MarkerArray<NUM_MARKERS>>>,
-    tf: Option<Publisher<TfMessage<NUM_MOVABLE>>>,
+    tf: Option<Publisher<TfList>>,
     /// One message holding every static transform, as tf2_ros's StaticTransformBroadcaster.
     pub tf_static: Option<Publisher<TfMessage<NUM_FIXED>>>,
     pub robot_description: Option<Publisher<StringMsg>>,

@@ -1,8 +1,9 @@
 //! The node's parameters and what they select.
 
+use super::gravity::ImuSettings;
 use crate::params::{as_bool, as_string, load_robot, unknown_parameter, ParameterValue};
 use biped_model::pendulum::{Pivot, Stance};
-use biped_model::{Convention, Model};
+use biped_model::{Convention, Link, Model};
 
 /// The node's parameters, typed. Defaults are those of the issue.
 #[derive(Clone, Debug, PartialEq)]
@@ -37,6 +38,15 @@ pub struct NodeParams {
     pub publish_markers: bool,
     /// Built into every ROS node (the node stamps outputs with the input's stamp anyway).
     pub use_sim_time: bool,
+    /// Subscribe sensor_msgs/Imu on `imu`: CoM and pendulum in the gravity-aligned
+    /// footprint frame.
+    pub use_imu: bool,
+    /// The link the IMU is fixed to; empty = the root link.
+    pub imu_frame: String,
+    /// The footprint frame's name (REP-120).
+    pub footprint_frame: String,
+    /// base (REP-120: the base's yaw) | world (the IMU's heading)
+    pub footprint_heading: String,
 }
 
 impl Default for NodeParams {
@@ -57,11 +67,15 @@ impl Default for NodeParams {
             publish_robot_description: true,
             publish_markers: true,
             use_sim_time: false,
+            use_imu: false,
+            imu_frame: String::new(),
+            footprint_frame: "base_footprint".into(),
+            footprint_heading: "base".into(),
         }
     }
 }
 
-pub const PARAMETER_NAMES: [&str; 16] = [
+pub const PARAMETER_NAMES: [&str; 20] = [
     "config_file",
     "robot_description",
     "left_foot_frame",
@@ -78,6 +92,10 @@ pub const PARAMETER_NAMES: [&str; 16] = [
     "publish_robot_description",
     "publish_markers",
     "use_sim_time",
+    "use_imu",
+    "imu_frame",
+    "footprint_frame",
+    "footprint_heading",
 ];
 
 impl NodeParams {
@@ -106,6 +124,10 @@ impl NodeParams {
                 "publish_robot_description" => p.publish_robot_description = as_bool(name, v)?,
                 "publish_markers" => p.publish_markers = as_bool(name, v)?,
                 "use_sim_time" => p.use_sim_time = as_bool(name, v)?,
+                "use_imu" => p.use_imu = as_bool(name, v)?,
+                "imu_frame" => p.imu_frame = as_string(name, v)?,
+                "footprint_frame" => p.footprint_frame = as_string(name, v)?,
+                "footprint_heading" => p.footprint_heading = as_string(name, v)?,
                 other => unknown_parameter(other, &PARAMETER_NAMES, &mut warnings),
             }
         }
@@ -116,6 +138,11 @@ impl NodeParams {
     }
 
     /// (name, value) of every parameter, for declaring them on the node.
+    /// The IMU parameters, checked; None without `use_imu`.
+    pub fn imu(&self) -> Result<Option<ImuSettings>, String> {
+        ImuSettings::from_params(self.use_imu, &self.imu_frame, &self.footprint_frame, &self.footprint_heading)
+    }
+
     pub fn declared(&self) -> Vec<(&'static str, ParameterValue)> {
         vec![
             ("config_file", ParameterValue::String(self.config_file.clone())),
@@ -133,6 +160,10 @@ impl NodeParams {
             ("publish_robot_description", ParameterValue::Boolean(self.publish_robot_description)),
             ("publish_markers", ParameterValue::Boolean(self.publish_markers)),
             ("use_sim_time", ParameterValue::Boolean(self.use_sim_time)),
+            ("use_imu", ParameterValue::Boolean(self.use_imu)),
+            ("imu_frame", ParameterValue::String(self.imu_frame.clone())),
+            ("footprint_frame", ParameterValue::String(self.footprint_frame.clone())),
+            ("footprint_heading", ParameterValue::String(self.footprint_heading.clone())),
         ]
     }
 }
@@ -179,6 +210,8 @@ pub struct Settings {
     pub publish_tf: bool,
     pub publish_robot_description: bool,
     pub publish_markers: bool,
+    /// With `use_imu`: the IMU's link (a Link of the model) and the footprint frame.
+    pub imu: Option<(ImuSettings, Link)>,
 }
 
 impl Settings {
@@ -208,7 +241,26 @@ impl Settings {
                         robot's contact point is chosen by 'pivot' (foot_centre, ankle, toe)"
                 .into());
         }
+        let imu = match p.imu()? {
+            None => None,
+            Some(s) => {
+                let link = if s.imu_frame.is_empty() || s.imu_frame == p.base_frame {
+                    Link::Pelvis
+                } else {
+                    *Link::ALL.iter().find(|l| l.name() == s.imu_frame).ok_or_else(|| {
+                        format!(
+                            "parameter 'imu_frame': the robot has no link '{}' (its links: {}; the root is also '{}')",
+                            s.imu_frame,
+                            Link::ALL.iter().map(|l| l.name()).collect::<Vec<_>>().join(", "),
+                            p.base_frame
+                        )
+                    })?
+                };
+                Some((s, link))
+            }
+        };
         Ok(Settings {
+            imu,
             model,
             model_source,
             stance,
