@@ -248,6 +248,17 @@ impl Core {
                 Err(NoRates::First) => Rates::default(),
             },
         };
+        // Differenced joint velocities through the same formulas as measured ones: the CoM
+        // over the ground with the pivot at rest, as the published definition says (a
+        // difference of the footprint-frame CoM would carry the frame's own motion).
+        let rates = match (&ground, &measured, rates.qd) {
+            (Some(f), None, Some(qd)) => {
+                let velocities = (com_velocity(model, kin, &qd), pivot_velocity(kin, &pendulum, &qd));
+                let gp = ground_pendulum(f, &com_root, &pendulum.pivot, Some(velocities)).map_err(classify)?;
+                Rates { qd: Some(qd), com_velocity: gp.com_velocity, pendulum: gp.rates.filter(|_| rates.pendulum.is_some()) }
+            }
+            _ => rates,
+        };
         let (com_vel, rates_p) = (rates.com_velocity, rates.pendulum);
         let xi = com_vel.and_then(|v| capture_point(&com, &v, pivot.z, model.gravity));
         check_outputs(com_vel, rates_p, xi)?;
@@ -453,6 +464,32 @@ pub(crate) mod tests {
         assert!(!c.has_state());
         assert!(c.process(&joint_state(&Q, None, 1, 0)).is_ok());
         assert!(c.has_state());
+    }
+
+    #[test]
+    fn imu_outputs_from_differences_match_measured_velocities() {
+        // Two samples dt apart without velocities give, to O(dt), what one sample with the
+        // velocities gives: the same definitions, not a difference of the frame's motion.
+        let params = NodeParams { use_imu: true, ..Default::default() };
+        let imu = Imu { orientation: Quaternion { x: 0.1, y: -0.15, z: 0.4, w: 1.0 }, ..Default::default() };
+        let mut measured = Core::new(Settings::from_params(&params).unwrap()).unwrap();
+        measured.imu(&imu).unwrap();
+        let want = measured.process(&joint_state(&Q, Some(&QD), 1, 0)).unwrap().clone();
+        assert_eq!(want.com_velocity.header.frame_id.as_str(), "base_footprint");
+        let mut differenced = Core::new(Settings::from_params(&params).unwrap()).unwrap();
+        differenced.imu(&imu).unwrap();
+        let dt = 1e-6;
+        let before: [f64; 8] = std::array::from_fn(|i| Q[i] - dt * QD[i]);
+        differenced.process(&joint_state(&before, None, 0, 999_999_000)).unwrap();
+        let got = differenced.process(&joint_state(&Q, None, 1, 0)).unwrap();
+        assert!(got.has_com_velocity && got.has_rates && got.has_capture_point);
+        let near = |a: &Vector3, b: &Vector3, what: &str| {
+            assert!((a.x - b.x).abs() + (a.y - b.y).abs() + (a.z - b.z).abs() < 1e-5, "{what}: {a:?} vs {b:?}");
+        };
+        near(&got.com_velocity.vector, &want.com_velocity.vector, "com velocity");
+        near(&got.rates.vector, &want.rates.vector, "rates");
+        let (a, b) = (&got.capture_point.point, &want.capture_point.point);
+        assert!((a.x - b.x).abs() + (a.y - b.y).abs() < 1e-5, "capture point {a:?} vs {b:?}");
     }
 
     #[test]
