@@ -1,4 +1,4 @@
-//! The JointState path, run on RustDDS's event-loop thread.
+//! The JointState path (and the Imu input it depends on), run on RustDDS's event-loop thread.
 //!
 //! Handing each sample to the main thread and each output back costs two thread
 //! wake-ups per JointState, more than the work itself (issue 10). So the node installs
@@ -15,7 +15,7 @@ use super::publishers::Names;
 use super::Engine;
 use crate::endpoints::suppressed;
 use crate::logging::{LogLevel, LogSink};
-use crate::msgs::{JointState, Time};
+use crate::msgs::{Imu, JointState, Time};
 use crate::throttle::Throttle;
 use futures::channel::mpsc::{UnboundedReceiver, UnboundedSender};
 use ros2_client::Subscription;
@@ -35,8 +35,17 @@ pub struct Hot {
     publish_throttle: Throttle<1>,
     drop_throttle: Throttle<NUM_REASONS>,
     rates_throttle: Throttle<1>,
-    read_throttle: Throttle<1>,
+    read_throttle: Throttle<2>,
+    imu_throttle: Throttle<1>,
     first: bool,
+    first_imu: bool,
+}
+
+/// The readers the hook takes from. The Imu (only with use_imu) comes first in each
+/// wake-up: a JointState is resolved with the latest orientation.
+pub struct Inputs {
+    pub joint_states: Subscription<JointState>,
+    pub imu: Option<Subscription<Imu>>,
 }
 
 /// A poisoned lock means a panic on the other side, which already stops the node (the
@@ -56,7 +65,9 @@ impl Hot {
             drop_throttle: Throttle::new(THROTTLE_PERIOD),
             rates_throttle: Throttle::new(THROTTLE_PERIOD),
             read_throttle: Throttle::new(THROTTLE_PERIOD),
+            imu_throttle: Throttle::new(THROTTLE_PERIOD),
             first: true,
+            first_imu: true,
         }
     }
 
@@ -104,25 +115,54 @@ impl Hot {
         }
     }
 
-    fn read_error(&mut self, e: &dyn std::fmt::Display, log: &dyn LogSink) {
-        if let Some(k) = self.read_throttle.check(0, Instant::now()) {
-            log.log(
-                LogLevel::Warn,
-                &format!("could not read a JointState on {}: {e}{}", self.names.joint_states, suppressed(k)),
-            );
+    /// One Imu: the base orientation for the JointStates that follow.
+    pub fn imu(&mut self, m: &Imu, log: &dyn LogSink) {
+        match self.engine.imu(m) {
+            Ok(()) => {
+                if self.first_imu {
+                    self.first_imu = false;
+                    log.log(
+                        LogLevel::Info,
+                        &format!("first valid Imu on {} (stamp {})", self.names.imu, stamp_text(m.header.stamp)),
+                    );
+                }
+            }
+            Err(e) => {
+                if let Some(k) = self.imu_throttle.check(0, Instant::now()) {
+                    log.log(LogLevel::Warn, &format!("dropped an Imu on {}: {e}{}", self.names.imu, suppressed(k)));
+                }
+            }
+        }
+    }
+
+    fn read_error(&mut self, imu: bool, e: &dyn std::fmt::Display, log: &dyn LogSink) {
+        let (slot, what, topic) =
+            if imu { (1, "an Imu", &self.names.imu) } else { (0, "a JointState", &self.names.joint_states) };
+        if let Some(k) = self.read_throttle.check(slot, Instant::now()) {
+            log.log(LogLevel::Warn, &format!("could not read {what} on {topic}: {e}{}", suppressed(k)));
         }
     }
 }
 
-/// The hook: every JointState the reader holds, through the engine. Locks only when
-/// there is one (the hook also runs for datagrams of other topics and for ACKNACKs).
-pub fn on_traffic(hot: &Mutex<Hot>, joint_states: &Subscription<JointState>, log: &QueuedLog) {
+/// The hook: every Imu, then every JointState the readers hold, through the engine.
+/// Locks only when there is one (the hook also runs for datagrams of other topics and
+/// for ACKNACKs).
+pub fn on_traffic(hot: &Mutex<Hot>, inputs: &Inputs, log: &QueuedLog) {
     let mut guard: Option<MutexGuard<'_, Hot>> = None;
+    if let Some(imu) = &inputs.imu {
+        for _ in 0..MAX_TAKES_PER_WAKE {
+            match imu.take() {
+                Ok(Some((m, _info))) => guard.get_or_insert_with(|| lock(hot)).imu(&m, log),
+                Ok(None) => break,
+                Err(e) => guard.get_or_insert_with(|| lock(hot)).read_error(true, &e, log),
+            }
+        }
+    }
     for _ in 0..MAX_TAKES_PER_WAKE {
-        match joint_states.take() {
+        match inputs.joint_states.take() {
             Ok(Some((js, _info))) => guard.get_or_insert_with(|| lock(hot)).joint_state(&js, log),
             Ok(None) => break,
-            Err(e) => guard.get_or_insert_with(|| lock(hot)).read_error(&e, log),
+            Err(e) => guard.get_or_insert_with(|| lock(hot)).read_error(false, &e, log),
         }
     }
 }

@@ -11,6 +11,7 @@
 //! `outputs`, `markers` and `services`, the plumbing both programs share in [`crate::app`].
 
 pub mod any;
+pub mod gravity;
 pub mod hot;
 pub mod input;
 pub mod markers;
@@ -51,6 +52,7 @@ usage: biped_dynamics_node [--ros-args [-r FROM:=TO] [-p NAME:=VALUE] [--params-
                            [--log-level LEVEL] [--disable-rosout-logs] ... [--]]
 
 subscribes   joint_states           sensor_msgs/JointState (mapped by joint name)
+             imu                    sensor_msgs/Imu (only with use_imu: the base orientation, ENU)
 publishes    link_poses             geometry_msgs/PoseArray (every link, in the order of parameter link_names)
              com                    geometry_msgs/PointStamped
              com_velocity           geometry_msgs/Vector3Stamped
@@ -69,7 +71,9 @@ parameters   robot_description (URDF text), config_file ('' | FILE.urdf | FILE.y
              axis_convention ('' | thesis | chained), stance_side (auto),
              pivot (foot_centre | ankle | toe), base_frame (pelvis), frame_prefix (''),
              publish_tf (true), publish_robot_description (true), publish_markers (true),
-             use_sim_time (false; true: /tf_static stamped with /clock)
+             use_sim_time (false; true: /tf_static stamped with /clock),
+             use_imu (false), imu_frame (root link), footprint_frame (base_footprint),
+             footprint_heading (base | world)
 environment  ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE (LOCALHOST keeps DDS on 127.0.0.1);
              no DDS security: --enclave and ROS_SECURITY_ENABLE=true are refused
 ";
@@ -135,6 +139,31 @@ impl Engine {
                 Ok(out.stamp_not_increasing)
             }
         }
+    }
+
+    fn imu(&mut self, m: &Imu) -> Result<(), String> {
+        match self {
+            Engine::Chain(core, _) => core.imu(m),
+            Engine::Urdf(core, _) => core.imu(m),
+        }
+    }
+
+    /// The IMU's frame and the footprint frame, for the startup line.
+    fn imu_line(&self) -> Option<String> {
+        let (s, link) = match self {
+            Engine::Chain(core, _) => core.settings().imu.as_ref().map(|(s, l)| (s, l.name().to_string()))?,
+            Engine::Urdf(core, _) => core.settings.imu.as_ref().map(|(s, l)| (s, core.robot().links[*l].name.clone()))?,
+        };
+        Some(format!(
+            "use_imu: base orientation from sensor_msgs/Imu on {{imu}} (IMU fixed to '{link}'); com, com_velocity, pivot, \
+             pendulum and capture point in the gravity-aligned frame '{}' (REP-120: z up, {}, origin between the feet on \
+             the floor), published on TF as a child of the root; JointStates wait for the first Imu",
+            s.footprint_frame,
+            match s.heading {
+                biped_model::footprint::Heading::Base => "x along the base's heading",
+                biped_model::footprint::Heading::World => "x along the IMU world's east (footprint_heading world)",
+            }
+        ))
     }
 
     /// Which outputs have a subscriber, after a change of the graph.
@@ -238,6 +267,7 @@ fn serve(
         tf_static: t_tf_static,
         pendulum_forces: s_pendulum,
         joint_torques: s_torques,
+        imu: t_imu,
     } = &n;
     let resolver = &start.resolver;
     let (publish_tf, publish_markers, publish_description) = match &chosen {
@@ -301,6 +331,17 @@ fn serve(
         )
         .map_err(|e| format!("service '{s_torques}': {e}"))?;
 
+    let imu_sub = match engine.imu_line() {
+        Some(_) => {
+            // Sensor data: a best-effort reader matches both kinds of IMU drivers.
+            let qos = QosProfile::subscription_default()
+                .reliability(Reliability::BestEffort)
+                .history(History::KeepLast { depth: 5 });
+            let t = topic(&node, &t_imu, "sensor_msgs", "Imu", &qos)?;
+            Some(node.create_subscription::<Imu>(&t, Some(qos)).map_err(|e| format!("subscription on '{t_imu}': {e}"))?)
+        }
+        None => None,
+    };
     let clock_sub = app::clock_input(&mut node, &clock)?;
     let spin = Spin::start(&mut node, PROGRAM.name)?;
 
@@ -391,6 +432,9 @@ fn serve(
         }
     }
 
+    if let Some(line) = engine.imu_line() {
+        log.info(&line.replace("{imu}", t_imu));
+    }
     let mut publish_throttle = Throttle::<1>::new(THROTTLE_PERIOD);
     let latched = Latched::take(&mut engine, &t_description, &mut publish_throttle, log);
     engine.refresh(&node);
@@ -403,11 +447,12 @@ fn serve(
         latched.send_static(&hot, clock.now(), &t_tf_static, &mut publish_throttle, log);
     }
 
-    // From here on JointStates are handled on RustDDS's event-loop thread (node::hot).
+    // From here on JointStates and Imus are handled on RustDDS's event-loop thread (node::hot).
     let (queued_log, hook_log) = hot::log_queue();
     {
         let hot = Arc::clone(&hot);
-        participant.set_user_traffic_hook(Some(Box::new(move || hot::on_traffic(&hot, &js_sub, &queued_log))));
+        let inputs = hot::Inputs { joint_states: js_sub, imu: imu_sub };
+        participant.set_user_traffic_hook(Some(Box::new(move || hot::on_traffic(&hot, &inputs, &queued_log))));
     }
 
     let log_ref: &Logger = log;
@@ -491,7 +536,7 @@ fn serve(
         }
     };
     spin.run_until(&node, main_loop.fuse());
-    // The hook owns the JointState reader and a handle on the engine; removing it waits
+    // The hook owns the input readers and a handle on the engine; removing it waits
     // for a running call, and drops them here, before the node and the participant.
     participant.set_user_traffic_hook(None);
     drop((hot, latched, pf_server, jt_server, clock_sub));

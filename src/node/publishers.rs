@@ -6,7 +6,7 @@
 
 use super::markers::NUM_MARKERS;
 use super::any::{AnyOutputs, AnySettings};
-use super::outputs::{Outputs, NUM_FIXED, NUM_MOVABLE};
+use super::outputs::{Outputs, NUM_FIXED};
 use super::settings::Settings;
 use crate::endpoints::{latched, publisher, reliable_volatile, send};
 use crate::logging::LogSink;
@@ -33,6 +33,7 @@ pub struct Names {
     pub tf_static: String,
     pub pendulum_forces: String,
     pub joint_torques: String,
+    pub imu: String,
 }
 
 impl Names {
@@ -53,6 +54,7 @@ impl Names {
             tf_static: r.resolve("/tf_static")?,
             pendulum_forces: r.resolve("~/pendulum_forces")?,
             joint_torques: r.resolve("~/joint_torques")?,
+            imu: r.resolve("imu")?,
         })
     }
 }
@@ -114,7 +116,7 @@ pub struct Publishers {
     rates: Output<Vector3Stamped>,
     capture_point: Output<PointStamped>,
     markers: Option<Output<MarkerArray<NUM_MARKERS>>>,
-    tf: Option<Output<TfMessage<NUM_MOVABLE>>>,
+    tf: Option<Output<TfList>>,
     /// One message holding every static transform, as tf2_ros's StaticTransformBroadcaster.
     pub tf_static: Option<Publisher<TfMessage<NUM_FIXED>>>,
     pub robot_description: Option<Publisher<StringMsg>>,
