@@ -9,6 +9,8 @@
 //!
 //! This file wires the parts to ros2-client; the DDS-free work is in `settings`, `input`,
 //! `outputs`, `markers` and `services`, the plumbing both programs share in [`crate::app`].
+//! The inputs are handled on RustDDS's event-loop thread ([`hot`]); services, parameters,
+//! /clock, signals and the watchdog run on the main thread's executor.
 
 pub mod any;
 pub mod gravity;
