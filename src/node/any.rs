@@ -2,14 +2,14 @@
 //! robot_state_publisher gives it, joint torques, and the pendulum when feet are named.
 //! Everything is sized at startup and filled in place.
 
-use super::gravity::{Gravity, ImuSettings};
+use super::gravity::{base_state, Gravity, ImuSettings};
 use super::input::{check_outputs, Reason, Rejected};
 use super::settings::NodeParams;
 use crate::msgs::*;
 use biped_model::centre_of_mass::com_velocity;
-use biped_model::inverse_dynamics::{rnea, rnea_floating, BaseState};
+use biped_model::inverse_dynamics::{rnea, rnea_floating};
 use biped_model::kinematics::{forward_kinematics, update_link_poses};
-use biped_model::footprint::{ground_pendulum, Footprint};
+use biped_model::footprint::{ground_pendulum, Attitude, Footprint};
 use biped_model::pendulum::{capture_point, spherical_rates, PendulumCoords, Stance};
 use biped_model::robot::JointType;
 use biped_model::urdf_import::robot_from_urdf;
@@ -159,6 +159,8 @@ struct Latest {
     have_qd: bool,
     coords: Option<PendulumCoords>,
     rates: Option<PendulumCoords>,
+    /// With `use_imu`: the base attitude the sample was taken with.
+    attitude: Option<(Attitude, bool)>,
 }
 
 pub struct AnyCore {
@@ -372,13 +374,15 @@ impl AnyCore {
         let mut pendulum = None;
         let mut ground = None;
         let mut pivot_root = V3::zeros();
+        let mut attitude = None;
         if let Some(feet) = &self.settings.feet {
             let pivots = [0, 1].map(|s| data.link_pose[feet.links[s]].act(&feet.contacts[s]));
             if let Some(g) = &self.gravity {
-                let attitude = g
+                let att = g
                     .attitude(&data.link_pose[g.link].rotation)
                     .ok_or_else(|| Rejected { reason: Reason::NoImu, message: g.waiting() })?;
-                ground = Some(Footprint::new(&attitude, g.settings.heading, &pivots));
+                ground = Some(Footprint::new(&att.0, g.settings.heading, &pivots));
+                attitude = Some(att);
             }
             let height = |p: &V3<f64>| ground.as_ref().map_or(p.z, |f| f.height(p));
             let side = match self.settings.stance {
@@ -433,6 +437,7 @@ impl AnyCore {
             have_qd,
             coords: pendulum.map(|p| p.2),
             rates: pendulum.and_then(|p| p.3),
+            attitude,
         });
 
         let stamp = js.header.stamp;
@@ -570,15 +575,8 @@ impl AnyCore {
             names = req.name.clone();
         }
         let data = &mut self.data;
+        let (base, from_imu) = base_state(req, self.latest.as_ref().and_then(|l| l.attitude.as_ref()));
         let wrench = if req.floating_base {
-            let (p, o) = (&req.base_pose.position, &req.base_pose.orientation);
-            let (v, a) = (&req.base_velocity, &req.base_acceleration);
-            let base = BaseState {
-                position: [p.x, p.y, p.z],
-                orientation: [o.x, o.y, o.z, o.w],
-                velocity: [v.linear.x, v.linear.y, v.linear.z, v.angular.x, v.angular.y, v.angular.z],
-                acceleration: [a.linear.x, a.linear.y, a.linear.z, a.angular.x, a.angular.y, a.angular.z],
-            };
             match rnea_floating(robot, data, &base, &q, &qd, &qdd) {
                 Ok(w) => Wrench { force: Vector3 { x: w[0], y: w[1], z: w[2] }, torque: Vector3 { x: w[3], y: w[4], z: w[5] } },
                 Err(e) => return fail(format!("rejected: {e}")),
@@ -595,7 +593,7 @@ impl AnyCore {
             effort,
             base_wrench: wrench,
             success: true,
-            message: format!("ok ({} base)", if req.floating_base { "floating" } else { "fixed" }),
+            message: super::services::torques_message(req.floating_base, from_imu),
         }
     }
 

@@ -3,7 +3,9 @@
 //! ([`biped_model::footprint`]). Shared by both robot paths; each gives the rotation of
 //! the IMU's link in its root frame.
 
-use crate::msgs::{FrameId, Imu};
+use crate::msgs::{FrameId, Imu, JointTorquesRequest};
+use biped_model::inverse_dynamics::BaseState;
+use biped_model::so3::quaternion_xyzw;
 use biped_model::footprint::{Attitude, Heading};
 use biped_model::so3::{matrix_from_xyzw, normalized_xyzw};
 use nalgebra::{Matrix3, Vector3};
@@ -41,12 +43,13 @@ pub struct Gravity {
     pub frame_id: FrameId,
     world_r_imu: Option<Matrix3<f64>>,
     omega_imu: Vector3<f64>,
+    omega_measured: bool,
 }
 
 impl Gravity {
     pub fn new(settings: ImuSettings, link: usize, frame_prefix: &str) -> Gravity {
         let frame_id = FrameId::new(&format!("{frame_prefix}{}", settings.footprint_frame));
-        Gravity { settings, link, frame_id, world_r_imu: None, omega_imu: Vector3::zeros() }
+        Gravity { settings, link, frame_id, world_r_imu: None, omega_imu: Vector3::zeros(), omega_measured: false }
     }
 
     /// Takes an Imu message, or says what is wrong with it (the previous reading stays).
@@ -58,7 +61,8 @@ impl Gravity {
         let o = &m.orientation;
         let unit = normalized_xyzw(&[o.x, o.y, o.z, o.w]).map_err(|e| e.to_string().replace("base orientation", "orientation"))?;
         let w = &m.angular_velocity;
-        let omega = if m.angular_velocity_covariance[0] == -1.0 {
+        let measured = m.angular_velocity_covariance[0] != -1.0;
+        let omega = if !measured {
             Vector3::zeros()
         } else if [w.x, w.y, w.z].iter().all(|v| v.is_finite()) {
             Vector3::new(w.x, w.y, w.z)
@@ -67,18 +71,48 @@ impl Gravity {
         };
         self.world_r_imu = Some(matrix_from_xyzw(&unit));
         self.omega_imu = omega;
+        self.omega_measured = measured;
         Ok(())
     }
 
-    /// The base's attitude from the latest reading, given root_R_imu; None before the first.
-    pub fn attitude(&self, root_r_imu: &Matrix3<f64>) -> Option<Attitude> {
-        self.world_r_imu.map(|r| Attitude::from_imu(&r, &self.omega_imu, root_r_imu))
+    /// The base's attitude from the latest reading, given root_R_imu, and whether its
+    /// angular velocity was measured; None before the first.
+    pub fn attitude(&self, root_r_imu: &Matrix3<f64>) -> Option<(Attitude, bool)> {
+        self.world_r_imu.map(|r| (Attitude::from_imu(&r, &self.omega_imu, root_r_imu), self.omega_measured))
     }
 
     pub fn waiting(&self) -> String {
         "use_imu is true and no valid Imu has arrived yet on imu: the gravity-aligned outputs need the base orientation"
             .into()
     }
+}
+
+/// The floating base of a JointTorques request. With `use_current_state` and an IMU, the
+/// base orientation, and its angular velocity when the IMU measures one, are the IMU's at
+/// that JointState (the request's are ignored); position, linear velocity and the
+/// accelerations always come from the request. Velocities in the base frame, as
+/// Pinocchio's free flyer has them.
+pub fn base_state(req: &JointTorquesRequest, current: Option<&(Attitude, bool)>) -> (BaseState, bool) {
+    let (p, o) = (&req.base_pose.position, &req.base_pose.orientation);
+    let (v, a) = (&req.base_velocity, &req.base_acceleration);
+    let mut base = BaseState {
+        position: [p.x, p.y, p.z],
+        orientation: [o.x, o.y, o.z, o.w],
+        velocity: [v.linear.x, v.linear.y, v.linear.z, v.angular.x, v.angular.y, v.angular.z],
+        acceleration: [a.linear.x, a.linear.y, a.linear.z, a.angular.x, a.angular.y, a.angular.z],
+    };
+    let from_imu = match current {
+        Some((att, omega_measured)) if req.use_current_state => {
+            base.orientation = quaternion_xyzw(&att.rotation);
+            if *omega_measured {
+                let local = att.rotation.transpose() * att.angular_velocity;
+                base.velocity[3..].copy_from_slice(local.as_slice());
+            }
+            true
+        }
+        _ => false,
+    };
+    (base, from_imu)
 }
 
 #[cfg(test)]
@@ -94,7 +128,7 @@ mod tests {
         assert!(g.attitude(&Matrix3::identity()).is_none());
         let mut m = Imu { orientation: Quaternion { x: 0.0, y: 0.0, z: 1e-9, w: 1e-9 }, ..Default::default() };
         g.update(&m).unwrap();
-        let a = g.attitude(&Matrix3::identity()).unwrap();
+        let (a, _) = g.attitude(&Matrix3::identity()).unwrap();
         // 90° about z, from a quaternion of scale 1e-9
         assert!((a.rotation * Vector3::x() - Vector3::y()).norm() < 1e-12);
         m.orientation = Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 0.0 };
@@ -106,7 +140,7 @@ mod tests {
         m.angular_velocity.y = f64::NAN;
         assert!(g.update(&m).unwrap_err().contains("angular_velocity"));
         // the rejected readings left the last good one
-        assert!((g.attitude(&Matrix3::identity()).unwrap().rotation * Vector3::x() - Vector3::y()).norm() < 1e-12);
+        assert!((g.attitude(&Matrix3::identity()).unwrap().0.rotation * Vector3::x() - Vector3::y()).norm() < 1e-12);
         assert!(ImuSettings::from_params(true, "", "x", "north").unwrap_err().contains("footprint_heading"));
         assert_eq!(ImuSettings::from_params(false, "", "", "north").unwrap(), None);
     }

@@ -10,7 +10,7 @@ use biped_model::chain::{forward_kinematics, Kinematics};
 use biped_model::com::com_velocity;
 use biped_model::estimate::{FiniteDifferences, NoRates, Rates, Sample as Differenced};
 use biped_model::frames::{FramePose, FrameTree, NUM_FRAMES};
-use biped_model::footprint::{ground_pendulum, Footprint};
+use biped_model::footprint::{ground_pendulum, Attitude, Footprint};
 use biped_model::pendulum::{capture_point, pivot_velocity, robot_pendulum, robot_pendulum_rates, PendulumCoords, Stance};
 use biped_model::rnea::DynamicsWorkspace;
 use biped_model::so3::quaternion_xyzw;
@@ -31,6 +31,8 @@ pub(super) struct Sample {
     /// (x_A, y_A, α, φ, l)
     pub coords: PendulumCoords,
     pub rates: Option<PendulumCoords>,
+    /// With `use_imu`: the base attitude the sample was taken with.
+    pub attitude: Option<(Attitude, bool)>,
 }
 
 /// Every message one JointState produces (rates only when known).
@@ -199,16 +201,17 @@ impl Core {
         let com_root = kin.com;
         // With an IMU, "lower" and "vertical" are gravity's (the footprint frame); without,
         // the pelvis frame's.
-        let ground = match &self.gravity {
+        let attitude = match &self.gravity {
             None => None,
-            Some(g) => {
-                let attitude = g
-                    .attitude(&kin.link_rotation[g.link])
-                    .ok_or_else(|| Rejected { reason: Reason::NoImu, message: g.waiting() })?;
-                let soles = [Side::Left, Side::Right].map(|s| self.settings.pivot.point(kin, s));
-                Some(Footprint::new(&attitude, g.settings.heading, &soles))
-            }
+            Some(g) => Some(
+                g.attitude(&kin.link_rotation[g.link])
+                    .ok_or_else(|| Rejected { reason: Reason::NoImu, message: g.waiting() })?,
+            ),
         };
+        let ground = attitude.as_ref().zip(self.gravity.as_ref()).map(|((att, _), g)| {
+            let soles = [Side::Left, Side::Right].map(|s| self.settings.pivot.point(kin, s));
+            Footprint::new(att, g.settings.heading, &soles)
+        });
         let stance = match (&ground, self.settings.stance) {
             (Some(f), Stance::Auto) => {
                 let [l, r] = [Side::Left, Side::Right].map(|s| f.height(&self.settings.pivot.point(kin, s)));
@@ -262,7 +265,7 @@ impl Core {
         let (com_vel, rates_p) = (rates.com_velocity, rates.pendulum);
         let xi = com_vel.and_then(|v| capture_point(&com, &v, pivot.z, model.gravity));
         check_outputs(com_vel, rates_p, xi)?;
-        self.latest = Some(Sample { q, qd: rates.qd, coords, rates: rates_p });
+        self.latest = Some(Sample { q, qd: rates.qd, coords, rates: rates_p, attitude });
         let rates = rates_p;
 
         let stamp = js.header.stamp;

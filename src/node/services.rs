@@ -1,9 +1,10 @@
 //! The two services' answers, from a request and the node's latest state.
 
+use super::gravity::base_state;
 use super::outputs::Core;
 use crate::msgs::*;
 use biped_model::pendulum::{checked_generalized_forces, PendulumCoords};
-use biped_model::rnea::{inverse_dynamics, inverse_dynamics_floating, BaseState};
+use biped_model::rnea::{inverse_dynamics, inverse_dynamics_floating};
 use biped_model::{JointVector, NUM_JOINTS};
 
 fn fail_pendulum(message: String, q: [f64; 5], qd: [f64; 5]) -> PendulumForcesResponse {
@@ -17,6 +18,15 @@ fn fail_torques(message: String) -> JointTorquesResponse {
 /// PendulumForces for any robot. `current`: None before the first good JointState, else
 /// the pendulum's coordinates and rates if known; `no_pendulum`: why the robot has none
 /// (then only explicit coordinates are served).
+/// The `message` of a successful JointTorques response.
+pub fn torques_message(floating: bool, from_imu: bool) -> String {
+    match (floating, from_imu) {
+        (false, _) => "ok (fixed base)".into(),
+        (true, false) => "ok (floating base)".into(),
+        (true, true) => "ok (floating base, orientation from the IMU)".into(),
+    }
+}
+
 pub fn pendulum_forces_with(
     req: &PendulumForcesRequest,
     current: Option<(Option<PendulumCoords>, Option<PendulumCoords>)>,
@@ -127,15 +137,8 @@ impl Core {
                 Err(m) => return fail_torques(m),
             }
         };
+        let (base, from_imu) = base_state(req, self.latest.as_ref().and_then(|s| s.attitude.as_ref()));
         let result = if req.floating_base {
-            let (p, o) = (&req.base_pose.position, &req.base_pose.orientation);
-            let (v, a) = (&req.base_velocity, &req.base_acceleration);
-            let base = BaseState {
-                position: [p.x, p.y, p.z],
-                orientation: [o.x, o.y, o.z, o.w],
-                velocity: [v.linear.x, v.linear.y, v.linear.z, v.angular.x, v.angular.y, v.angular.z],
-                acceleration: [a.linear.x, a.linear.y, a.linear.z, a.angular.x, a.angular.y, a.angular.z],
-            };
             inverse_dynamics_floating(model, &mut self.ws, &base, &q, &qd, &qdd).map(|(t, w)| (t, Some(w)))
         } else {
             inverse_dynamics(model, &mut self.ws, &q, &qd, &qdd).map(|t| (t, None))
@@ -155,7 +158,7 @@ impl Core {
                     effort,
                     base_wrench,
                     success: true,
-                    message: format!("ok ({} base)", if req.floating_base { "floating" } else { "fixed" }),
+                    message: torques_message(req.floating_base, from_imu),
                 }
             }
             Err(e) => fail_torques(format!("rejected: {e}")),

@@ -309,3 +309,43 @@ def test_urdf_robot_against_pinocchio_positions(start_node, probe, executor):
     # the links stay in the root frame, as robot_state_publisher's
     assert out["/link_poses"].header.frame_id == "base_link"
     assert node.running()
+
+
+def test_floating_base_torques_take_the_imu_orientation(start_node, probe, executor):
+    """joint_torques with use_current_state and floating_base: the base orientation and
+    angular velocity are the IMU's at that JointState (the request's ignored), against the
+    reference model's RNEA; without use_current_state the request's stand."""
+    from biped_dynamics_interfaces.srv import JointTorques
+    from geometry_msgs.msg import Accel, Point, Pose, Quaternion, Twist, Vector3
+    from sensor_msgs.msg import Imu
+    from test_node import call
+
+    q = flat_feet_pose(PELVIS)
+    omega_world = np.array([0.3, 0.1, -0.2])
+    node = start_node("-p", "use_imu:=true")
+    inbox = Inbox()
+    subscribe_outputs(probe, inbox)
+    imu_pub = probe.create_publisher(Imu, "/imu", 5)
+    js_pub = js_publisher(probe)
+    imu = imu_message(PELVIS, PELVIS.T @ omega_world)
+    msg = joint_state(q, QD, (15, 0))
+    assert spin_until(executor, lambda: inbox.with_stamp("/com", (15, 0)), TIMEOUT,
+                      every=lambda: (imu_pub.publish(imu), js_pub.publish(msg))), node.log()
+    qdd = np.array([0.2, -0.1, 0.3, 0.05, -0.2, 0.1, 0.4, -0.3])
+    v_lin, a = np.array([0.1, -0.2, 0.05]), np.array([0.3, 0.1, -0.2, 0.05, -0.1, 0.2])
+    client = probe.create_client(JointTorques, "/biped_dynamics_node/joint_torques")
+    req = JointTorques.Request(use_current_state=True, floating_base=True, acceleration=[float(x) for x in qdd])
+    req.base_pose = Pose(position=Point(x=0.5, y=-0.2, z=1.1), orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0))
+    req.base_velocity = Twist(linear=Vector3(x=v_lin[0], y=v_lin[1], z=v_lin[2]), angular=Vector3(x=9.0, y=9.0, z=9.0))
+    req.base_acceleration = Accel(linear=Vector3(x=a[0], y=a[1], z=a[2]), angular=Vector3(x=a[3], y=a[4], z=a[5]))
+    resp = call(executor, client, req)
+    assert resp.success and "orientation from the IMU" in resp.message, resp.message
+    base = {"q": [0.5, -0.2, 1.1, *ref.quat_from_matrix(PELVIS)], "v": [*v_lin, *(PELVIS.T @ omega_world)], "a": a}
+    wrench, tau = ref.rnea(ROBOT, q, QD, qdd, base=base)
+    np.testing.assert_allclose(resp.effort, tau, rtol=0, atol=1e-9)
+    w = resp.base_wrench
+    np.testing.assert_allclose([w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z], wrench,
+                               rtol=0, atol=1e-9)
+    # the tilt matters: the pelvis-level answer differs
+    level = {"q": [0.5, -0.2, 1.1, 0, 0, 0, 1], "v": base["v"], "a": a}
+    assert np.max(np.abs(np.asarray(ref.rnea(ROBOT, q, QD, qdd, base=level)[1]) - tau)) > 0.1
