@@ -9,7 +9,7 @@ use crate::environment;
 use crate::logging::{self, format_line, logger_name, LogLevel, Logger};
 use crate::msgs::ClockMsg;
 use crate::names::{self, Resolver};
-use crate::params::{params_from_file, parse_override, ParameterValue};
+use crate::params::{params_from_file, parse_override, read_params_file, ParameterValue};
 use futures::future::Either;
 use futures::stream::FusedStream;
 use ros2_client::qos::{Durability, History, Reliability};
@@ -118,8 +118,7 @@ fn prepare(cl: CommandLine, default_name: &str) -> Result<Start, String> {
     for source in &cl.params {
         match source {
             ParamSource::File(path) => {
-                let text =
-                    std::fs::read_to_string(path).map_err(|e| format!("cannot read parameter file '{path}': {e}"))?;
+                let text = read_params_file(path)?;
                 values.extend(params_from_file(&text, path, &fqn)?);
             }
             ParamSource::Override { name, value } => values.push((name.clone(), parse_override(name, value)?)),

@@ -12,7 +12,7 @@ use crate::clock::Clock;
 use crate::endpoints::{best_effort_subscription, reliable_volatile, service_qos, suppressed, topic};
 use crate::logging::Logger;
 use crate::msgs::*;
-use crate::params::{as_bool, as_double, as_string, load_robot, unknown_parameter, ParameterValue};
+use crate::params::{as_bool, as_double, as_string, load_robot, UnknownParameters, ParameterValue};
 use crate::throttle::Throttle;
 use biped_model::gait::{joint_state, GaitParams};
 use biped_model::Model;
@@ -87,6 +87,7 @@ impl DemoParams {
     fn from_values(values: &[(String, ParameterValue)]) -> Result<(DemoParams, Vec<String>), String> {
         let mut p = DemoParams::default();
         let mut warnings = Vec::new();
+        let mut unknown = UnknownParameters::default();
         for (name, v) in values {
             match name.as_str() {
                 "config_file" => p.config_file = as_string(name, v)?,
@@ -100,9 +101,10 @@ impl DemoParams {
                 "echo_period" => p.echo_period = as_double(name, v)?,
                 "node_name" => p.node_name = as_string(name, v)?,
                 "use_sim_time" => p.use_sim_time = as_bool(name, v)?,
-                other => unknown_parameter(other, &PARAMETER_NAMES, &mut warnings),
+                other => unknown.add(other),
             }
         }
+        warnings.extend(unknown.warning(&PARAMETER_NAMES));
         let positive = |name: &str, v: f64, what: &str| {
             if v.is_finite() && v > 0.0 {
                 Ok(())

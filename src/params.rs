@@ -110,6 +110,42 @@ pub fn node_pattern_matches(pattern: &str, fqn: &str) -> bool {
     m(&tokens(pattern), &tokens(fqn))
 }
 
+/// The largest parameter file read: twice the robot description's maximum, so that a
+/// `robot_description` URDF at its own maximum still fits as an indented block scalar.
+pub const MAX_PARAMS_FILE_BYTES: u64 = 2 * biped_model::description::MAX_DESCRIPTION_BYTES;
+
+/// More flow collections than this in a parameter file are refused before parsing (each
+/// array parameter written `[a, b]` is one; a real file has tens): with the depth check,
+/// this bounds libyaml's time whatever the depth scan misses.
+pub const MAX_PARAMS_FLOW_OPENINGS: usize = 65_536;
+
+/// A parameter file's text, or one line saying why not: a regular file only (a FIFO
+/// would block for ever, /dev/zero never ends), at most [`MAX_PARAMS_FILE_BYTES`], UTF-8,
+/// nested at most [`biped_model::description::MAX_NESTING`] deep.
+pub fn read_params_file(path: &str) -> Result<String, String> {
+    use std::io::Read;
+    let cannot = |why: &dyn std::fmt::Display| format!("cannot read parameter file '{path}': {why}");
+    let meta = std::fs::metadata(path).map_err(|e| cannot(&e))?;
+    if !meta.is_file() {
+        return Err(cannot(&"not a regular file"));
+    }
+    let too_big = || cannot(&format!("more than the maximum of {MAX_PARAMS_FILE_BYTES} bytes"));
+    if meta.len() > MAX_PARAMS_FILE_BYTES {
+        return Err(too_big());
+    }
+    let mut text = String::new();
+    let file = std::fs::File::open(path).map_err(|e| cannot(&e))?;
+    // The size was checked, but a file can grow between the check and the read.
+    file.take(MAX_PARAMS_FILE_BYTES + 1).read_to_string(&mut text).map_err(|e| cannot(&e))?;
+    if text.len() as u64 > MAX_PARAMS_FILE_BYTES {
+        return Err(too_big());
+    }
+    if let Some(problem) = biped_model::description::yaml_nesting_problem(&text, MAX_PARAMS_FLOW_OPENINGS) {
+        return Err(format!("parameter file '{path}': {problem}"));
+    }
+    Ok(text)
+}
+
 /// The parameters a parameter file sets for the node `node_fqn`, in file order.
 pub fn params_from_file(text: &str, path: &str, node_fqn: &str) -> Result<Vec<(String, ParameterValue)>, String> {
     let doc: Value = serde_yaml::from_str(text).map_err(|e| format!("parameter file '{path}': not valid YAML: {e}"))?;
@@ -202,11 +238,51 @@ pub fn as_bool(name: &str, v: &ParameterValue) -> Result<bool, String> {
     }
 }
 
-/// Collects the warning for a parameter the program does not know (once per name).
-pub fn unknown_parameter(name: &str, known: &[&str], warnings: &mut Vec<String>) {
-    let w = format!("ignoring unknown parameter '{name}' (known: {})", known.join(", "));
-    if !warnings.contains(&w) {
-        warnings.push(w);
+/// The parameters a program does not know, each once, in order: reported as one
+/// warning however many there are (a file of 100 000 made one line each, and searching
+/// the lines for duplicates made startup quadratic).
+#[derive(Default)]
+pub struct UnknownParameters {
+    names: Vec<String>,
+    seen: std::collections::HashSet<String>,
+}
+
+impl UnknownParameters {
+    /// Names shown in the warning; the rest are counted.
+    const SHOWN: usize = 10;
+    /// Characters shown of one name (a name can be megabytes).
+    const NAME_CHARS: usize = 64;
+
+    pub fn add(&mut self, name: &str) {
+        if self.seen.insert(name.to_string()) {
+            self.names.push(name.to_string());
+        }
+    }
+
+    /// The one warning line, if any name was unknown.
+    pub fn warning(&self, known: &[&str]) -> Option<String> {
+        let shown = |n: &String| {
+            if n.chars().count() <= Self::NAME_CHARS {
+                format!("'{n}'")
+            } else {
+                format!("'{}…'", n.chars().take(Self::NAME_CHARS).collect::<String>())
+            }
+        };
+        let known = known.join(", ");
+        match self.names.as_slice() {
+            [] => None,
+            [one] => Some(format!("ignoring unknown parameter {} (known: {known})", shown(one))),
+            names => {
+                let list: Vec<String> = names.iter().take(Self::SHOWN).map(shown).collect();
+                let more = names.len().saturating_sub(Self::SHOWN);
+                let more = if more > 0 { format!(" and {more} more") } else { String::new() };
+                Some(format!(
+                    "ignoring {} unknown parameters: {}{more} (known: {known})",
+                    names.len(),
+                    list.join(", ")
+                ))
+            }
+        }
     }
 }
 
@@ -315,6 +391,25 @@ robot1:
                 ("pivot".to_string(), ParameterValue::String("toe".into())),
                 ("stance_side".to_string(), ParameterValue::String("left".into())),
             ]
+        );
+    }
+
+    #[test]
+    fn unknown_parameters_make_one_warning() {
+        let mut u = UnknownParameters::default();
+        assert_eq!(u.warning(&["a"]), None);
+        u.add("x");
+        u.add("x");
+        assert_eq!(u.warning(&["a", "b"]).unwrap(), "ignoring unknown parameter 'x' (known: a, b)");
+        for i in 0..12 {
+            u.add(&format!("p{i}"));
+        }
+        u.add(&"n".repeat(1000));
+        assert_eq!(
+            u.warning(&["a"]).unwrap(),
+            format!(
+                "ignoring 14 unknown parameters: 'x', 'p0', 'p1', 'p2', 'p3', 'p4', 'p5', 'p6', 'p7', 'p8' and 4 more (known: a)"
+            )
         );
     }
 

@@ -410,3 +410,115 @@ fn deeply_nested_urdf_is_refused_before_parsing() {
     let robot = robot_from_urdf(&looks_deep).unwrap();
     assert_eq!(robot.name, "a<b>");
 }
+
+// ---- item 8: ROS parameter files of any size and kind ----
+
+/// The node on a parameter file, with `ROS_DOMAIN_ID` invalid: the domain is read after
+/// the parameters (and their warnings) and before any DDS entity exists, so a file that
+/// is accepted ends in that error instead of a node on the network. A virtual memory
+/// limit keeps a binary that reads /dev/zero to the end from taking the machine with it,
+/// and a generous deadline turns a hang (a FIFO nobody writes) into a failure.
+fn node_on_params_file(file: &str) -> (i32, String) {
+    use std::io::Read;
+    let mut child = Command::new("sh")
+        .args(["-c", "ulimit -v 4000000; exec \"$0\" \"$@\""])
+        .arg(env!("CARGO_BIN_EXE_biped_dynamics_node"))
+        .args(["--ros-args", "--params-file", file])
+        .env("ROS_DOMAIN_ID", "not_a_domain")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("the node runs");
+    let mut stderr = child.stderr.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        let mut s = String::new();
+        stderr.read_to_string(&mut s).map(|_| s)
+    });
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        if std::time::Instant::now() > deadline {
+            child.kill().unwrap();
+            child.wait().unwrap();
+            panic!("the node on --params-file {file} did not exit within 60 s");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    let err = reader.join().unwrap().unwrap_or_else(|e| format!("stderr not UTF-8: {e}"));
+    (status.code().unwrap_or(-1), err)
+}
+
+/// Exit 2 before anything else, with one FATAL line containing every needle.
+fn params_file_refused(file: &str, needles: &[&str]) {
+    let (code, err) = node_on_params_file(file);
+    assert_eq!(code, 2, "--params-file {file}: exit {code}, stderr {:.2000}", err);
+    assert_eq!(err.lines().count(), 1, "one line: {:.2000}", err);
+    assert!(err.starts_with("[FATAL]") && err.len() < 400, "{:.2000}", err);
+    for n in needles {
+        assert!(err.contains(n), "--params-file {file}: {err:?} should mention {n:?}");
+    }
+}
+
+#[test]
+fn params_files_that_are_devices_pipes_huge_or_deep_are_refused_at_once() {
+    params_file_refused("/dev/zero", &["/dev/zero", "not a regular file"]);
+    let fifo = tmp("params.fifo");
+    let _ = std::fs::remove_file(&fifo);
+    assert!(Command::new("mkfifo").arg(&fifo).status().expect("mkfifo runs").success());
+    params_file_refused(fifo.to_str().unwrap(), &["params.fifo", "not a regular file"]);
+    // 100 MB: a valid section, then comments.
+    let huge = tmp("huge_params.yaml");
+    let mut text = "/**:\n  ros__parameters:\n    pivot: toe\n".to_string();
+    text.push_str(&"# padding\n".repeat(10_000_000));
+    std::fs::write(&huge, &text).unwrap();
+    drop(text);
+    params_file_refused(huge.to_str().unwrap(), &["huge_params.yaml", &format!("maximum of {}", 32 << 20)]);
+    std::fs::remove_file(&huge).unwrap();
+    for (name, text) in [
+        ("deep_flow.yaml", format!("/**:\n  ros__parameters:\n    a: {}\n", "[".repeat(100_000))),
+        ("deep_block.yaml", format!("/**:\n  ros__parameters:\n{}", (0..3000).map(|i| format!("{}k{i}:\n", " ".repeat(i + 4))).collect::<String>())),
+    ] {
+        let path = tmp(name);
+        std::fs::write(&path, text).unwrap();
+        params_file_refused(path.to_str().unwrap(), &[name, "nested deeper than 64"]);
+    }
+    // 64 levels of parameter namespaces and brackets in quotes are a valid file: refused
+    // only for the domain, after the parameters were read.
+    let nested_ok = tmp("nested_ok.yaml");
+    let mut ok = "/**:\n  ros__parameters:\n    note: \"[[[[{{{{\"\n".to_string();
+    for i in 0..60 {
+        ok.push_str(&format!("{}n{i}:\n", " ".repeat(4 + 2 * i)));
+    }
+    ok.push_str(&format!("{}leaf: 1\n", " ".repeat(4 + 2 * 60)));
+    std::fs::write(&nested_ok, ok).unwrap();
+    let (code, err) = node_on_params_file(nested_ok.to_str().unwrap());
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("ROS_DOMAIN_ID") && !err.contains("nested"), "{err}");
+}
+
+#[test]
+fn many_unknown_parameters_make_one_warning_line() {
+    let n = 100_000;
+    let path = tmp("unknown_params.yaml");
+    let mut text = "/**:\n  ros__parameters:\n    pivot: toe\n".to_string();
+    for i in 0..n {
+        text.push_str(&format!("    unknown_{i}: {i}\n"));
+    }
+    std::fs::write(&path, text).unwrap();
+    let (code, err) = node_on_params_file(path.to_str().unwrap());
+    // Accepted: the node went on to read the (invalid) domain.
+    assert_eq!(code, 1, "{:.2000}", err);
+    let lines: Vec<&str> = err.lines().collect();
+    assert_eq!(lines.len(), 2, "one warning and the domain error: {:.2000}", err);
+    assert!(lines[0].starts_with("[WARN]"), "{}", lines[0]);
+    assert!(
+        lines[0].contains(&format!("ignoring {n} unknown parameters: 'unknown_0', 'unknown_1'"))
+            && lines[0].contains(&format!("and {} more", n - 10))
+            && lines[0].contains("known: config_file"),
+        "{}",
+        lines[0]
+    );
+    assert!(lines[1].starts_with("[FATAL]") && lines[1].contains("ROS_DOMAIN_ID"), "{}", lines[1]);
+}

@@ -61,10 +61,17 @@ fn too_deep(format: &str, line: usize) -> Error {
     Error::Config(format!("robot description: {format} nested deeper than {MAX_NESTING} levels (at line {line})"))
 }
 
-/// Refuses YAML nested deeper than [`MAX_NESTING`]: flow collections (`[`, `{`) outside
-/// quoted scalars and comments, plus block levels (indentation, and `- ` or `? ` that
-/// open a nested collection on the same line).
 fn check_yaml_nesting(text: &str) -> Result<(), Error> {
+    yaml_nesting_problem(text, MAX_YAML_FLOW_OPENINGS).map_or(Ok(()), |p| Err(Error::Config(format!("robot description: {p}"))))
+}
+
+/// Why YAML text is refused before any parser sees it, if it is: nested deeper than
+/// [`MAX_NESTING`] (flow collections `[`, `{` outside quoted scalars and comments, plus
+/// block levels: indentation, and `- ` or `? ` that open a nested collection on the same
+/// line), or more than `max_flow_openings` flow collections. Shared with the ROS
+/// parameter files, which libyaml reads with the same quadratic cost.
+pub fn yaml_nesting_problem(text: &str, max_flow_openings: usize) -> Option<String> {
+    let too_deep = |line: usize| Some(format!("YAML nested deeper than {MAX_NESTING} levels (at line {line})"));
     let mut indents: Vec<usize> = Vec::new();
     let mut flow = 0usize;
     let mut quote: Option<u8> = None;
@@ -92,7 +99,7 @@ fn check_yaml_nesting(text: &str) -> Result<(), Error> {
                 }
             }
             if block > MAX_NESTING {
-                return Err(too_deep("YAML", n + 1));
+                return too_deep(n + 1);
             }
         }
         let mut prev = b' ';
@@ -115,7 +122,7 @@ fn check_yaml_nesting(text: &str) -> Result<(), Error> {
                     b'[' | b'{' => {
                         flow += 1;
                         if block + flow > MAX_NESTING {
-                            return Err(too_deep("YAML", n + 1));
+                            return too_deep(n + 1);
                         }
                     }
                     b']' | b'}' => flow = flow.saturating_sub(1),
@@ -127,12 +134,10 @@ fn check_yaml_nesting(text: &str) -> Result<(), Error> {
         }
     }
     let openings = text.bytes().filter(|&b| b == b'[' || b == b'{').count();
-    if openings > MAX_YAML_FLOW_OPENINGS {
-        return Err(Error::Config(format!(
-            "robot description: {openings} flow collections ('[' or '{{'), more than the maximum of {MAX_YAML_FLOW_OPENINGS}"
-        )));
+    if openings > max_flow_openings {
+        return Some(format!("{openings} flow collections ('[' or '{{'), more than the maximum of {max_flow_openings}"));
     }
-    Ok(())
+    None
 }
 
 /// Refuses XML nested deeper than [`MAX_NESTING`] elements. Comments, CDATA, processing

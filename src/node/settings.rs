@@ -1,6 +1,6 @@
 //! The node's parameters and what they select.
 
-use crate::params::{as_bool, as_string, load_robot, unknown_parameter, ParameterValue};
+use crate::params::{as_bool, as_string, load_robot, UnknownParameters, ParameterValue};
 use biped_model::pendulum::{Pivot, Stance};
 use biped_model::{Convention, Model};
 
@@ -85,6 +85,7 @@ impl NodeParams {
     pub fn from_values(values: &[(String, ParameterValue)]) -> Result<(NodeParams, Vec<String>), String> {
         let mut p = NodeParams::default();
         let mut warnings = Vec::new();
+        let mut unknown = UnknownParameters::default();
         for (name, v) in values {
             match name.as_str() {
                 "config_file" => p.config_file = as_string(name, v)?,
@@ -106,9 +107,10 @@ impl NodeParams {
                 "publish_robot_description" => p.publish_robot_description = as_bool(name, v)?,
                 "publish_markers" => p.publish_markers = as_bool(name, v)?,
                 "use_sim_time" => p.use_sim_time = as_bool(name, v)?,
-                other => unknown_parameter(other, &PARAMETER_NAMES, &mut warnings),
+                other => unknown.add(other),
             }
         }
+        warnings.extend(unknown.warning(&PARAMETER_NAMES));
         if p.base_frame.trim().is_empty() {
             return Err("parameter 'base_frame' must not be empty".into());
         }

@@ -86,7 +86,7 @@ def test_run_node_routes_arguments_to_the_node_and_to_the_demo_separately():
     # --ns reached both, each got only its own parameters
     assert "started /launcher/biped_dynamics_node" in out and "pivot toe" in out, out[-3000:]
     assert "started /launcher/biped_demo_gait" in out and "for 3 s" in out, out[-3000:]
-    assert "ignoring unknown parameter" not in out, out[-3000:]
+    assert "unknown parameter" not in out, out[-3000:]
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
