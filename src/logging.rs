@@ -41,6 +41,12 @@ impl Logger {
         Logger { name, level, stderr, rosout: None }
     }
 
+    /// The logger name and whether lines go to stderr, for lines written from threads
+    /// the logger cannot reach.
+    pub fn stderr_name(&self) -> Option<&str> {
+        self.stderr.then_some(self.name.as_str())
+    }
+
     pub fn attach_rosout(&mut self, handle: NodeLoggingHandle) {
         self.rosout = Some(handle);
     }

@@ -1,6 +1,42 @@
 //! Which JointStates are refused, and the one line that says why.
 
 use biped_model::{Error, Model};
+use std::time::{Duration, Instant};
+
+/// The largest serialized sample the node's best-effort readers (`joint_states`, and
+/// `/clock` with use_sim_time) take: 1 MiB. A JointState of 10 000 joints with
+/// 40-character names and positions, velocities and efforts is 0.7 MiB; the largest
+/// robots have a few hundred. A larger sample is refused by RustDDS on its first
+/// fragment, before the sample-sized buffer it announces is allocated (20 MB for 10⁶
+/// names, of which up to 128 incomplete ones stayed allocated). Under this size the name
+/// count is bounded too: a name takes at least 8 octets, so at most 131 072 names.
+pub const MAX_SAMPLE_BYTES: u32 = 1 << 20;
+
+/// Installs the limit, with one warning line per period (on stderr: the refusal happens
+/// on RustDDS's receive thread, where the node's /rosout publisher is not).
+pub fn refuse_oversize_samples(stderr_name: Option<&str>, period: Duration) {
+    let name = stderr_name.map(str::to_string);
+    let throttle = std::sync::Mutex::new(crate::throttle::Throttle::<1>::new(period));
+    let hook = move |s: &ros2_client::dds::rustdds::OversizeSample<'_>| {
+        let Some(name) = &name else { return };
+        let due = throttle.lock().unwrap_or_else(|e| e.into_inner()).check(0, Instant::now());
+        if let Some(n) = due {
+            let topic = s.topic.strip_prefix("rt").unwrap_or(s.topic);
+            crate::logging::write_stderr(&crate::logging::format_line(
+                crate::logging::LogLevel::Warn,
+                name,
+                &format!(
+                    "dropped a sample of {} bytes on {topic} unread: more than the maximum of {} bytes (1 MiB) \
+                     the node reads (a JointState of 10 000 joints is 0.7 MiB){}",
+                    s.size,
+                    s.limit,
+                    crate::endpoints::suppressed(n)
+                ),
+            ));
+        }
+    };
+    ros2_client::dds::rustdds::limit_best_effort_sample_size(Some((MAX_SAMPLE_BYTES, Box::new(hook))));
+}
 
 /// Why a JointState was dropped (one throttle slot each).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

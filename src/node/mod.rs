@@ -213,6 +213,7 @@ fn serve(
     ));
 
     let clock = Clock::new(params.use_sim_time);
+    input::refuse_oversize_samples(log.stderr_name(), THROTTLE_PERIOD);
     let (context, mut node, joined) = app::join(log, &start, declared)?;
     let (domain, range) = (joined.domain, joined.range);
 

@@ -513,3 +513,76 @@ def test_node_never_stays_deaf_after_sigstop_sigcont(start_node, probe, executor
     if not node.running():
         assert node.proc.returncode != 0
         assert "DDS" in node.log() and "thread has stopped" in node.log(), node.log()[-2000:]
+
+
+# --------------------------------------------------------------------------------------
+# huge samples (issue 10 item 3)
+# --------------------------------------------------------------------------------------
+
+MAX_SAMPLE_BYTES = 1 << 20  # src/node/input.rs
+
+
+def vm_rss_kib(pid: int) -> int:
+    with open(f"/proc/{pid}/status", encoding="ascii") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1])
+    raise AssertionError(f"no VmRSS for pid {pid}")
+
+
+def test_huge_joint_states_are_refused_unread_and_memory_stays_at_baseline(start_node, probe, executor):
+    from sensor_msgs.msg import JointState
+
+    node = start_node()
+    inbox = Inbox()
+    com_subscription(probe, inbox)
+    pub = js_publisher(probe)
+    assert wait_for_com(executor, pub, inbox), "no com for a first good JointState"
+    # Steady state first: buffers that any stream of good input allocates are baseline.
+    stream(executor, pub, 1.0, 500.0, lambda k: joint_state(trajectory(k), stamp_of_index(k, 10), QD))
+    spin_until(executor, lambda: False, 1.0)
+    baseline = vm_rss_kib(node.proc.pid)
+
+    # 10⁶ names: 18 MB of names and 8 MB of positions, 28 MB serialized.
+    n_names = 1_000_000
+    huge = JointState()
+    huge.name = [f"joint_{i:07d}" for i in range(n_names)]
+    huge.position = [0.0] * n_names
+    sent = 30
+    between = {}
+    for k in range(sent):
+        huge.header.stamp.sec = 20_000 + k
+        pub.publish(huge)
+        stamp = (30_000 + k, 0)
+        between[stamp] = trajectory(k)
+        pub.publish(joint_state(between[stamp], stamp, QD))
+        executor.spin_once(timeout_sec=0.01)
+    spin_until(executor, lambda: False, 3.0)
+    after = vm_rss_kib(node.proc.pid)
+    print(f"VmRSS: baseline {baseline} KiB, after {sent} samples of {n_names} names {after} KiB")
+
+    # Without a limit each huge sample left its ~28 MB reassembly buffer or cache entry
+    # behind (+550 MB here); refused on the first fragment, nothing sample-sized is ever
+    # allocated.
+    assert after <= baseline + 48 * 1024, f"VmRSS grew from {baseline} to {after} KiB"
+    lines = [line for line in node.log().splitlines() if f"maximum of {MAX_SAMPLE_BYTES} bytes" in line]
+    assert lines, "no line about the refused samples:\n" + node.log()[-3000:]
+    for line in lines:
+        assert line.startswith("[WARN]") and "on /joint_states" in line and "28000036 bytes" in line, line
+    # Throttled: each line counts the refusals it stands for, never more than were sent.
+    suppressed = sum(int(line.rsplit("(", 1)[1].split()[0]) if "suppressed" in line else 0 for line in lines)
+    assert len(lines) + suppressed <= sent, lines
+    assert len(lines) < sent / 2, f"{len(lines)} lines for {sent} samples: not throttled"
+    assert "could not read a JointState" not in node.log()
+
+    # Good input between the huge samples and after them is still served, and right.
+    served = [s for s in between if inbox.with_stamp("/com", s)]
+    assert served, "no com for any of the good JointStates between the huge ones"
+    for s in served:
+        np.testing.assert_allclose(xyz(inbox.with_stamp("/com", s)[-1].point), ref.com(ROBOT, between[s]),
+                                   rtol=0, atol=ATOL)
+    q_after = trajectory(12345)
+    assert wait_for_com(executor, pub, inbox, stamp=(40_000, 0), q=q_after)
+    np.testing.assert_allclose(xyz(inbox.with_stamp("/com", (40_000, 0))[-1].point), ref.com(ROBOT, q_after),
+                               rtol=0, atol=ATOL)
+    assert node.running()
