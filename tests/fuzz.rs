@@ -279,3 +279,55 @@ proptest! {
         let _ = robot_from_urdf(&format!("<robot name=\"{link}\"><link name=\"{link}\"><inertial><mass value=\"{value}\"/></inertial></link></robot>"));
     }
 }
+
+// ---- ROS parameter files (issue 10 item 8) ----
+
+/// One piece of a hostile parameter file.
+fn params_piece() -> impl Strategy<Value = Vec<u8>> {
+    prop_oneof![
+        3 => ("[a-z_]{1,12}", "\\PC{0,20}").prop_map(|(k, v)| format!("    {k}: {v}\n").into_bytes()),
+        2 => (1usize..200).prop_map(|n| format!("    deep: {}\n", "[".repeat(n)).into_bytes()),
+        1 => (1usize..200).prop_map(|n| format!("    deep: {}\n", "{a: ".repeat(n)).into_bytes()),
+        1 => (1usize..120).prop_map(|n| (0..n).map(|i| format!("{}k{i}:\n", " ".repeat(4 + 2 * i))).collect::<String>().into_bytes()),
+        1 => (1usize..100).prop_map(|n| format!("    seq:\n{}x\n", "    - ".repeat(n)).into_bytes()),
+        1 => (1usize..3000).prop_map(|n| (0..n).map(|i| format!("    unknown_{i}: {i}\n")).collect::<String>().into_bytes()),
+        1 => proptest::collection::vec(any::<u8>(), 0..64),
+        1 => Just(b"/**:\n  ros__parameters:\n".to_vec()),
+        1 => Just(b"    pivot: toe\n".to_vec()),
+        1 => Just(b"    publish_tf: 3\n".to_vec()),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 1_000, ..ProptestConfig::default() })]
+
+    /// The node on any parameter file: refused with exit 2, or accepted and then stopped
+    /// by the invalid ROS_DOMAIN_ID (exit 1, before any DDS entity exists, so no network
+    /// is touched); either way one FATAL line, at most one warning, no panic.
+    #[test]
+    fn node_survives_hostile_params_files(pieces in proptest::collection::vec(params_piece(), 0..8)) {
+        let mut text = b"/**:\n  ros__parameters:\n".to_vec();
+        for p in &pieces {
+            text.extend_from_slice(p);
+        }
+        let dir = std::env::temp_dir().join(format!("biped_fuzz_params_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("params.yaml");
+        std::fs::write(&path, &text).unwrap();
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_biped_dynamics_node"))
+            .args(["--ros-args", "--params-file", path.to_str().unwrap()])
+            .env("ROS_DOMAIN_ID", "not_a_domain")
+            .output()
+            .expect("the node runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        let code = out.status.code();
+        prop_assert!(code == Some(1) || code == Some(2), "exit {:?}: {}", code, err);
+        let lines: Vec<&str> = err.lines().collect();
+        prop_assert_eq!(lines.iter().filter(|l| l.starts_with("[FATAL]")).count(), 1, "{}", err);
+        prop_assert!(lines.len() <= 2 && lines.iter().all(|l| l.len() <= 2100), "{}", err);
+        prop_assert!(!err.contains("panicked"), "{}", err);
+        if code == Some(1) {
+            prop_assert!(err.contains("ROS_DOMAIN_ID"), "{}", err);
+        }
+    }
+}
