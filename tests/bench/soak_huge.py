@@ -89,14 +89,16 @@ def main():
 
     th = threading.Thread(target=huge_loop, daemon=True)
     samples = []
+    # The executor on a thread of its own: spun between publishes it took one /com in two.
+    spinner = threading.Thread(target=ex.spin, daemon=True)
     th.start()
+    spinner.start()
     sent = 0
     t0 = time.monotonic()
     next_rss = t0
     while time.monotonic() - t0 < SECONDS:
         pub.publish(good(10_000_000 + sent))
         sent += 1
-        ex.spin_once(timeout_sec=0)
         now = time.monotonic()
         if now >= next_rss:
             samples.append(rss_kib(pid))
@@ -106,9 +108,7 @@ def main():
             time.sleep(delay)
     halt.set()
     th.join(5)
-    t1 = time.monotonic()
-    while time.monotonic() - t1 < 5:
-        ex.spin_once(timeout_sec=0.1)
+    time.sleep(5)
     after = rss_kib(pid)
     received = sum(1 for s in coms if s >= 1000 + 10_000_000 // 1000)
     proc.stop()
@@ -125,6 +125,7 @@ def main():
     print(f"| other warnings or errors | {len(other)} |")
     for line in other[:5]:
         print("    ", line[:300])
+    ex.shutdown()
     rclpy.shutdown()
 
 

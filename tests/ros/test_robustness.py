@@ -586,3 +586,48 @@ def test_huge_joint_states_are_refused_unread_and_memory_stays_at_baseline(start
     np.testing.assert_allclose(xyz(inbox.with_stamp("/com", (40_000, 0))[-1].point), ref.com(ROBOT, q_after),
                                rtol=0, atol=ATOL)
     assert node.running()
+
+
+# --------------------------------------------------------------------------------------
+# restarts under load (issue 10 item 11)
+# --------------------------------------------------------------------------------------
+
+def test_long_lived_subscriber_gets_com_from_each_instance_after_kill_9_restarts(start_node, probe, executor):
+    """The issue saw a long-lived /com subscriber get nothing for 38 s or more from the
+    instance after the third kill -9 restart under load. Not reproduced here (48 restarts:
+    first /com 0.1-1.3 s after start); this keeps the scenario: 1 kHz input, kill -9,
+    immediate restart, five instances, the same subscriber throughout."""
+    inbox = Inbox()
+    com_subscription(probe, inbox)
+    pub = js_publisher(probe)
+    base_sec = 6000
+    bg = BackgroundStream(pub, 1000.0, base_sec=base_sec)
+    bg.start()
+    try:
+        for instance in range(5):
+            node = start_node()
+            # Every JointState sent from now on reaches only this instance: the previous
+            # one is dead, so a com stamped after it is this instance's.
+            first_new = len(bg.sent)
+
+            def from_this_instance():
+                sent_after = set(bg.sent[first_new:])
+                return any(stamp_of(m) in sent_after for m in inbox["/com"][-2000:])
+
+            # 30 s: a generous bound that fails only on a stall like the issue's.
+            assert spin_until(executor, from_this_instance, 30.0), \
+                f"instance {instance}: no /com for its input within 30 s\n{node.log()[-2000:]}"
+            spin_until(executor, lambda: False, 0.5)
+            node.proc.kill()
+            node.wait_exit(5.0)
+    finally:
+        bg.stop()
+    # the coms are right: each one's stamp names the trajectory index it came from
+    sent_index = {s: k for k, s in enumerate(bg.sent)}
+    checked = 0
+    for m in inbox["/com"]:
+        k = sent_index.get(stamp_of(m))
+        if k is not None:
+            np.testing.assert_allclose(xyz(m.point), ref.com(ROBOT, trajectory(k)), rtol=0, atol=ATOL)
+            checked += 1
+    assert checked > 1000, checked
