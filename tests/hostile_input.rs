@@ -1,6 +1,6 @@
-//! Hostile input to the model and the CLI (issue 10, items 4, 5, 7, 8): scaled base
+//! Hostile input to the model, the CLI and the node (issue 10, items 4, 5, 7, 8): scaled base
 //! quaternions, descriptions whose derived quantities overflow, names that are XML, and
-//! config files that are devices, pipes, huge or nested without end. Each is either
+//! config and ROS parameter files that are devices, pipes, huge or nested without end. Each is either
 //! handled exactly or refused with one line naming what is wrong.
 
 use biped_model::inverse_dynamics;

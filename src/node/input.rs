@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 /// `/clock` with use_sim_time) take: 1 MiB. A JointState of 10 000 joints with
 /// 40-character names and positions, velocities and efforts is 0.7 MiB; the largest
 /// robots have a few hundred. A larger sample is refused by RustDDS on its first
-/// fragment, before the sample-sized buffer it announces is allocated (20 MB for 10⁶
+/// fragment, before the sample-sized buffer it announces is allocated (28 MB for 10⁶
 /// names, of which up to 128 incomplete ones stayed allocated). Under this size the name
 /// count is bounded too: a name takes at least 8 octets, so at most 131 072 names.
 pub const MAX_SAMPLE_BYTES: u32 = 1 << 20;
