@@ -1,7 +1,7 @@
 //! The node's parameters and what they select.
 
 use super::gravity::ImuSettings;
-use crate::params::{as_bool, as_string, load_robot, unknown_parameter, ParameterValue};
+use crate::params::{as_bool, as_string, load_robot, ParameterValue, UnknownParameters};
 use biped_model::pendulum::{Pivot, Stance};
 use biped_model::{Convention, Link, Model};
 
@@ -103,6 +103,7 @@ impl NodeParams {
     pub fn from_values(values: &[(String, ParameterValue)]) -> Result<(NodeParams, Vec<String>), String> {
         let mut p = NodeParams::default();
         let mut warnings = Vec::new();
+        let mut unknown = UnknownParameters::default();
         for (name, v) in values {
             match name.as_str() {
                 "config_file" => p.config_file = as_string(name, v)?,
@@ -128,9 +129,10 @@ impl NodeParams {
                 "imu_frame" => p.imu_frame = as_string(name, v)?,
                 "footprint_frame" => p.footprint_frame = as_string(name, v)?,
                 "footprint_heading" => p.footprint_heading = as_string(name, v)?,
-                other => unknown_parameter(other, &PARAMETER_NAMES, &mut warnings),
+                other => unknown.add(other),
             }
         }
+        warnings.extend(unknown.warning(&PARAMETER_NAMES));
         if p.base_frame.trim().is_empty() {
             return Err("parameter 'base_frame' must not be empty".into());
         }
@@ -187,8 +189,10 @@ fn as_point(name: &str, v: &ParameterValue) -> Result<Vec<f64>, String> {
 pub fn urdf_source(p: &NodeParams) -> Result<Option<(String, String)>, String> {
     let file = p.config_file.trim();
     if file.to_ascii_lowercase().ends_with(".urdf") {
-        let text = std::fs::read_to_string(file)
-            .map_err(|e| format!("parameter 'config_file': cannot read the URDF '{file}': {e}"))?;
+        // Regular files of bounded size only, as for the YAML descriptions: a FIFO named
+        // robot.urdf would otherwise hang the start-up.
+        let text = biped_model::description::read_text_file(std::path::Path::new(file))
+            .map_err(|e| format!("parameter 'config_file': {e}"))?;
         return Ok(Some((text, format!("'{file}'"))));
     }
     if file.is_empty() && !p.robot_description.trim().is_empty() {

@@ -1,4 +1,4 @@
-"""The user-traffic hook of vendor/rustdds (PATCHES.md section 3) and the node's use of it
+"""The user-traffic hook of vendor/rustdds (PATCHES.md section 4) and the node's use of it
 (src/node/hot.rs): a handler run on RustDDS's event-loop thread takes each JointState and
 writes its outputs there, without waking another thread.
 
