@@ -16,16 +16,6 @@
 # ("ours,baseline,baseline_udp"), BENCH_IDLE (s), BENCH_OUT_DIR, BENCH_NODE_BIN,
 # BENCH_SKIP_BUILD=1 (use the binary as it is).
 set -euo pipefail
-here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
-repo="$(cd "$here/../.." && pwd)"
-cd "$repo"
-export PATH="$HOME/.cargo/bin:$PATH"
-
-bash tests/ros/setup_ros_env.sh
-if [ "${BENCH_SKIP_BUILD:-0}" != 1 ]; then
-    cargo build --release --bin biped_dynamics_node --bin biped_bench_relay
-fi
-echo "[run_e2e] uptime: $(uptime)"
-# PYTHONDONTWRITEBYTECODE: no __pycache__ in the source tree
-PYTHONDONTWRITEBYTECODE=1 bash tests/ros/netns.sh python "$here/e2e.py" "$@"
-echo "[run_e2e] uptime: $(uptime)"
+bins=(--bin biped_dynamics_node --bin biped_bench_relay)
+. "$(dirname "${BASH_SOURCE[0]}")/prepare.sh"
+bench_run run_e2e python "$here/e2e.py" "$@"

@@ -8,15 +8,6 @@
 # BENCH_TARGETS (ours), BENCH_WARMUP, BENCH_OUT_DIR, BENCH_NODE_BIN, BENCH_SKIP_BUILD=1.
 # Runs inside tests/ros/netns.sh; writes tests/bench/results/soak-<date>.md and .json.
 set -euo pipefail
-here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
-repo="$(cd "$here/../.." && pwd)"
-cd "$repo"
-export PATH="$HOME/.cargo/bin:$PATH"
-
-bash tests/ros/setup_ros_env.sh
-if [ "${BENCH_SKIP_BUILD:-0}" != 1 ]; then
-    cargo build --release --bin biped_dynamics_node
-fi
-echo "[soak] uptime: $(uptime)"
-PYTHONDONTWRITEBYTECODE=1 bash tests/ros/netns.sh python "$here/e2e.py" --soak "$@"
-echo "[soak] uptime: $(uptime)"
+bins=(--bin biped_dynamics_node)
+. "$(dirname "${BASH_SOURCE[0]}")/prepare.sh"
+bench_run soak python "$here/e2e.py" --soak "$@"

@@ -4,15 +4,6 @@
 # tests/bench/soak_huge.py for the environment knobs (SOAK_SECONDS, SOAK_RATE, SOAK_NAMES,
 # BENCH_NODE_BIN); BENCH_SKIP_BUILD=1 skips the build. Runs inside tests/ros/netns.sh.
 set -euo pipefail
-here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
-repo="$(cd "$here/../.." && pwd)"
-cd "$repo"
-export PATH="$HOME/.cargo/bin:$PATH"
-
-bash tests/ros/setup_ros_env.sh
-if [ "${BENCH_SKIP_BUILD:-0}" != 1 ]; then
-    cargo build --release --bin biped_dynamics_node
-fi
-echo "[soak_huge] uptime: $(uptime)"
-PYTHONDONTWRITEBYTECODE=1 bash tests/ros/netns.sh python "$here/soak_huge.py"
-echo "[soak_huge] uptime: $(uptime)"
+bins=(--bin biped_dynamics_node)
+. "$(dirname "${BASH_SOURCE[0]}")/prepare.sh"
+bench_run soak_huge python "$here/soak_huge.py"
