@@ -208,14 +208,15 @@ impl Core {
                     .ok_or_else(|| Rejected { reason: Reason::NoImu, message: g.waiting() })?,
             ),
         };
-        let ground = attitude.as_ref().zip(self.gravity.as_ref()).map(|((att, _), g)| {
-            let soles = [Side::Left, Side::Right].map(|s| self.settings.pivot.point(kin, s));
-            Footprint::new(att, g.settings.heading, &soles)
-        });
+        // [left, right] contact points: the footprint's soles and the stance candidates.
+        let soles = [Side::Left, Side::Right].map(|s| self.settings.pivot.point(kin, s));
+        let ground = attitude
+            .as_ref()
+            .zip(self.gravity.as_ref())
+            .map(|((att, _), g)| Footprint::new(att, g.settings.heading, &soles));
         let stance = match (&ground, self.settings.stance) {
             (Some(f), Stance::Auto) => {
-                let [l, r] = [Side::Left, Side::Right].map(|s| f.height(&self.settings.pivot.point(kin, s)));
-                if l < r { Stance::Left } else { Stance::Right }
+                if f.height(&soles[0]) < f.height(&soles[1]) { Stance::Left } else { Stance::Right }
             }
             (_, s) => s,
         };
