@@ -6,7 +6,9 @@
 pub use ros2_client::builtin_interfaces::{Duration, Time};
 use ros2_client::Message;
 use serde::ser::{SerializeSeq, Serializer};
+use serde::de::{self, DeserializeSeed, Deserializer, SeqAccess, Visitor};
 use serde::{Deserialize, Serialize};
+use std::cell::RefCell;
 use std::sync::Arc;
 
 /// std_msgs/Header, as received.
@@ -164,6 +166,141 @@ pub struct JointState {
     pub effort: Vec<f64>,
 }
 impl Message for JointState {}
+
+/// Deserialises a JointState into one kept from message to message: its name strings
+/// and value vectors keep their capacity, so a stream of JointStates of the same joints
+/// allocates nothing after the first (the node's per-message path, issue 10). What the
+/// reader yields is only [`Refilled`]; the message is in the buffer.
+#[derive(Clone, Copy)]
+pub struct JointStateInto<'a>(pub &'a RefCell<JointState>);
+
+/// The value a [`JointStateInto`] take yields: the JointState itself is in its buffer.
+pub struct Refilled;
+
+impl<'de> DeserializeSeed<'de> for JointStateInto<'_> {
+    type Value = Refilled;
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<Refilled, D::Error> {
+        d.deserialize_struct("JointState", &["header", "name", "position", "velocity", "effort"], self)
+    }
+}
+
+impl<'de> Visitor<'de> for JointStateInto<'_> {
+    type Value = Refilled;
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("a sensor_msgs/JointState")
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Refilled, A::Error> {
+        let mut js = self.0.borrow_mut();
+        let js = &mut *js;
+        let missing = |i: usize| de::Error::invalid_length(i, &"the 5 fields of a JointState");
+        seq.next_element_seed(HeaderInto(&mut js.header))?.ok_or_else(|| missing(0))?;
+        seq.next_element_seed(StringsInto(&mut js.name))?.ok_or_else(|| missing(1))?;
+        for (i, v) in [&mut js.position, &mut js.velocity, &mut js.effort].into_iter().enumerate() {
+            seq.next_element_seed(FloatsInto(v))?.ok_or_else(|| missing(2 + i))?;
+        }
+        Ok(Refilled)
+    }
+}
+
+struct HeaderInto<'a>(&'a mut Header);
+
+impl<'de> DeserializeSeed<'de> for HeaderInto<'_> {
+    type Value = ();
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
+        d.deserialize_struct("Header", &["stamp", "frame_id"], self)
+    }
+}
+
+impl<'de> Visitor<'de> for HeaderInto<'_> {
+    type Value = ();
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("a std_msgs/Header")
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<(), A::Error> {
+        let missing = |i: usize| de::Error::invalid_length(i, &"the 2 fields of a Header");
+        self.0.stamp = seq.next_element()?.ok_or_else(|| missing(0))?;
+        seq.next_element_seed(StringInto(&mut self.0.frame_id))?.ok_or_else(|| missing(1))
+    }
+}
+
+/// A string into an existing `String` (the deserializer lends the bytes: no copy to a
+/// new allocation).
+struct StringInto<'a>(&'a mut String);
+
+impl<'de> DeserializeSeed<'de> for StringInto<'_> {
+    type Value = ();
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
+        d.deserialize_str(self)
+    }
+}
+
+impl<'de> Visitor<'de> for StringInto<'_> {
+    type Value = ();
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("a string")
+    }
+    fn visit_str<E: de::Error>(self, s: &str) -> Result<(), E> {
+        self.0.clear();
+        self.0.push_str(s);
+        Ok(())
+    }
+}
+
+/// A sequence of strings into an existing `Vec<String>`, reusing its strings.
+struct StringsInto<'a>(&'a mut Vec<String>);
+
+impl<'de> DeserializeSeed<'de> for StringsInto<'_> {
+    type Value = ();
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
+        d.deserialize_seq(self)
+    }
+}
+
+impl<'de> Visitor<'de> for StringsInto<'_> {
+    type Value = ();
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("a sequence of strings")
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<(), A::Error> {
+        let v = self.0;
+        let mut n = 0;
+        loop {
+            if n == v.len() {
+                v.push(String::new()); // empty: no allocation yet
+            }
+            if seq.next_element_seed(StringInto(&mut v[n]))?.is_none() {
+                break;
+            }
+            n += 1;
+        }
+        v.truncate(n);
+        Ok(())
+    }
+}
+
+/// A sequence of doubles into an existing `Vec<f64>`.
+struct FloatsInto<'a>(&'a mut Vec<f64>);
+
+impl<'de> DeserializeSeed<'de> for FloatsInto<'_> {
+    type Value = ();
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
+        d.deserialize_seq(self)
+    }
+}
+
+impl<'de> Visitor<'de> for FloatsInto<'_> {
+    type Value = ();
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("a sequence of doubles")
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<(), A::Error> {
+        self.0.clear();
+        while let Some(x) = seq.next_element()? {
+            self.0.push(x);
+        }
+        Ok(())
+    }
+}
 
 /// sensor_msgs/Imu, as received (the covariances are fixed arrays of 9: no length on the
 /// wire).
@@ -622,6 +759,68 @@ mod tests {
         let mut array = MarkerArray::<2>::default();
         array.markers.0[1] = m.clone();
         assert_eq!(cdr(&array), cdr(&vec![Marker::default(), m]));
+    }
+
+    fn refill(buf: &RefCell<JointState>, bytes: &[u8]) -> Result<(), rustdds::serialization::Error> {
+        rustdds::serialization::deserialize_from_cdr_with_decoder_and_rep_id(
+            bytes,
+            RepresentationIdentifier::CDR_LE,
+            JointStateInto(buf),
+        )
+        .map(|_| ())
+    }
+
+    fn js(names: &[&str], sec: i32, frame: &str, velocities: bool, effort: bool) -> JointState {
+        let p: Vec<f64> = (0..names.len()).map(|i| 0.1 * i as f64 + f64::from(sec)).collect();
+        JointState {
+            header: Header { stamp: Time::new(sec, 7), frame_id: frame.into() },
+            name: names.iter().map(|n| n.to_string()).collect(),
+            velocity: if velocities { p.iter().map(|v| -v).collect() } else { vec![] },
+            effort: if effort { p.iter().map(|v| 2.0 * v).collect() } else { vec![] },
+            position: p,
+        }
+    }
+
+    /// The reused buffer ends up equal to what serde's own (allocating) derive reads, for
+    /// a sequence of messages that grow, shrink and change; and a stream of the same
+    /// joints costs no allocation after the first.
+    #[test]
+    fn joint_state_into_reads_what_the_derive_reads_and_reuses_its_buffer() {
+        let eight = ["left_hip_roll", "left_hip_pitch", "left_knee", "left_ankle", "right_hip_roll",
+            "right_hip_pitch", "right_knee", "right_ankle"];
+        let cases = [
+            js(&eight, 1, "base", true, false),
+            js(&eight[..3], 2, "", false, true),
+            js(&["a_much_longer_joint_name_than_before", "é"], 3, "ünïcode", true, true),
+            js(&[], 4, "x", false, false),
+            js(&eight, 5, "base", true, true),
+        ];
+        let buf = RefCell::new(JointState::default());
+        for c in &cases {
+            let bytes = cdr(c);
+            refill(&buf, &bytes).unwrap();
+            let derived: JointState =
+                CDRDeserializerAdapter::from_bytes(&bytes, RepresentationIdentifier::CDR_LE).unwrap();
+            assert_eq!(*buf.borrow(), derived);
+            assert_eq!(*buf.borrow(), *c);
+        }
+        // A truncated message is an error (no partial result used); the next one is whole.
+        let good = cdr(&cases[0]);
+        for cut in [3, 12, 40, good.len() - 4] {
+            assert!(refill(&buf, &good[..cut]).is_err(), "cut at {cut}");
+        }
+        refill(&buf, &good).unwrap();
+        assert_eq!(*buf.borrow(), cases[0]);
+
+        let stream: Vec<Vec<u8>> = (10..60).map(|s| cdr(&js(&eight, s, "base", true, true))).collect();
+        refill(&buf, &stream[0]).unwrap();
+        let n = crate::node::outputs::tests::counting::allocations(|| {
+            for b in &stream {
+                refill(&buf, b).unwrap();
+            }
+        });
+        assert_eq!(n, 0, "allocations taking 50 JointStates of the same joints");
+        assert_eq!(*buf.borrow(), js(&eight, 59, "base", true, true));
     }
 
     #[test]

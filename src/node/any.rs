@@ -3,6 +3,7 @@
 //! Everything is sized at startup and filled in place.
 
 use super::gravity::{base_state, Gravity, ImuSettings};
+use super::publishers::Heard;
 use super::input::{check_outputs, Reason, Rejected};
 use super::settings::NodeParams;
 use crate::msgs::*;
@@ -181,6 +182,8 @@ pub struct AnyCore {
     /// With `use_imu`: the latest base orientation; the pendulum outputs are then in its
     /// footprint frame.
     gravity: Option<Gravity>,
+    /// The outputs to fill; the others are left as they were (nobody would get them).
+    pub heard: Heard,
 }
 
 impl AnyCore {
@@ -233,6 +236,7 @@ impl AnyCore {
             out,
             latest: None,
             gravity,
+            heard: Heard::default(),
             settings,
         }
     }
@@ -443,9 +447,11 @@ impl AnyCore {
         let stamp = js.header.stamp;
         let out = &mut self.out;
         out.stamp_not_increasing = stamp_not_increasing;
-        out.link_poses.header.stamp = stamp;
-        for (slot, p) in out.link_poses.poses.fill().iter_mut().zip(&data.link_pose) {
-            *slot = pose_of(p);
+        if self.heard.link_poses {
+            out.link_poses.header.stamp = stamp;
+            for (slot, p) in out.link_poses.poses.fill().iter_mut().zip(&data.link_pose) {
+                *slot = pose_of(p);
+            }
         }
         out.com.header.stamp = stamp;
         out.com.point = point(&com_out);
@@ -465,7 +471,7 @@ impl AnyCore {
             out.capture_point.header.stamp = stamp;
             out.capture_point.point = point(&xi.unwrap_or_default());
         }
-        if self.settings.publish_tf {
+        if self.settings.publish_tf && self.heard.tf {
             let tf = out.tf.transforms.fill();
             for (t, &(p, c)) in tf.iter_mut().zip(&self.movable) {
                 t.header.stamp = stamp;
@@ -477,7 +483,7 @@ impl AnyCore {
                 t.transform = tf_transform(&f.pose);
             }
         }
-        if self.settings.publish_markers {
+        if self.settings.publish_markers && self.heard.markers {
             let m = out.markers.markers.fill();
             for mk in m.iter_mut() {
                 mk.header.stamp = stamp;

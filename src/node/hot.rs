@@ -15,10 +15,11 @@ use super::publishers::Names;
 use super::Engine;
 use crate::endpoints::suppressed;
 use crate::logging::{LogLevel, LogSink};
-use crate::msgs::{Imu, JointState, Time};
+use crate::msgs::{Imu, JointState, JointStateInto, Refilled, Time};
 use crate::throttle::Throttle;
 use futures::channel::mpsc::{UnboundedReceiver, UnboundedSender};
 use ros2_client::Subscription;
+use std::cell::RefCell;
 use std::sync::{Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
@@ -27,6 +28,10 @@ const THROTTLE_PERIOD: Duration = Duration::from_secs(2);
 /// The reader keeps the last 10; more takes than that in one wake-up would mean a
 /// reader that keeps answering with errors, which must not hold the event loop.
 const MAX_TAKES_PER_WAKE: usize = 64;
+
+/// A JointState with more names than this is not kept as the buffer for the next one:
+/// one huge message (the reader accepts up to 1 MiB) must not hold its memory for ever.
+const KEEP_NAMES: usize = 256;
 
 /// The engine and the state of its JointState path, behind the one lock both sides take.
 pub struct Hot {
@@ -44,7 +49,9 @@ pub struct Hot {
 /// The readers the hook takes from. The Imu (only with use_imu) comes first in each
 /// wake-up: a JointState is resolved with the latest orientation.
 pub struct Inputs {
-    pub joint_states: Subscription<JointState>,
+    /// Taken into `buffer` ([`JointStateInto`]): no allocation per message.
+    pub joint_states: Subscription<Refilled>,
+    pub buffer: RefCell<JointState>,
     pub imu: Option<Subscription<Imu>>,
 }
 
@@ -159,8 +166,14 @@ pub fn on_traffic(hot: &Mutex<Hot>, inputs: &Inputs, log: &QueuedLog) {
         }
     }
     for _ in 0..MAX_TAKES_PER_WAKE {
-        match inputs.joint_states.take() {
-            Ok(Some((js, _info))) => guard.get_or_insert_with(|| lock(hot)).joint_state(&js, log),
+        match inputs.joint_states.take_seed(JointStateInto(&inputs.buffer)) {
+            Ok(Some((Refilled, _info))) => {
+                let mut js = inputs.buffer.borrow_mut();
+                guard.get_or_insert_with(|| lock(hot)).joint_state(&js, log);
+                if js.name.len() > KEEP_NAMES {
+                    *js = JointState::default();
+                }
+            }
             Ok(None) => break,
             Err(e) => guard.get_or_insert_with(|| lock(hot)).read_error(false, &e, log),
         }

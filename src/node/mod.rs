@@ -171,8 +171,14 @@ impl Engine {
     /// Which outputs have a subscriber, after a change of the graph.
     fn refresh(&mut self, node: &ros2_client::Node) {
         match self {
-            Engine::Chain(_, p) => p.refresh(node),
-            Engine::Urdf(_, p) => p.refresh(node),
+            Engine::Chain(core, p) => {
+                p.refresh(node);
+                core.heard = p.heard();
+            }
+            Engine::Urdf(core, p) => {
+                p.refresh(node);
+                core.heard = p.heard();
+            }
         }
     }
 
@@ -297,7 +303,7 @@ fn serve(
         .history(History::KeepLast { depth: 10 });
     let js_topic = topic(&node, &t_joint_states, "sensor_msgs", "JointState", &js_qos)?;
     let js_sub = node
-        .create_subscription::<JointState>(&js_topic, Some(js_qos))
+        .create_subscription::<Refilled>(&js_topic, Some(js_qos))
         .map_err(|e| format!("subscription on '{t_joint_states}': {e}"))?;
 
     let mut engine = match chosen {
@@ -454,7 +460,7 @@ fn serve(
     let (queued_log, hook_log) = hot::log_queue();
     {
         let hot = Arc::clone(&hot);
-        let inputs = hot::Inputs { joint_states: js_sub, imu: imu_sub };
+        let inputs = hot::Inputs { joint_states: js_sub, buffer: Default::default(), imu: imu_sub };
         participant.set_user_traffic_hook(Some(Box::new(move || hot::on_traffic(&hot, &inputs, &queued_log))));
     }
 

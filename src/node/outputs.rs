@@ -2,6 +2,7 @@
 //! filled in place so that the hot path does not allocate.
 
 use super::gravity::Gravity;
+use super::publishers::Heard;
 use super::input::{check_outputs, classify, classify_joint_state, Reason, Rejected};
 use super::markers::{init_markers, update_markers, NUM_MARKERS};
 use super::settings::Settings;
@@ -76,6 +77,8 @@ pub struct Core {
     /// With `use_imu`: the latest base orientation; the pendulum outputs are then in its
     /// footprint frame.
     pub(super) gravity: Option<Gravity>,
+    /// The outputs to fill; the others are left as they were (nobody would get them).
+    pub heard: Heard,
 }
 
 fn transform(p: &FramePose) -> Transform {
@@ -139,6 +142,7 @@ impl Core {
             latest: None,
             differences: FiniteDifferences::new(),
             gravity,
+            heard: Heard::default(),
             ws: DynamicsWorkspace::new(),
         })
     }
@@ -271,12 +275,14 @@ impl Core {
 
         let stamp = js.header.stamp;
         let out = &mut self.out;
-        out.link_poses.header.stamp = stamp;
-        for (k, link) in Link::ALL.iter().enumerate() {
-            out.link_poses.poses.0[k] = Pose {
-                position: point(&kin.link_origin(*link)),
-                orientation: Quaternion::from_xyzw(quaternion_xyzw(&kin.link_rotation[*link as usize])),
-            };
+        if self.heard.link_poses {
+            out.link_poses.header.stamp = stamp;
+            for (k, link) in Link::ALL.iter().enumerate() {
+                out.link_poses.poses.0[k] = Pose {
+                    position: point(&kin.link_origin(*link)),
+                    orientation: Quaternion::from_xyzw(quaternion_xyzw(&kin.link_rotation[*link as usize])),
+                };
+            }
         }
         out.com.header.stamp = stamp;
         out.com.point = point(&com);
@@ -295,7 +301,7 @@ impl Core {
         out.has_capture_point = xi.is_some();
         out.capture_point.header.stamp = stamp;
         out.capture_point.point = point(&xi.unwrap_or_default());
-        if self.settings.publish_markers {
+        if self.settings.publish_markers && self.heard.markers {
             // Drawn with the links, in the root frame.
             let xi_root = match &ground {
                 Some(f) => xi.map(|x| f.pose.act(&x)),
@@ -303,7 +309,7 @@ impl Core {
             };
             update_markers(&mut out.markers, stamp, kin, &com_root, &pendulum.pivot, xi_root);
         }
-        if self.settings.publish_tf {
+        if self.settings.publish_tf && self.heard.tf {
             self.tree.relative_poses(kin, &mut self.relative);
             let tf = out.tf.transforms.fill();
             for (t, &i) in tf.iter_mut().zip(&self.movable) {
@@ -712,6 +718,35 @@ pub(crate) mod tests {
             ARMED.with(|a| a.set(false));
             COUNT.with(|c| c.get())
         }
+    }
+
+    /// Outputs nobody hears are not filled (they keep the last filled values), and what
+    /// is filled does not depend on what is heard.
+    #[test]
+    fn unheard_outputs_are_left_as_they_were() {
+        let (mut all, mut some) = (core(), core());
+        some.heard = Heard { link_poses: false, markers: false, tf: true };
+        let first = joint_state(&Q, Some(&QD), 1, 0);
+        let second = joint_state(&Q.map(|v| v + 0.2), Some(&QD), 2, 0);
+        all.process(&first).unwrap();
+        let old = some.process(&first).unwrap().clone();
+        let want = all.process(&second).unwrap().clone();
+        let got = some.process(&second).unwrap().clone();
+        assert_eq!(got.link_poses, old.link_poses);
+        // (no PartialEq for markers: Duration has none; Debug prints every field exactly)
+        let dbg = |o: &Outputs| format!("{:?}", o.markers);
+        assert_eq!(dbg(&got), dbg(&old));
+        assert_ne!(want.link_poses, old.link_poses);
+        assert_ne!(dbg(&want), dbg(&old));
+        assert_eq!((got.tf, got.com, got.com_velocity), (want.tf.clone(), want.com, want.com_velocity));
+        assert_eq!((got.pivot, got.coordinates, got.rates, got.capture_point),
+                   (want.pivot, want.coordinates, want.rates, want.capture_point));
+        some.heard = Heard { link_poses: true, markers: true, tf: false };
+        let third = joint_state(&Q.map(|v| v - 0.1), Some(&QD), 3, 0);
+        let want = all.process(&third).unwrap().clone();
+        let got = some.process(&third).unwrap().clone();
+        assert_eq!((&got.link_poses, dbg(&got)), (&want.link_poses, dbg(&want)));
+        assert_ne!(got.tf, want.tf);
     }
 
     #[test]

@@ -59,6 +59,22 @@ impl Names {
     }
 }
 
+/// Which of the outputs that cost most to fill anyone listens to: the engine fills only
+/// those (with only `com` heard, the frame tree's relative poses were a tenth of the
+/// node's instructions per message). All true until the first refresh.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Heard {
+    pub link_poses: bool,
+    pub markers: bool,
+    pub tf: bool,
+}
+
+impl Default for Heard {
+    fn default() -> Self {
+        Heard { link_poses: true, markers: true, tf: true }
+    }
+}
+
 /// A per-JointState output, written only while a subscriber is matched: the outputs are
 /// volatile, so a message nobody has matched is lost anyway, and serialising the nine
 /// outputs of every JointState is most of the node's CPU (tests/bench/README.md).
@@ -75,6 +91,10 @@ impl<M: serde::Serialize> Output<M> {
     /// Re-reads the matched subscriber count (ros2-client's, kept by the node's spinner).
     pub fn refresh(&mut self, node: &Node) {
         self.heard = self.publisher.get_subscription_count(node) > 0;
+    }
+
+    pub fn heard(&self) -> bool {
+        self.heard
     }
 
     pub fn send(&self, m: impl FnOnce() -> M, topic: &str, th: &mut Throttle<1>, log: &dyn LogSink) {
@@ -152,6 +172,14 @@ impl Publishers {
         self.link_poses.refresh(node);
         self.markers.iter_mut().for_each(|o| o.refresh(node));
         self.tf.iter_mut().for_each(|o| o.refresh(node));
+    }
+
+    pub fn heard(&self) -> Heard {
+        Heard {
+            link_poses: self.link_poses.heard(),
+            markers: self.markers.as_ref().is_some_and(Output::heard),
+            tf: self.tf.as_ref().is_some_and(Output::heard),
+        }
     }
 
     pub fn publish(&self, out: &Outputs, n: &Names, th: &mut Throttle<1>, log: &dyn LogSink) {
@@ -237,6 +265,14 @@ impl AnyPublishers {
         self.link_poses.refresh(node);
         self.markers.iter_mut().for_each(|o| o.refresh(node));
         self.tf.iter_mut().for_each(|o| o.refresh(node));
+    }
+
+    pub fn heard(&self) -> Heard {
+        Heard {
+            link_poses: self.link_poses.heard(),
+            markers: self.markers.as_ref().is_some_and(Output::heard),
+            tf: self.tf.as_ref().is_some_and(Output::heard),
+        }
     }
 
     pub fn publish(&self, out: &AnyOutputs, n: &Names, th: &mut Throttle<1>, log: &dyn LogSink) {
