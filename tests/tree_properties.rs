@@ -367,3 +367,20 @@ fn floating_fk_and_com_jacobian_match_differences() {
         }
     }
 }
+
+/// The order hint changes only the search, never the answer: every name (and names
+/// the robot does not have) from every hint, against the plain scan.
+#[test]
+fn joint_lookup_with_a_hint_finds_what_the_scan_finds() {
+    for (_, robot) in trees() {
+        let mut names: Vec<String> = robot.joint_names().map(str::to_string).collect();
+        names.push("no_such_joint".into());
+        names.push(String::new());
+        for name in &names {
+            let want = robot.joints.iter().position(|j| &j.name == name);
+            for hint in 0..robot.joints.len() + 2 {
+                assert_eq!(robot.joint_index_from(name, hint), want, "{name} from {hint}");
+            }
+        }
+    }
+}

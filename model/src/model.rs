@@ -147,6 +147,14 @@ impl Model {
         self.description.joints.iter().position(|n| n == name)
     }
 
+    /// As [`Model::joint_index`], trying `hint` first (see `Robot::joint_index_from`).
+    pub fn joint_index_from(&self, name: &str, hint: usize) -> Option<usize> {
+        match self.description.joints.get(hint) {
+            Some(n) if n == name => Some(hint),
+            _ => self.joint_index(name),
+        }
+    }
+
     /// Maps (name, value) pairs onto a `JointVector`. Unknown names are an error when
     /// `ignore_unknown` is false; every configured joint must be present exactly once.
     pub fn joint_vector_from_names(
@@ -161,10 +169,12 @@ impl Model {
         }
         let mut out = crate::joints::JointVector::ZERO;
         let mut seen = [false; NUM_JOINTS];
+        let mut next = 0;
         for (name, &v) in names.iter().zip(values) {
             let name = name.as_ref();
-            match self.joint_index(name) {
+            match self.joint_index_from(name, next) {
                 Some(i) => {
+                    next = i + 1;
                     if seen[i] {
                         return Err(Error::DuplicateJoint(name.to_string()));
                     }

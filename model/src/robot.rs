@@ -213,6 +213,16 @@ impl Robot {
         self.joints.iter().position(|j| j.name == name)
     }
 
+    /// As [`Robot::joint_index`], trying `hint` first. JointStates mostly list the joints
+    /// in the model's order: with `hint` = the index found for the previous name plus one,
+    /// mapping a whole message costs one comparison per name instead of a scan.
+    pub fn joint_index_from(&self, name: &str, hint: usize) -> Option<usize> {
+        match self.joints.get(hint) {
+            Some(j) if j.name == name => Some(hint),
+            _ => self.joint_index(name),
+        }
+    }
+
     pub fn link_index(&self, name: &str) -> Option<usize> {
         self.links.iter().position(|l| l.name == name)
     }

@@ -297,8 +297,10 @@ impl AnyCore {
         }
         seen.iter_mut().for_each(|s| *s = false);
         let mut known = 0;
+        let mut next = 0;
         for (name, &v) in names.iter().zip(values) {
-            let Some(i) = robot.joints.iter().position(|j| j.name == *name) else { continue };
+            let Some(i) = robot.joint_index_from(name, next) else { continue };
+            next = i + 1;
             if seen[i] {
                 return fail(Reason::DuplicateJoint, format!("joint '{name}' appears more than once"));
             }
