@@ -971,6 +971,31 @@ mod tests {
         assert_eq!(n, 0, "allocations on the IMU path");
     }
 
+    /// As on the thesis path: unheard outputs are not filled, the rest is unchanged.
+    #[test]
+    fn urdf_unheard_outputs_are_left_as_they_were() {
+        let g = gold();
+        let cases = g["bolt"]["cases"].as_array().unwrap();
+        let p = NodeParams { left_foot_frame: "FL_FOOT".into(), right_foot_frame: "FR_FOOT".into(), ..Default::default() };
+        let (mut all, mut some) = (core_for("bolt.urdf", p.clone()), core_for("bolt.urdf", p));
+        some.heard = Heard { link_poses: false, markers: false, tf: false };
+        let first = joint_state(&cases[0]["q"], Some(&cases[0]["qd"]), 1);
+        let second = joint_state(&cases[1]["q"], Some(&cases[1]["qd"]), 2);
+        all.process(&first).unwrap();
+        let old = some.process(&first).unwrap().clone();
+        let want = all.process(&second).unwrap().clone();
+        let got = some.process(&second).unwrap().clone();
+        let dbg = |o: &AnyOutputs| format!("{:?} {:?} {:?}", o.link_poses, o.markers, o.tf);
+        assert_eq!(dbg(&got), dbg(&old));
+        assert_ne!(dbg(&want), dbg(&old));
+        let rest = |o: &AnyOutputs| format!("{:?} {:?} {:?} {:?} {:?} {:?}", o.com, o.com_velocity, o.pivot,
+                                            o.coordinates, o.rates, o.capture_point);
+        assert_eq!(rest(&got), rest(&want));
+        some.heard = Heard::default();
+        let third = joint_state(&cases[2]["q"], Some(&cases[2]["qd"]), 3);
+        assert_eq!(dbg(all.process(&third).unwrap()), dbg(some.process(&third).unwrap()));
+    }
+
     #[test]
     fn urdf_hot_path_does_not_allocate() {
         let g = gold();

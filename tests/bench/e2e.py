@@ -486,14 +486,25 @@ def evaluate(res: dict) -> list[dict]:
                     "measured": f"{r['lost']} lost of {r['published']:,} over {r['window_s']:.0f} s",
                     "verdict": ("met" if r["lost"] == 0 else f"missed ({r['lost']} lost, {r['lost_percent']:.3f} %)")
                     + ("" if full else " (window shorter than 60 s: indicative)")})
-        us = cpu_us_per_msg(r)
-        if us is not None:
+        # A repeated 1 kHz load ("1000:30,1000:30,...", interleaved over the targets)
+        # gives one figure per window; the verdict takes each target's median.
+        reps = [lab for lab in res["config"]["load_labels"] if lab == k or lab.startswith(f"{k} #")]
+
+        def cpu(o):
+            v = [cpu_us_per_msg(loads[lab][o]) for lab in reps if loads[lab].get(o, {}).get("ok")]
+            v = [x for x in v if x is not None]
+            return (float(np.median(v)), min(v), max(v), len(v)) if v else None
+
+        def text(o):
+            med, lo, hi, n = cpu(o)
+            return f"{med:.1f} µs" + (f" (median of {n}: {lo:.1f}–{hi:.1f})" if n > 1 else "")
+
+        mine = cpu("ours")
+        if mine is not None:
             out.append({"target": "node CPU ≤ 60 µs per JointState at 1 kHz (issue 10; aim 45)",
-                        "measured": f"{us:.1f} µs ({r['node_cpu_percent']:.2f} % of a core)"
-                        + "".join(f"; {TARGET_LABEL[o]} {cpu_us_per_msg(loads[k][o]):.1f} µs"
-                                  for o in names if o != "ours" and loads[k].get(o, {}).get("ok")
-                                  and cpu_us_per_msg(loads[k][o]) is not None),
-                        "verdict": "met" if us <= 60.0 else f"missed (by {us - 60.0:.1f} µs)"})
+                        "measured": text("ours") + f" ({mine[0] / 10:.2f} % of a core)"
+                        + "".join(f"; {TARGET_LABEL[o]} {text(o)}" for o in names if o != "ours" and cpu(o)),
+                        "verdict": "met" if mine[0] <= 60.0 else f"missed (by {mine[0] - 60.0:.1f} µs)"})
         c = r["node_cpu_percent"]
         out.append({"target": "node CPU < 5 % of one core at 1 kHz",
                     "measured": f"{c:.2f} %",
