@@ -202,6 +202,39 @@ impl<'de> Visitor<'de> for JointStateInto<'_> {
     }
 }
 
+/// As [`JointStateInto`], for sensor_msgs/Imu: only its frame_id could allocate.
+#[derive(Clone, Copy)]
+pub struct ImuInto<'a>(pub &'a RefCell<Imu>);
+
+impl<'de> DeserializeSeed<'de> for ImuInto<'_> {
+    type Value = Refilled;
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<Refilled, D::Error> {
+        const FIELDS: &[&str] = &["header", "orientation", "orientation_covariance", "angular_velocity",
+            "angular_velocity_covariance", "linear_acceleration", "linear_acceleration_covariance"];
+        d.deserialize_struct("Imu", FIELDS, self)
+    }
+}
+
+impl<'de> Visitor<'de> for ImuInto<'_> {
+    type Value = Refilled;
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("a sensor_msgs/Imu")
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Refilled, A::Error> {
+        let mut m = self.0.borrow_mut();
+        let m = &mut *m;
+        let missing = |i: usize| de::Error::invalid_length(i, &"the 7 fields of an Imu");
+        seq.next_element_seed(HeaderInto(&mut m.header))?.ok_or_else(|| missing(0))?;
+        m.orientation = seq.next_element()?.ok_or_else(|| missing(1))?;
+        m.orientation_covariance = seq.next_element()?.ok_or_else(|| missing(2))?;
+        m.angular_velocity = seq.next_element()?.ok_or_else(|| missing(3))?;
+        m.angular_velocity_covariance = seq.next_element()?.ok_or_else(|| missing(4))?;
+        m.linear_acceleration = seq.next_element()?.ok_or_else(|| missing(5))?;
+        m.linear_acceleration_covariance = seq.next_element()?.ok_or_else(|| missing(6))?;
+        Ok(Refilled)
+    }
+}
+
 struct HeaderInto<'a>(&'a mut Header);
 
 impl<'de> DeserializeSeed<'de> for HeaderInto<'_> {
@@ -821,6 +854,41 @@ mod tests {
         });
         assert_eq!(n, 0, "allocations taking 50 JointStates of the same joints");
         assert_eq!(*buf.borrow(), js(&eight, 59, "base", true, true));
+    }
+
+    #[test]
+    fn imu_into_reads_what_the_derive_reads_without_allocating() {
+        let imu = |k: f64, frame: &str| Imu {
+            header: Header { stamp: Time::new(k as i32, 3), frame_id: frame.into() },
+            orientation: Quaternion { x: 0.1 * k, y: -0.2, z: 0.3, w: 0.9 },
+            orientation_covariance: std::array::from_fn(|i| i as f64 * k),
+            angular_velocity: Vector3 { x: k, y: 2.0, z: -3.0 },
+            angular_velocity_covariance: std::array::from_fn(|i| -(i as f64)),
+            linear_acceleration: Vector3 { x: 0.0, y: 0.5 * k, z: 9.81 },
+            linear_acceleration_covariance: [-1.0; 9],
+        };
+        let buf = RefCell::new(Imu::default());
+        let read = |bytes: &[u8]| {
+            rustdds::serialization::deserialize_from_cdr_with_decoder_and_rep_id(
+                bytes,
+                RepresentationIdentifier::CDR_LE,
+                ImuInto(&buf),
+            )
+            .map(|_| ())
+        };
+        for (k, frame) in [(1.0, "imu_link"), (2.0, ""), (3.0, "a_longer_frame_name")] {
+            let bytes = cdr(&imu(k, frame));
+            read(&bytes).unwrap();
+            let derived: Imu = CDRDeserializerAdapter::from_bytes(&bytes, RepresentationIdentifier::CDR_LE).unwrap();
+            assert_eq!(*buf.borrow(), derived);
+        }
+        let good = cdr(&imu(4.0, "imu_link"));
+        assert!(read(&good[..good.len() - 8]).is_err());
+        let stream: Vec<Vec<u8>> = (5..30).map(|k| cdr(&imu(k as f64, "imu_link"))).collect();
+        read(&stream[0]).unwrap();
+        let n = crate::node::outputs::tests::counting::allocations(|| stream.iter().for_each(|b| read(b).unwrap()));
+        assert_eq!(n, 0);
+        assert_eq!(*buf.borrow(), imu(29.0, "imu_link"));
     }
 
     #[test]

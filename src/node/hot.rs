@@ -15,7 +15,7 @@ use super::publishers::Names;
 use super::Engine;
 use crate::endpoints::suppressed;
 use crate::logging::{LogLevel, LogSink};
-use crate::msgs::{Imu, JointState, JointStateInto, Refilled, Time};
+use crate::msgs::{Imu, ImuInto, JointState, JointStateInto, Refilled, Time};
 use crate::throttle::Throttle;
 use futures::channel::mpsc::{UnboundedReceiver, UnboundedSender};
 use ros2_client::Subscription;
@@ -52,7 +52,9 @@ pub struct Inputs {
     /// Taken into `buffer` ([`JointStateInto`]): no allocation per message.
     pub joint_states: Subscription<Refilled>,
     pub buffer: RefCell<JointState>,
-    pub imu: Option<Subscription<Imu>>,
+    /// With use_imu; taken into `imu_buffer` ([`ImuInto`]).
+    pub imu: Option<Subscription<Refilled>>,
+    pub imu_buffer: RefCell<Imu>,
 }
 
 /// A poisoned lock means a panic on the other side, which already stops the node (the
@@ -158,8 +160,8 @@ pub fn on_traffic(hot: &Mutex<Hot>, inputs: &Inputs, log: &QueuedLog) {
     let mut guard: Option<MutexGuard<'_, Hot>> = None;
     if let Some(imu) = &inputs.imu {
         for _ in 0..MAX_TAKES_PER_WAKE {
-            match imu.take() {
-                Ok(Some((m, _info))) => guard.get_or_insert_with(|| lock(hot)).imu(&m, log),
+            match imu.take_seed(ImuInto(&inputs.imu_buffer)) {
+                Ok(Some((Refilled, _info))) => guard.get_or_insert_with(|| lock(hot)).imu(&inputs.imu_buffer.borrow(), log),
                 Ok(None) => break,
                 Err(e) => guard.get_or_insert_with(|| lock(hot)).read_error(true, &e, log),
             }

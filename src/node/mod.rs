@@ -347,7 +347,7 @@ fn serve(
                 .reliability(Reliability::BestEffort)
                 .history(History::KeepLast { depth: 5 });
             let t = topic(&node, &t_imu, "sensor_msgs", "Imu", &qos)?;
-            Some(node.create_subscription::<Imu>(&t, Some(qos)).map_err(|e| format!("subscription on '{t_imu}': {e}"))?)
+            Some(node.create_subscription::<Refilled>(&t, Some(qos)).map_err(|e| format!("subscription on '{t_imu}': {e}"))?)
         }
         None => None,
     };
@@ -460,7 +460,7 @@ fn serve(
     let (queued_log, hook_log) = hot::log_queue();
     {
         let hot = Arc::clone(&hot);
-        let inputs = hot::Inputs { joint_states: js_sub, buffer: Default::default(), imu: imu_sub };
+        let inputs = hot::Inputs { joint_states: js_sub, buffer: Default::default(), imu: imu_sub, imu_buffer: Default::default() };
         participant.set_user_traffic_hook(Some(Box::new(move || hot::on_traffic(&hot, &inputs, &queued_log))));
     }
 
