@@ -306,7 +306,17 @@ pub fn robot_pendulum(kin: &Kinematics, stance: Stance, pivot: Pivot) -> Result<
 /// (ẋ_A, ẏ_A, α̇, φ̇, l̇) from joint velocities: the CoM and pivot velocities through their
 /// Jacobians, then the spherical coordinates' rates. φ̇ is 0 where the leg is vertical.
 pub fn robot_pendulum_rates(model: &Model, kin: &Kinematics, pendulum: &RobotPendulum, qd: &JointVector) -> PendulumCoords {
-    let com_vel = com_velocity(model, kin, qd);
+    pendulum_rates_with(kin, pendulum, qd, &com_velocity(model, kin, qd))
+}
+
+/// As [`robot_pendulum_rates`], given the CoM velocity at the same state (a caller that
+/// publishes it has it already: the CoM Jacobian is the larger half of the work).
+pub fn pendulum_rates_with(
+    kin: &Kinematics,
+    pendulum: &RobotPendulum,
+    qd: &JointVector,
+    com_vel: &Vector3<f64>,
+) -> PendulumCoords {
     let pivot_vel = pivot_velocity(kin, pendulum, qd);
     let mut rates = spherical_rates(&(kin.com - pendulum.pivot), &(com_vel - pivot_vel));
     rates.x = pivot_vel.x;

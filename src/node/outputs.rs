@@ -12,7 +12,7 @@ use biped_model::com::com_velocity;
 use biped_model::estimate::{FiniteDifferences, NoRates, Rates, Sample as Differenced};
 use biped_model::frames::{FramePose, FrameTree, NUM_FRAMES};
 use biped_model::footprint::{ground_pendulum, Attitude, Footprint};
-use biped_model::pendulum::{capture_point, pivot_velocity, robot_pendulum, robot_pendulum_rates, PendulumCoords, Stance};
+use biped_model::pendulum::{capture_point, pendulum_rates_with, pivot_velocity, robot_pendulum, PendulumCoords, Stance};
 use biped_model::rnea::DynamicsWorkspace;
 use biped_model::so3::quaternion_xyzw;
 use biped_model::urdf::urdf;
@@ -230,7 +230,10 @@ impl Core {
                 com_root,
                 pendulum.pivot,
                 pendulum.coords,
-                measured.map(|qd| (com_velocity(model, kin, &qd), robot_pendulum_rates(model, kin, &pendulum, &qd))),
+                measured.map(|qd| {
+                    let v = com_velocity(model, kin, &qd);
+                    (v, pendulum_rates_with(kin, &pendulum, &qd, &v))
+                }),
             ),
             Some(f) => {
                 let velocities =
@@ -354,7 +357,7 @@ pub(crate) mod tests {
     use crate::node::input::Reason;
     use crate::node::markers::*;
     use crate::node::settings::NodeParams;
-    use biped_model::pendulum::{generalized_forces, Pivot, Stance};
+    use biped_model::pendulum::{generalized_forces, robot_pendulum_rates, Pivot, Stance};
     use biped_model::rnea::{inverse_dynamics, inverse_dynamics_floating, BaseState};
     use biped_model::urdf::SEGMENT_COLOURS;
     use nalgebra::Vector3 as V3;
