@@ -633,7 +633,11 @@ def main() -> int:
         res["idle_cpu_percent"] = idle_cpu(targets, idle) if idle > 0 else {}
         for label, rate, secs in loads:
             res["loads"][label] = {}
-            for t in targets:
+            # A repeated load starts one target later each time ("1 kHz #2" from the second
+            # target...), so that no target always runs right after the baseline's busy
+            # window or always first.
+            k = int(label.split("#")[1]) - 1 if "#" in label else 0
+            for t in targets[k % len(targets):] + targets[:k % len(targets)]:
                 print(f"[bench] {label:>7} × {secs:g} s on {t.name} ...", flush=True)
                 r = run_load(t, label, rate, secs, warmup, workdir, not args.no_velocity)
                 res["loads"][label][t.name] = r
