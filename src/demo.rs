@@ -229,11 +229,11 @@ fn serve(
 
     let echo = params.echo;
     let com_sub: Option<Subscription<InPointStamped>> =
-        if echo { Some(best_effort_subscription(&mut node, &t_com, "geometry_msgs", "PointStamped")?) } else { None };
+        if echo { Some(best_effort_subscription(&mut node, &t_com, "geometry_msgs", "PointStamped", 10)?) } else { None };
     let coord_sub: Option<Subscription<InVector3Stamped>> =
-        if echo { Some(best_effort_subscription(&mut node, &t_coordinates, "geometry_msgs", "Vector3Stamped")?) } else { None };
+        if echo { Some(best_effort_subscription(&mut node, &t_coordinates, "geometry_msgs", "Vector3Stamped", 10)?) } else { None };
     let capture_sub: Option<Subscription<InPointStamped>> =
-        if echo { Some(best_effort_subscription(&mut node, &t_capture, "geometry_msgs", "PointStamped")?) } else { None };
+        if echo { Some(best_effort_subscription(&mut node, &t_capture, "geometry_msgs", "PointStamped", 10)?) } else { None };
     let client = if echo {
         let name = Name::parse(&s_torques).map_err(|e| format!("service name '{s_torques}': {e}"))?;
         Some(

@@ -31,18 +31,19 @@ pub fn publisher<M: Serialize>(
     node.create_publisher(&t, Some(qos)).map_err(|e| format!("publisher on '{resolved}': {e}"))
 }
 
-/// A best-effort reader: it matches reliable and best-effort writers alike, and never
-/// slows a reliable writer down.
+/// A best-effort reader keeping the last `depth`: it matches reliable and best-effort
+/// writers alike, and never slows a reliable writer down.
 pub fn best_effort_subscription<M: 'static>(
     node: &mut Node,
     resolved: &str,
     package: &str,
     ty: &str,
+    depth: usize,
 ) -> Result<Subscription<M>, String> {
     let qos = QosProfile::subscription_default()
         .reliability(Reliability::BestEffort)
         .durability(Durability::Volatile)
-        .history(History::KeepLast { depth: 10 });
+        .history(History::KeepLast { depth });
     let t = topic(node, resolved, package, ty, &qos)?;
     node.create_subscription::<M>(&t, Some(qos)).map_err(|e| format!("subscription on '{resolved}': {e}"))
 }

@@ -11,10 +11,10 @@
 //! back. `--hook`: the handler runs on the event-loop thread itself
 //! (`DomainParticipant::set_user_traffic_hook`, vendor/rustdds/PATCHES.md), the main
 //! thread only waits for SIGINT/SIGTERM. Run it inside tests/ros/netns.sh only.
+use biped_dynamics::endpoints;
 use biped_dynamics::msgs::{FrameId, JointState, OutHeader, Point, PointStamped};
 use futures::StreamExt;
-use ros2_client::qos::{History, Reliability, WhenFull};
-use ros2_client::{Context, MessageTypeName, Name, NodeName, NodeOptions, Publisher, QosProfile, Subscription};
+use ros2_client::{Context, NodeName, NodeOptions, Publisher, Subscription};
 
 fn relayed(js: &JointState) -> PointStamped {
     let p = |i: usize| js.position.get(i).copied().unwrap_or(0.0);
@@ -47,26 +47,13 @@ fn run(hook: bool, ns: &str) -> Result<(), String> {
         .map_err(|e| format!("node: {e}"))?;
     let prefix = if ns == "/" { String::new() } else { ns.trim_end_matches('/').to_string() };
 
-    let in_qos = QosProfile::subscription_default()
-        .reliability(Reliability::BestEffort)
-        .history(History::KeepLast { depth: 10 });
-    let in_name = Name::parse(&format!("{prefix}/joint_states")).map_err(|e| format!("{e}"))?;
-    let in_topic = node
-        .create_topic(&in_name, MessageTypeName::new("sensor_msgs", "JointState"), &in_qos)
-        .map_err(|e| format!("{e}"))?;
+    // The node's QoS (the same helpers): a best-effort reader; reliable outputs whose
+    // full window drops instead of blocking (on the event-loop thread a block would wait
+    // for ACKNACKs that thread handles).
     let sub: Subscription<JointState> =
-        node.create_subscription(&in_topic, Some(in_qos)).map_err(|e| format!("{e}"))?;
-    // As the node's outputs: reliable, and a full window drops instead of blocking
-    // (which on the event-loop thread would wait for ACKNACKs that thread handles).
-    let out_qos = QosProfile::publisher_default()
-        .reliability_reliable(WhenFull::Fail)
-        .history(History::KeepLast { depth: 10 });
-    let out_name = Name::parse(&format!("{prefix}/com")).map_err(|e| format!("{e}"))?;
-    let out_topic = node
-        .create_topic(&out_name, MessageTypeName::new("geometry_msgs", "PointStamped"), &out_qos)
-        .map_err(|e| format!("{e}"))?;
+        endpoints::best_effort_subscription(&mut node, &format!("{prefix}/joint_states"), "sensor_msgs", "JointState", 10)?;
     let publisher: Publisher<PointStamped> =
-        node.create_publisher(&out_topic, Some(out_qos)).map_err(|e| format!("{e}"))?;
+        endpoints::publisher(&mut node, &format!("{prefix}/com"), "geometry_msgs", "PointStamped", endpoints::reliable_volatile(10))?;
 
     let mut signals = signals.fuse();
     if hook {

@@ -24,7 +24,7 @@ pub mod settings;
 
 use crate::app::{self, Program, Spin, Start, STOPPED};
 use crate::clock::Clock;
-use crate::endpoints::{send, service_qos, suppressed, topic};
+use crate::endpoints::{best_effort_subscription, send, service_qos, suppressed};
 use crate::logging::{LogSink, Logger};
 use crate::msgs::*;
 use crate::throttle::Throttle;
@@ -34,8 +34,7 @@ use hot::{lock, Hot};
 use input::Rejected;
 use outputs::{Core, NUM_FIXED};
 use publishers::{AnyPublishers, Names, Publishers};
-use ros2_client::qos::{History, Reliability};
-use ros2_client::{Name, QosProfile, ServiceMapping, ServiceTypeName};
+use ros2_client::{Name, ServiceMapping, ServiceTypeName, Subscription};
 use settings::{NodeParams, Settings};
 use ros2_client::Publisher;
 use std::sync::{Arc, Mutex};
@@ -171,14 +170,8 @@ impl Engine {
     /// Which outputs have a subscriber, after a change of the graph.
     fn refresh(&mut self, node: &ros2_client::Node) {
         match self {
-            Engine::Chain(core, p) => {
-                p.refresh(node);
-                core.heard = p.heard();
-            }
-            Engine::Urdf(core, p) => {
-                p.refresh(node);
-                core.heard = p.heard();
-            }
+            Engine::Chain(core, p) => core.heard = p.refresh(node),
+            Engine::Urdf(core, p) => core.heard = p.refresh(node),
         }
     }
 
@@ -298,13 +291,8 @@ fn serve(
     let (domain, range, participant) = (joined.domain, joined.range, joined.participant);
 
     // Input: a best-effort reader matches both reliable and best-effort writers.
-    let js_qos = QosProfile::subscription_default()
-        .reliability(Reliability::BestEffort)
-        .history(History::KeepLast { depth: 10 });
-    let js_topic = topic(&node, &t_joint_states, "sensor_msgs", "JointState", &js_qos)?;
-    let js_sub = node
-        .create_subscription::<Refilled>(&js_topic, Some(js_qos))
-        .map_err(|e| format!("subscription on '{t_joint_states}': {e}"))?;
+    let js_sub: Subscription<Refilled> =
+        best_effort_subscription(&mut node, &t_joint_states, "sensor_msgs", "JointState", 10)?;
 
     let mut engine = match chosen {
         Chosen::Chain(settings) => {
@@ -343,11 +331,7 @@ fn serve(
     let imu_sub = match engine.imu_line() {
         Some(_) => {
             // Sensor data: a best-effort reader matches both kinds of IMU drivers.
-            let qos = QosProfile::subscription_default()
-                .reliability(Reliability::BestEffort)
-                .history(History::KeepLast { depth: 5 });
-            let t = topic(&node, &t_imu, "sensor_msgs", "Imu", &qos)?;
-            Some(node.create_subscription::<Refilled>(&t, Some(qos)).map_err(|e| format!("subscription on '{t_imu}': {e}"))?)
+            Some(best_effort_subscription::<Refilled>(&mut node, &t_imu, "sensor_msgs", "Imu", 5)?)
         }
         None => None,
     };

@@ -93,10 +93,6 @@ impl<M: serde::Serialize> Output<M> {
         self.heard = self.publisher.get_subscription_count(node) > 0;
     }
 
-    pub fn heard(&self) -> bool {
-        self.heard
-    }
-
     pub fn send(&self, m: impl FnOnce() -> M, topic: &str, th: &mut Throttle<1>, log: &dyn LogSink) {
         if self.heard {
             send(&self.publisher, m(), topic, th, log);
@@ -123,6 +119,24 @@ fn optional_output<M: serde::Serialize>(
     qos: ros2_client::QosProfile,
 ) -> Result<Option<Output<M>>, String> {
     Ok(optional(on, node, topic, package, ty, qos)?.map(Output::new))
+}
+
+/// Refreshes the outputs the engines fill only when heard (both robots have the three)
+/// and says which are.
+fn refresh_drawn<A: serde::Serialize, B: serde::Serialize, C: serde::Serialize>(
+    node: &Node,
+    link_poses: &mut Output<A>,
+    markers: &mut Option<Output<B>>,
+    tf: &mut Option<Output<C>>,
+) -> Heard {
+    link_poses.refresh(node);
+    markers.iter_mut().for_each(|o| o.refresh(node));
+    tf.iter_mut().for_each(|o| o.refresh(node));
+    Heard {
+        link_poses: link_poses.heard,
+        markers: markers.as_ref().is_some_and(|o| o.heard),
+        tf: tf.as_ref().is_some_and(|o| o.heard),
+    }
 }
 
 /// The per-JointState outputs, and the two published once (taken out by the node: they
@@ -161,25 +175,15 @@ impl Publishers {
         })
     }
 
-    /// One JointState's outputs, each only if known and heard.
-    pub fn refresh(&mut self, node: &Node) {
+    /// Re-reads every output's subscriber count; says which of the costly ones are heard.
+    pub fn refresh(&mut self, node: &Node) -> Heard {
         for o in [&mut self.com, &mut self.pivot, &mut self.capture_point] {
             o.refresh(node);
         }
         for o in [&mut self.com_velocity, &mut self.coordinates, &mut self.rates] {
             o.refresh(node);
         }
-        self.link_poses.refresh(node);
-        self.markers.iter_mut().for_each(|o| o.refresh(node));
-        self.tf.iter_mut().for_each(|o| o.refresh(node));
-    }
-
-    pub fn heard(&self) -> Heard {
-        Heard {
-            link_poses: self.link_poses.heard(),
-            markers: self.markers.as_ref().is_some_and(Output::heard),
-            tf: self.tf.as_ref().is_some_and(Output::heard),
-        }
+        refresh_drawn(node, &mut self.link_poses, &mut self.markers, &mut self.tf)
     }
 
     pub fn publish(&self, out: &Outputs, n: &Names, th: &mut Throttle<1>, log: &dyn LogSink) {
@@ -255,24 +259,15 @@ impl AnyPublishers {
         })
     }
 
-    pub fn refresh(&mut self, node: &Node) {
+    /// As `Publishers::refresh`.
+    pub fn refresh(&mut self, node: &Node) -> Heard {
         for o in [Some(&mut self.com), self.pivot.as_mut(), self.capture_point.as_mut()].into_iter().flatten() {
             o.refresh(node);
         }
         for o in [Some(&mut self.com_velocity), self.coordinates.as_mut(), self.rates.as_mut()].into_iter().flatten() {
             o.refresh(node);
         }
-        self.link_poses.refresh(node);
-        self.markers.iter_mut().for_each(|o| o.refresh(node));
-        self.tf.iter_mut().for_each(|o| o.refresh(node));
-    }
-
-    pub fn heard(&self) -> Heard {
-        Heard {
-            link_poses: self.link_poses.heard(),
-            markers: self.markers.as_ref().is_some_and(Output::heard),
-            tf: self.tf.as_ref().is_some_and(Output::heard),
-        }
+        refresh_drawn(node, &mut self.link_poses, &mut self.markers, &mut self.tf)
     }
 
     pub fn publish(&self, out: &AnyOutputs, n: &Names, th: &mut Throttle<1>, log: &dyn LogSink) {
