@@ -5,6 +5,7 @@ fails with the unpatched crate and passes with vendor/rustdds (see its PATCHES.m
   same client's next call still works.
 * Stopped and continued (SIGSTOP/SIGCONT: Ctrl-Z and fg, a debugger attaching) again and
   again, the node keeps serving topics and services without a restart.
+* A reliable subscriber to a stream does not answer every few samples with an ACKNACK.
 
 The node binary is target/release/biped_dynamics_node (or $BIPED_NODE_BIN).
 """
@@ -12,6 +13,9 @@ The node binary is target/release/biped_dynamics_node (or $BIPED_NODE_BIN).
 from __future__ import annotations
 
 import signal
+import socket
+import threading
+import time
 
 import pytest
 
@@ -111,3 +115,99 @@ def test_repeated_sigstop_sigcont_while_serving(start_node, probe, executor):
     assert call(executor, client, valid_torques_request()).success
     assert node.running()
     assert "thread has stopped" not in node.log()
+
+
+class AckNackCounter(threading.Thread):
+    """Counts the RTPS ACKNACK submessages on lo that acknowledge a user-data writer
+    (entity kind 0x02 or 0x03, RTPS 2.5 9.3.1.2; discovery writers are 0xc2/0xc3), read
+    from a packet socket: the wire itself, not anything the node or rclpy reports."""
+
+    ACKNACK = 0x06
+
+    def __init__(self):
+        super().__init__(daemon=True)
+        self.sock = socket.socket(socket.AF_PACKET, socket.SOCK_RAW, socket.htons(0x0003))
+        self.sock.bind(("lo", 0))
+        self.sock.settimeout(0.1)
+        self.halt = threading.Event()
+        self.counting = threading.Event()
+        self.acknacks = 0
+
+    def run(self) -> None:
+        while not self.halt.is_set():
+            try:
+                frame, (_, _, pkttype, _, _) = self.sock.recvfrom(65536)
+            except TimeoutError:
+                continue
+            # lo hands a packet socket each datagram twice: as sent and as received.
+            if pkttype == socket.PACKET_OUTGOING or not self.counting.is_set():
+                continue
+            self.acknacks += self.user_acknacks(frame)
+
+    @classmethod
+    def user_acknacks(cls, frame: bytes) -> int:
+        ip = frame[14:]  # Ethernet header (lo has an all-zero one)
+        if len(ip) < 28 or ip[0] >> 4 != 4 or ip[9] != 17:
+            return 0
+        rtps = ip[(ip[0] & 0x0F) * 4 + 8:]
+        if rtps[:4] != b"RTPS":
+            return 0
+        pos, count = 20, 0
+        while pos + 4 <= len(rtps):
+            sub_id, flags = rtps[pos], rtps[pos + 1]
+            length = int.from_bytes(rtps[pos + 2:pos + 4], "little" if flags & 1 else "big")
+            body = rtps[pos + 4:pos + 4 + length]
+            # ACKNACK: readerId (4 octets), writerId (4 octets; its last octet is the kind), ...
+            if sub_id == cls.ACKNACK and len(body) >= 8 and body[7] in (0x02, 0x03):
+                count += 1
+            if length == 0:  # the last submessage runs to the end of the datagram
+                break
+            pos += 4 + length
+        return count
+
+    def stop(self) -> None:
+        self.halt.set()
+        self.join(5)
+        self.sock.close()
+
+
+def test_a_reliable_subscriber_does_not_acknowledge_every_few_samples(start_node, probe, executor):
+    """Every sample's piggybacked HEARTBEAT was non-final, so Fast DDS answered one every
+    5 ms (its heartbeat-response delay) with an ACKNACK: a datagram and a wake-up for the
+    node. Final piggybacked heartbeats (patch 6), non-final only from a periodic heartbeat
+    to the next ACKNACK, still collect acknowledgements ten times a second; a reader that
+    misses a sample still asks for it. Every sample still arrives, in order."""
+    from geometry_msgs.msg import PointStamped
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+
+    start_node()
+    inbox = Inbox()
+    qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+    probe.create_subscription(PointStamped, "/com", inbox.callback("/com"), qos)
+    pub = probe.create_publisher(JointState, "/joint_states", qos)
+    assert spin_until(executor, lambda: inbox["/com"], TIMEOUT, every=lambda: pub.publish(joint_state((1, 0))),
+                      every_period=0.05), "no /com"
+    spin_until(executor, lambda: False, 1.0)
+    counter = AckNackCounter()
+    counter.start()
+    try:
+        counter.counting.set()
+        n, rate = 600, 200.0
+        t0 = time.monotonic()
+        for k in range(n):
+            pub.publish(joint_state((2, k)))
+            while (left := t0 + (k + 1) / rate - time.monotonic()) > 0:
+                executor.spin_once(timeout_sec=left)
+        assert spin_until(executor, lambda: sum(1 for m in inbox["/com"] if stamp_of(m)[0] == 2) >= n, TIMEOUT)
+        counter.counting.clear()
+    finally:
+        counter.stop()
+    got = [stamp_of(m)[1] for m in inbox["/com"] if stamp_of(m)[0] == 2]
+    assert got == list(range(n)), "reliable /com lost or reordered samples"
+    seconds = time.monotonic() - t0
+    print(f"{counter.acknacks} ACKNACKs for user writers over {n} samples in {seconds:.1f} s")
+    # Before: about one per two samples at 200 Hz (one per 5 ms, Fast DDS's response
+    # delay). After: one per periodic heartbeat, 10 a second while a reader is behind
+    # (100 ms). At least a few: without them the writer never learns what was received.
+    assert 2 * seconds <= counter.acknacks <= 15 * seconds + 10, f"{counter.acknacks} ACKNACKs for {n} samples"
