@@ -279,6 +279,37 @@ impl<'de> Visitor<'de> for StringInto<'_> {
     }
 }
 
+/// A CDR string into an existing `String`, taken as the bytes it is on the wire (length,
+/// content, NUL): a stream names the same joints in every message, and bytes equal to the
+/// ones already held need no copy and no UTF-8 check (they passed one when first stored).
+/// Only for CDR, where this reads exactly what `deserialize_str` reads: cdr-encoding's
+/// `deserialize_str` drops the last byte as the NUL (warning if it is not one) and
+/// refuses content that is not UTF-8, and so does this.
+struct CdrNameInto<'a>(&'a mut String);
+
+impl<'de> DeserializeSeed<'de> for CdrNameInto<'_> {
+    type Value = ();
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
+        d.deserialize_bytes(self)
+    }
+}
+
+impl<'de> Visitor<'de> for CdrNameInto<'_> {
+    type Value = ();
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("a string")
+    }
+    fn visit_bytes<E: de::Error>(self, b: &[u8]) -> Result<(), E> {
+        let content = b.split_last().map_or(b, |(_nul, content)| content);
+        if content != self.0.as_bytes() {
+            let s = std::str::from_utf8(content).map_err(|e| E::custom(format_args!("a name is not UTF-8: {e}")))?;
+            self.0.clear();
+            self.0.push_str(s);
+        }
+        Ok(())
+    }
+}
+
 /// A sequence of strings into an existing `Vec<String>`, reusing its strings.
 struct StringsInto<'a>(&'a mut Vec<String>);
 
@@ -301,7 +332,7 @@ impl<'de> Visitor<'de> for StringsInto<'_> {
             if n == v.len() {
                 v.push(String::new()); // empty: no allocation yet
             }
-            if seq.next_element_seed(StringInto(&mut v[n]))?.is_none() {
+            if seq.next_element_seed(CdrNameInto(&mut v[n]))?.is_none() {
                 break;
             }
             n += 1;
@@ -837,6 +868,20 @@ mod tests {
             assert_eq!(*buf.borrow(), derived);
             assert_eq!(*buf.borrow(), *c);
         }
+        // Names of the same length that differ, and a name that is not UTF-8 (the derive
+        // refuses it too); the next good message after it is read whole.
+        let mut changed = cases[4].clone();
+        changed.name[2] = "left_kned".into();
+        let bytes = cdr(&changed);
+        refill(&buf, &bytes).unwrap();
+        assert_eq!(*buf.borrow(), changed);
+        let mut bad = bytes.clone();
+        let at = bad.windows(9).position(|w| w == b"left_kned").unwrap();
+        bad[at + 8] = 0xff;
+        assert!(CDRDeserializerAdapter::<JointState>::from_bytes(&bad, RepresentationIdentifier::CDR_LE).is_err());
+        assert!(refill(&buf, &bad).is_err());
+        refill(&buf, &cdr(&cases[4])).unwrap();
+        assert_eq!(*buf.borrow(), cases[4]);
         // A truncated message is an error (no partial result used); the next one is whole.
         let good = cdr(&cases[0]);
         for cut in [3, 12, 40, good.len() - 4] {
