@@ -252,49 +252,27 @@ impl<'de> Visitor<'de> for HeaderInto<'_> {
     fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<(), A::Error> {
         let missing = |i: usize| de::Error::invalid_length(i, &"the 2 fields of a Header");
         self.0.stamp = seq.next_element()?.ok_or_else(|| missing(0))?;
-        seq.next_element_seed(StringInto(&mut self.0.frame_id))?.ok_or_else(|| missing(1))
-    }
-}
-
-/// A string into an existing `String` (the deserializer lends the bytes: no copy to a
-/// new allocation).
-struct StringInto<'a>(&'a mut String);
-
-impl<'de> DeserializeSeed<'de> for StringInto<'_> {
-    type Value = ();
-    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
-        d.deserialize_str(self)
-    }
-}
-
-impl<'de> Visitor<'de> for StringInto<'_> {
-    type Value = ();
-    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-        f.write_str("a string")
-    }
-    fn visit_str<E: de::Error>(self, s: &str) -> Result<(), E> {
-        self.0.clear();
-        self.0.push_str(s);
-        Ok(())
+        seq.next_element_seed(CdrStringInto(&mut self.0.frame_id))?.ok_or_else(|| missing(1))
     }
 }
 
 /// A CDR string into an existing `String`, taken as the bytes it is on the wire (length,
-/// content, NUL): a stream names the same joints in every message, and bytes equal to the
-/// ones already held need no copy and no UTF-8 check (they passed one when first stored).
+/// content, NUL): a stream repeats its frame and joint names in every message, and bytes
+/// equal to the ones already held need no copy and no UTF-8 check (they passed one when
+/// first stored).
 /// Only for CDR, where this reads exactly what `deserialize_str` reads: cdr-encoding's
 /// `deserialize_str` drops the last byte as the NUL (warning if it is not one) and
 /// refuses content that is not UTF-8, and so does this.
-struct CdrNameInto<'a>(&'a mut String);
+struct CdrStringInto<'a>(&'a mut String);
 
-impl<'de> DeserializeSeed<'de> for CdrNameInto<'_> {
+impl<'de> DeserializeSeed<'de> for CdrStringInto<'_> {
     type Value = ();
     fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
         d.deserialize_bytes(self)
     }
 }
 
-impl<'de> Visitor<'de> for CdrNameInto<'_> {
+impl<'de> Visitor<'de> for CdrStringInto<'_> {
     type Value = ();
     fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
         f.write_str("a string")
@@ -332,7 +310,7 @@ impl<'de> Visitor<'de> for StringsInto<'_> {
             if n == v.len() {
                 v.push(String::new()); // empty: no allocation yet
             }
-            if seq.next_element_seed(CdrNameInto(&mut v[n]))?.is_none() {
+            if seq.next_element_seed(CdrStringInto(&mut v[n]))?.is_none() {
                 break;
             }
             n += 1;
