@@ -5,7 +5,8 @@ fails with the unpatched crate and passes with vendor/rustdds (see its PATCHES.m
   same client's next call still works.
 * Stopped and continued (SIGSTOP/SIGCONT: Ctrl-Z and fg, a debugger attaching) again and
   again, the node keeps serving topics and services without a restart.
-* A reliable subscriber to a stream does not answer every few samples with an ACKNACK.
+* A reliable subscriber to a stream does not answer every few samples with an ACKNACK,
+  and one that lost samples still gets them repaired.
 
 The node binary is target/release/biped_dynamics_node (or $BIPED_NODE_BIN).
 """
@@ -211,3 +212,95 @@ def test_a_reliable_subscriber_does_not_acknowledge_every_few_samples(start_node
     # delay). After: one per periodic heartbeat, 10 a second while a reader is behind
     # (100 ms). At least a few: without them the writer never learns what was received.
     assert 2 * seconds <= counter.acknacks <= 15 * seconds + 10, f"{counter.acknacks} ACKNACKs for {n} samples"
+
+
+# A reliable /com subscriber in its own process: it writes every stamp it got to OUT at
+# SIGTERM, and READY once it matches the node's writer.
+STAMP_RECORDER = r"""
+import signal, sys, time
+import rclpy
+from geometry_msgs.msg import PointStamped
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+out, ready = sys.argv[1], sys.argv[2]
+rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+node = rclpy.create_node("stamp_recorder")
+got = []
+sub = node.create_subscription(PointStamped, "/com", lambda m: got.append((m.header.stamp.sec, m.header.stamp.nanosec)),
+                               QoSProfile(depth=20000, reliability=ReliabilityPolicy.RELIABLE))
+stop = []
+signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
+while not stop:
+    if sub.get_publisher_count() and ready:
+        open(ready, "w").close()
+        ready = ""
+    rclpy.spin_once(node, timeout_sec=0.05)
+with open(out, "w") as f:
+    f.write("\n".join(f"{s} {n}" for s, n in got))
+"""
+
+
+def udp_receive_buffer_errors() -> int:
+    """This network namespace's count of datagrams dropped for a full socket buffer."""
+    lines = [line.split() for line in open("/proc/net/snmp") if line.startswith("Udp:")]
+    return int(lines[1][lines[0].index("RcvbufErrors")])
+
+
+def test_a_reader_that_lost_samples_gets_them_repaired(start_node, probe, executor, tmp_path):
+    """With final piggybacked heartbeats a reader is still told what it missed: a reliable
+    subscriber stopped for 3 s under a 1 kHz stream (its socket buffer overflows, the
+    datagrams are gone) gets, after SIGCONT, every /com that a subscriber that never
+    stopped got."""
+    import subprocess
+    import sys
+
+    from geometry_msgs.msg import PointStamped
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+
+    start_node()
+    out, ready = tmp_path / "stamps.txt", tmp_path / "ready"
+    recorder = subprocess.Popen([sys.executable, "-c", STAMP_RECORDER, str(out), str(ready)])
+    try:
+        inbox = Inbox()
+        qos = QoSProfile(depth=20000, reliability=ReliabilityPolicy.RELIABLE)
+        probe.create_subscription(PointStamped, "/com", inbox.callback("/com"), qos)
+        pub = probe.create_publisher(JointState, "/joint_states", qos)
+        assert spin_until(executor, lambda: inbox["/com"] and ready.exists(), TIMEOUT,
+                          every=lambda: pub.publish(joint_state((1, 0))), every_period=0.05), "no /com or no recorder"
+        spin_until(executor, lambda: False, 0.5, every=lambda: pub.publish(joint_state((1, 0))), every_period=0.05)
+        dropped_before = udp_receive_buffer_errors()
+        t0 = time.monotonic()
+        for k in range(5000):
+            if k == 1000:
+                recorder.send_signal(signal.SIGSTOP)
+            if k == 4000:
+                recorder.send_signal(signal.SIGCONT)
+            pub.publish(joint_state((2, k)))
+            while (left := t0 + (k + 1) / 1000.0 - time.monotonic()) > 0:
+                executor.spin_once(timeout_sec=left)
+        spin_until(executor, lambda: False, 1.0)
+        dropped = udp_receive_buffer_errors() - dropped_before
+        reference = {stamp_of(m) for m in inbox["/com"] if stamp_of(m)[0] == 2}
+        assert len(reference) > 4000, f"the node published only {len(reference)} of 5000"
+
+        def recorded():
+            recorder.send_signal(signal.SIGTERM)
+            recorder.wait(10)
+            return {tuple(map(int, line.split())) for line in out.read_text().splitlines() if line}
+
+        # Repairs of a few thousand samples take a few heartbeat periods.
+        time.sleep(5.0)
+        got = {s for s in recorded() if s[0] == 2}
+    finally:
+        if recorder.poll() is None:
+            recorder.send_signal(signal.SIGCONT)
+            recorder.kill()
+    stopped_for = [s for s in reference if 1000 <= s[1] < 4000]
+    missing = sorted(reference - got)
+    print(f"recorder got {len(got)} of the {len(reference)} the probe got; missing {len(missing)}; "
+          f"{dropped} datagrams dropped by full socket buffers")
+    assert len(stopped_for) > 2500
+    # The stop did lose datagrams, so what the recorder has it got through repair.
+    assert dropped > 500, dropped
+    assert not missing, f"{len(missing)} samples never repaired, e.g. {missing[:5]}"
