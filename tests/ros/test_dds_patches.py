@@ -133,6 +133,8 @@ class AckNackCounter(threading.Thread):
         self.halt = threading.Event()
         self.counting = threading.Event()
         self.acknacks = 0
+        # per reader: (the sender's GUID prefix, the readerId)
+        self.by_reader: dict[tuple[bytes, bytes], int] = {}
 
     def run(self) -> None:
         while not self.halt.is_set():
@@ -143,28 +145,31 @@ class AckNackCounter(threading.Thread):
             # lo hands a packet socket each datagram twice: as sent and as received.
             if pkttype == socket.PACKET_OUTGOING or not self.counting.is_set():
                 continue
-            self.acknacks += self.user_acknacks(frame)
+            for reader in self.user_acknacks(frame):
+                self.acknacks += 1
+                self.by_reader[reader] = self.by_reader.get(reader, 0) + 1
 
     @classmethod
-    def user_acknacks(cls, frame: bytes) -> int:
+    def user_acknacks(cls, frame: bytes) -> list[tuple[bytes, bytes]]:
+        """The readers (GUID prefix, readerId) of the frame's ACKNACKs to user writers."""
         ip = frame[14:]  # Ethernet header (lo has an all-zero one)
         if len(ip) < 28 or ip[0] >> 4 != 4 or ip[9] != 17:
-            return 0
+            return []
         rtps = ip[(ip[0] & 0x0F) * 4 + 8:]
         if rtps[:4] != b"RTPS":
-            return 0
-        pos, count = 20, 0
+            return []
+        pos, readers = 20, []
         while pos + 4 <= len(rtps):
             sub_id, flags = rtps[pos], rtps[pos + 1]
             length = int.from_bytes(rtps[pos + 2:pos + 4], "little" if flags & 1 else "big")
             body = rtps[pos + 4:pos + 4 + length]
             # ACKNACK: readerId (4 octets), writerId (4 octets; its last octet is the kind), ...
             if sub_id == cls.ACKNACK and len(body) >= 8 and body[7] in (0x02, 0x03):
-                count += 1
+                readers.append((rtps[8:20], body[:4]))
             if length == 0:  # the last submessage runs to the end of the datagram
                 break
             pos += 4 + length
-        return count
+        return readers
 
     def stop(self) -> None:
         self.halt.set()
@@ -177,7 +182,8 @@ def test_a_reliable_subscriber_does_not_acknowledge_every_few_samples(start_node
     5 ms (its heartbeat-response delay) with an ACKNACK: a datagram and a wake-up for the
     node. Final piggybacked heartbeats (patch 6), non-final only from a periodic heartbeat
     to the next ACKNACK, still collect acknowledgements ten times a second; a reader that
-    misses a sample still asks for it. Every sample still arrives, in order."""
+    misses a sample still asks for it. Two subscribers: one's answer must not end the
+    writer's request to the other. Every sample still arrives, in order."""
     from geometry_msgs.msg import PointStamped
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
@@ -186,9 +192,10 @@ def test_a_reliable_subscriber_does_not_acknowledge_every_few_samples(start_node
     inbox = Inbox()
     qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
     probe.create_subscription(PointStamped, "/com", inbox.callback("/com"), qos)
+    probe.create_subscription(PointStamped, "/com", inbox.callback("/com second"), qos)
     pub = probe.create_publisher(JointState, "/joint_states", qos)
-    assert spin_until(executor, lambda: inbox["/com"], TIMEOUT, every=lambda: pub.publish(joint_state((1, 0))),
-                      every_period=0.05), "no /com"
+    assert spin_until(executor, lambda: inbox["/com"] and inbox["/com second"], TIMEOUT,
+                      every=lambda: pub.publish(joint_state((1, 0))), every_period=0.05), "no /com"
     spin_until(executor, lambda: False, 1.0)
     counter = AckNackCounter()
     counter.start()
@@ -200,18 +207,26 @@ def test_a_reliable_subscriber_does_not_acknowledge_every_few_samples(start_node
             pub.publish(joint_state((2, k)))
             while (left := t0 + (k + 1) / rate - time.monotonic()) > 0:
                 executor.spin_once(timeout_sec=left)
-        assert spin_until(executor, lambda: sum(1 for m in inbox["/com"] if stamp_of(m)[0] == 2) >= n, TIMEOUT)
+        def count(topic):
+            return sum(1 for m in inbox[topic] if stamp_of(m)[0] == 2)
+
+        assert spin_until(executor, lambda: count("/com") >= n and count("/com second") >= n, TIMEOUT)
         counter.counting.clear()
     finally:
         counter.stop()
-    got = [stamp_of(m)[1] for m in inbox["/com"] if stamp_of(m)[0] == 2]
-    assert got == list(range(n)), "reliable /com lost or reordered samples"
+    for topic in ("/com", "/com second"):
+        got = [stamp_of(m)[1] for m in inbox[topic] if stamp_of(m)[0] == 2]
+        assert got == list(range(n)), f"reliable {topic} lost or reordered samples"
     seconds = time.monotonic() - t0
-    print(f"{counter.acknacks} ACKNACKs for user writers over {n} samples in {seconds:.1f} s")
-    # Before: about one per two samples at 200 Hz (one per 5 ms, Fast DDS's response
-    # delay). After: one per periodic heartbeat, 10 a second while a reader is behind
-    # (100 ms). At least a few: without them the writer never learns what was received.
-    assert 2 * seconds <= counter.acknacks <= 15 * seconds + 10, f"{counter.acknacks} ACKNACKs for {n} samples"
+    counts = sorted(counter.by_reader.values())
+    print(f"{counter.acknacks} ACKNACKs for user writers over {n} samples in {seconds:.1f} s, per reader {counts}")
+    # Before: about one per two samples at 200 Hz for each reader (one per 5 ms, Fast
+    # DDS's response delay). After: one per periodic heartbeat, 10 a second while a
+    # reader is behind (100 ms). At least a few from each: without them the writer
+    # never learns what that reader received.
+    assert len(counts) >= 2, counter.by_reader
+    assert counts[-2] >= 2 * seconds, f"a subscriber acknowledged only {counts[-2]} times in {seconds:.1f} s"
+    assert counter.acknacks <= 2 * (15 * seconds + 10), f"{counter.acknacks} ACKNACKs for {n} samples"
 
 
 # A reliable /com subscriber in its own process: it writes every stamp it got to OUT at
