@@ -280,7 +280,7 @@ impl<'de> Visitor<'de> for CdrStringInto<'_> {
     fn visit_bytes<E: de::Error>(self, b: &[u8]) -> Result<(), E> {
         let content = b.split_last().map_or(b, |(_nul, content)| content);
         if content != self.0.as_bytes() {
-            let s = std::str::from_utf8(content).map_err(|e| E::custom(format_args!("a name is not UTF-8: {e}")))?;
+            let s = std::str::from_utf8(content).map_err(|e| E::custom(format_args!("a string is not UTF-8: {e}")))?;
             self.0.clear();
             self.0.push_str(s);
         }
