@@ -181,7 +181,8 @@ def test_a_reliable_subscriber_does_not_acknowledge_every_few_samples(start_node
     """Every sample's piggybacked HEARTBEAT was non-final, so Fast DDS answered one every
     5 ms (its heartbeat-response delay) with an ACKNACK: a datagram and a wake-up for the
     node. Final piggybacked heartbeats (patch 6), non-final only from a periodic heartbeat
-    to the next ACKNACK, still collect acknowledgements ten times a second; a reader that
+    until every reader has acknowledged what it announced, still collect acknowledgements
+    ten times a second; a reader that
     misses a sample still asks for it. Two subscribers: one's answer must not end the
     writer's request to the other. Every sample still arrives, in order."""
     from geometry_msgs.msg import PointStamped
