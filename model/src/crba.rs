@@ -19,7 +19,7 @@ fn rotate_symmetric(r: &Matrix3<f64>, s: &Matrix3<f64>) -> Matrix3<f64> {
 }
 
 /// Body poses, root-frame composite inertias and motion subspaces.
-fn composites(robot: &Robot, data: &mut Data, q: &[f64]) {
+pub(crate) fn composites(robot: &Robot, data: &mut Data, q: &[f64]) {
     body_poses(robot, data, q);
     for (b, body) in robot.bodies.iter().enumerate() {
         let pose = &data.body_pose[b];

@@ -3,7 +3,7 @@
 
 use crate::robot::Robot;
 use crate::transform::Transform;
-use nalgebra::{DMatrix, DVector, Matrix3, Matrix3xX, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, Matrix3xX, Matrix6xX, Vector3};
 
 /// A spatial motion (velocity or acceleration) in some body's frame: the velocity of the
 /// point at the frame origin and the angular velocity, linear part first (Pinocchio's order).
@@ -21,12 +21,20 @@ pub struct Force {
 }
 
 impl Motion {
+    pub fn to_array(&self) -> [f64; 6] {
+        [self.linear.x, self.linear.y, self.linear.z, self.angular.x, self.angular.y, self.angular.z]
+    }
+
     pub fn from_array(v: &[f64; 6]) -> Motion {
         Motion { linear: Vector3::new(v[0], v[1], v[2]), angular: Vector3::new(v[3], v[4], v[5]) }
     }
 }
 
 impl Force {
+    pub fn from_array(v: &[f64; 6]) -> Force {
+        Force { linear: Vector3::new(v[0], v[1], v[2]), angular: Vector3::new(v[3], v[4], v[5]) }
+    }
+
     pub fn to_array(&self) -> [f64; 6] {
         [self.linear.x, self.linear.y, self.linear.z, self.angular.x, self.angular.y, self.angular.z]
     }
@@ -86,11 +94,43 @@ pub struct Data {
     pub mass_matrix: DMatrix<f64>,
     /// (6 + nq)² mass matrix with a free-flying root, Pinocchio's velocity order.
     pub mass_matrix_floating: DMatrix<f64>,
+    /// The centroidal momentum matrix A_G (h_G = A_G q̇, linear rows first, about the CoM):
+    /// 6 × nq with the root fixed (root frame), filled by
+    /// [`centroidal_map`](crate::centroidal_map::centroidal_map).
+    pub centroidal_map: Matrix6xX<f64>,
+    /// The same with a free-flying root: 6 × (6 + nq), world frame, the base's velocity
+    /// (base frame) first.
+    pub centroidal_map_floating: Matrix6xX<f64>,
+    /// h_G: linear momentum and angular momentum about the whole-body CoM.
+    pub centroidal_momentum: Force,
+    /// ḣ_G, its time derivative (gravity not included: the rate the external forces,
+    /// gravity among them, must produce).
+    pub centroidal_momentum_rate: Force,
+    /// The composite (locked) rotational inertia about the CoM, in the frame of h_G; the
+    /// locked spatial inertia is diag(total mass · 1, this).
+    pub centroidal_inertia: Matrix3<f64>,
+    /// A frame's 6 × nq Jacobian with the root fixed, filled by
+    /// [`frame_jacobian`](crate::frame_jacobian::frame_jacobian).
+    pub frame_jacobian: Matrix6xX<f64>,
+    /// The same with a free-flying root, 6 × (6 + nq).
+    pub frame_jacobian_floating: Matrix6xX<f64>,
+    /// The pose of the frame of the last frame Jacobian or contact call (root or world frame).
+    pub frame_pose: Transform,
+    /// Per contact of the last contact inverse dynamics call: the wrench the ground exerts
+    /// on the robot, in the contact frame, about its origin.
+    pub contact_wrench: Vec<Force>,
     /// Per joint: its transform from the parent body's frame to its body's (liMi).
     pub(crate) joint_transform: Vec<Transform>,
     pub(crate) velocity: Vec<Motion>,
     pub(crate) acceleration: Vec<Motion>,
     pub(crate) force: Vec<Force>,
+    /// Per body, the momentum I v of its subtree (centroidal momentum rate).
+    pub(crate) momentum: Vec<Force>,
+    /// The bodies from a frame's body up to the root (exclusive), deepest first.
+    pub(crate) support: Vec<usize>,
+    /// Per contact: its wrench in the root frame about the root origin, and its pose.
+    pub(crate) contact_root_wrench: Vec<Force>,
+    pub(crate) contact_pose: Vec<Transform>,
     /// Per body: Σ m c (root frame) over its subtree, or its composite inertia.
     pub(crate) subtree_moment: Vec<Vector3<f64>>,
     pub(crate) composite: Vec<SpatialInertia>,
@@ -119,6 +159,19 @@ impl Data {
             velocity: vec![Motion::default(); nb],
             acceleration: vec![Motion::default(); nb],
             force: vec![Force::default(); nb],
+            momentum: vec![Force::default(); nb],
+            support: Vec::with_capacity(nb),
+            contact_root_wrench: Vec::with_capacity(nl),
+            contact_pose: Vec::with_capacity(nl),
+            centroidal_map: Matrix6xX::zeros(n),
+            centroidal_map_floating: Matrix6xX::zeros(n + 6),
+            centroidal_momentum: Force::default(),
+            centroidal_momentum_rate: Force::default(),
+            centroidal_inertia: Matrix3::zeros(),
+            frame_jacobian: Matrix6xX::zeros(n),
+            frame_jacobian_floating: Matrix6xX::zeros(n + 6),
+            frame_pose: Transform::IDENTITY,
+            contact_wrench: Vec::with_capacity(nl),
             subtree_moment: vec![Vector3::zeros(); nb],
             composite: vec![SpatialInertia::default(); nb],
             subspace: vec![Motion::default(); n],

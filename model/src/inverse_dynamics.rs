@@ -45,15 +45,26 @@ impl BaseState {
         so3::normalized_xyzw(&self.orientation).map(|_| ())
     }
 
+    /// The root's orientation in the world (the quaternion normalised).
+    pub fn rotation(&self) -> Result<nalgebra::Matrix3<f64>, Error> {
+        let unit = so3::normalized_xyzw(&self.orientation)?;
+        Ok(so3::matrix_from_xyzw(&unit))
+    }
+
+    /// The root's pose in the world.
+    pub fn pose(&self) -> Result<crate::transform::Transform, Error> {
+        crate::transform::Transform::from_position_xyzw(self.position, &self.orientation)
+    }
+
     /// Gravity's upward acceleration seen from the root: Rᵀ (0, 0, g).
-    fn gravity_up(&self, g: f64) -> Result<Vector3<f64>, Error> {
+    pub(crate) fn gravity_up(&self, g: f64) -> Result<Vector3<f64>, Error> {
         let unit = so3::normalized_xyzw(&self.orientation)?;
         Ok(so3::matrix_from_xyzw(&unit).transpose() * Vector3::new(0.0, 0.0, g))
     }
 }
 
 #[inline(always)]
-fn cross_motion_force(v: &Motion, f: &Force) -> Force {
+pub(crate) fn cross_motion_force(v: &Motion, f: &Force) -> Force {
     // v ×* f (RBDA eq 2.32, linear part first).
     Force { linear: v.angular.cross(&f.linear), angular: v.angular.cross(&f.angular) + v.linear.cross(&f.linear) }
 }
@@ -61,6 +72,15 @@ fn cross_motion_force(v: &Motion, f: &Force) -> Force {
 /// The recursion proper: root motion (v0, a0 with gravity folded in) → data.tau, and the
 /// root's total wrench.
 fn newton_euler(robot: &Robot, data: &mut Data, q: &[f64], qd: &[f64], qdd: &[f64], v0: Motion, a0: Motion, with_root: bool) -> Force {
+    forward_pass(robot, data, q, qd, qdd, v0, a0, with_root);
+    backward_pass(robot, data)
+}
+
+/// RNEA's forward sweep: per body its velocity, acceleration and net force I a + v ×* I v
+/// (body frame), and the joint transforms.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn forward_pass(robot: &Robot, data: &mut Data, q: &[f64], qd: &[f64], qdd: &[f64], v0: Motion, a0: Motion, with_root: bool) {
     data.velocity[0] = v0;
     data.acceleration[0] = a0;
     let root = &robot.bodies[0];
@@ -96,6 +116,11 @@ fn newton_euler(robot: &Robot, data: &mut Data, q: &[f64], qd: &[f64], qdd: &[f6
         let body = &robot.bodies[b];
         data.force[b] = if body.massless { Force::default() } else { body_force(&body.spatial, &v, &a) };
     }
+}
+
+/// RNEA's backward sweep: joint torques into `data.tau`, the root's total wrench returned.
+#[inline(always)]
+fn backward_pass(robot: &Robot, data: &mut Data) -> Force {
     for (j, joint) in robot.joints.iter().enumerate().rev() {
         let b = j + 1;
         let f = data.force[b];
@@ -117,7 +142,7 @@ fn newton_euler(robot: &Robot, data: &mut Data, q: &[f64], qd: &[f64], qdd: &[f6
 
 /// f = I a + v ×* I v (RBDA eq 5.9).
 #[inline(always)]
-fn body_force(inertia: &crate::data::SpatialInertia, v: &Motion, a: &Motion) -> Force {
+pub(crate) fn body_force(inertia: &crate::data::SpatialInertia, v: &Motion, a: &Motion) -> Force {
     let h = inertia.apply(v);
     let ia = inertia.apply(a);
     let c = cross_motion_force(v, &h);

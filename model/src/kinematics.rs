@@ -56,7 +56,7 @@ pub(crate) fn joint_transform(joint: &Joint, q: f64) -> Transform {
 
 /// The pose of joint `joint`'s body in the root frame, given its parent's.
 #[inline(always)]
-fn child_pose(joint: &Joint, parent: &Transform, q: f64) -> Transform {
+pub(crate) fn child_pose(joint: &Joint, parent: &Transform, q: f64) -> Transform {
     let p = &joint.placement;
     let translation = parent.rotation * p.translation + parent.translation;
     // Fold the parent's rotation into the joint's own before turning about the axis:

@@ -19,14 +19,20 @@
 //! ```
 
 pub mod centre_of_mass;
+pub mod centroidal_map;
+pub mod centroidal_momentum_rate;
 pub mod chain;
 pub mod com;
+pub mod contact_inverse_dynamics;
+pub mod contact_qp;
 pub mod crba;
 pub mod data;
 pub mod description;
 pub mod error;
 pub mod estimate;
 pub mod footprint;
+pub mod frame_acceleration;
+pub mod frame_jacobian;
 pub mod frames;
 pub mod gait;
 pub mod inverse_dynamics;
