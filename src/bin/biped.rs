@@ -4,6 +4,9 @@
 use biped_model::pendulum::{checked_generalized_forces, robot_pendulum, PendulumCoords, Pivot, Stance};
 use biped_model::{render, urdf};
 use biped_model::urdf_import::robot_from_urdf_file;
+use biped_model::contact_inverse_dynamics::{Contact, ContactKind, Sole};
+use biped_model::frame_jacobian::Reference;
+use biped_model::{centroidal_momentum_rate, contact_inverse_dynamics, contact_qp, frame_jacobian};
 use biped_model::{chain, inverse_dynamics, kinematics, so3, BaseState, Convention, Data, JointVector, Kinematics, LegPoint, Link, Model, Robot, Side};
 use serde_json::{json, Map, Value};
 use std::collections::HashMap;
@@ -26,6 +29,17 @@ commands:
                    [--floating --base-pose x,y,z,qx,qy,qz,qw --base-velocity vx,vy,vz,wx,wy,wz
                     --base-acceleration ax,ay,az,alx,aly,alz]
                    joint torques by recursive Newton-Euler (pelvis fixed, or floating)
+                   [--contacts A[,B:point...] [--mu MU] [--sole LENGTH,WIDTH]]  (with --floating)
+                   the joint torques with the contacts carrying the base, and each contact's
+                   wrench (force, torque, cop) in its frame; flat contacts unless NAME:point;
+                   --mu / --sole: unilateral contacts, friction pyramid, CoP inside the sole
+  momentum         --config ROBOT.urdf --q ... [--qd ...] [--qdd ...] [--floating --base-pose ...
+                   --base-velocity ... --base-acceleration ...]
+                   centroidal momentum about the CoM (linear, angular) and its rate
+                   (linear_rate, angular_rate): root frame with the root at rest, or world frame
+  jacobian         --config ROBOT.urdf --frame LINK --reference local|world|local_world_aligned
+                   --q ... [--floating --base-pose ...]
+                   the frame's 6 x nv Jacobian (linear rows first), columns named
   urdf             [--config FILE] [--frame-prefix PREFIX] [--base-frame NAME]
                    URDF of the chained model (same links, joints and tree as the node's TF)
   render           --q Q1,...,Q8 -o FILE.svg [--config FILE] [--convention thesis|chained]
@@ -289,7 +303,7 @@ fn pendulum_forces(args: &Args) -> Result<Value, String> {
 }
 
 fn torques(args: &Args) -> Result<Value, String> {
-    args.check_known(&["q", "qd", "qdd", "config", "convention", "floating", "base-pose", "base-velocity", "base-acceleration"])?;
+    args.check_known(&["q", "qd", "qdd", "config", "convention", "floating", "base-pose", "base-velocity", "base-acceleration", "contacts", "mu", "sole"])?;
     let robot = args.robot()?;
     let q = args.joint_values(&robot, "q")?.ok_or("--q is required (NAME=VALUE,... or values in model order)")?;
     let zeros = vec![0.0; robot.nq()];
@@ -301,27 +315,136 @@ fn torques(args: &Args) -> Result<Value, String> {
     if let (false, Some(k)) = (floating, base_given) {
         return Err(format!("--{k} needs --floating"));
     }
-    let named = |data: &Data| {
-        let mut m = Map::new();
-        for (j, tau) in robot.joints.iter().zip(data.tau.iter()) {
-            m.insert(j.name.clone(), json!(tau));
-        }
-        Value::Object(m)
-    };
     if floating {
-        let pose = args.list("base-pose", 7)?.unwrap_or_else(|| vec![0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
-        let base = BaseState {
-            position: [pose[0], pose[1], pose[2]],
-            orientation: [pose[3], pose[4], pose[5], pose[6]],
-            velocity: args.list("base-velocity", 6)?.map(|v| v.try_into().unwrap()).unwrap_or([0.0; 6]),
-            acceleration: args.list("base-acceleration", 6)?.map(|v| v.try_into().unwrap()).unwrap_or([0.0; 6]),
-        };
+        let base = base_state(args)?;
+        if let Some(list) = args.values.get("contacts") {
+            return contact_torques(args, &robot, &mut data, &base, list, &q, &qd, &qdd);
+        }
         let wrench = inverse_dynamics::rnea_floating(&robot, &mut data, &base, &q, &qd, &qdd).map_err(|e| e.to_string())?;
-        Ok(json!({"tau": named(&data), "base_wrench": wrench}))
+        Ok(json!({"tau": named(&robot, &data), "base_wrench": wrench}))
     } else {
+        if let Some(k) = ["contacts", "mu", "sole"].iter().find(|k| args.values.contains_key(**k)) {
+            return Err(format!("--{k} needs --floating (the contacts carry a free-floating base)"));
+        }
         inverse_dynamics::rnea(&robot, &mut data, &q, &qd, &qdd).map_err(|e| e.to_string())?;
-        Ok(json!({"tau": named(&data)}))
+        Ok(json!({"tau": named(&robot, &data)}))
     }
+}
+
+fn named(robot: &Robot, data: &Data) -> Value {
+    let mut m = Map::new();
+    for (j, tau) in robot.joints.iter().zip(data.tau.iter()) {
+        m.insert(j.name.clone(), json!(tau));
+    }
+    Value::Object(m)
+}
+
+/// --base-pose, --base-velocity, --base-acceleration (defaults: identity, at rest).
+fn base_state(args: &Args) -> Result<BaseState, String> {
+    let pose = args.list("base-pose", 7)?.unwrap_or_else(|| vec![0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
+    let base = BaseState {
+        position: [pose[0], pose[1], pose[2]],
+        orientation: [pose[3], pose[4], pose[5], pose[6]],
+        velocity: args.list("base-velocity", 6)?.map(|v| v.try_into().unwrap()).unwrap_or([0.0; 6]),
+        acceleration: args.list("base-acceleration", 6)?.map(|v| v.try_into().unwrap()).unwrap_or([0.0; 6]),
+    };
+    Ok(base)
+}
+
+/// Joint torques with the contacts carrying the base, and each contact's wrench.
+#[allow(clippy::too_many_arguments)]
+fn contact_torques(args: &Args, robot: &Robot, data: &mut Data, base: &BaseState, list: &str, q: &[f64], qd: &[f64], qdd: &[f64]) -> Result<Value, String> {
+    let mu = args.number("mu")?;
+    let sole = match args.list("sole", 2)? {
+        Some(s) => Some(Sole { length: s[0], width: s[1] }),
+        None => None,
+    };
+    let mut contacts = Vec::new();
+    for item in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        let (name, kind) = match item.split_once(':') {
+            None => (item, "flat"),
+            Some((n, k)) => (n.trim(), k.trim()),
+        };
+        let frame = robot.frame(name).map_err(|e| format!("--contacts: {e}"))?;
+        let contact = match kind {
+            "flat" => Contact { sole, ..Contact::flat(frame) },
+            "point" => Contact::point(frame),
+            other => return Err(format!("--contacts: '{other}' in '{item}' is not a contact kind (flat or point)")),
+        };
+        contacts.push(contact);
+    }
+    if contacts.is_empty() {
+        return Err("--contacts: no contact named (LINK[,LINK...], a point foot as LINK:point)".into());
+    }
+    let mut out = Map::new();
+    if mu.is_some() || sole.is_some() {
+        let report = contact_qp::contact_inverse_dynamics_qp(robot, data, base, q, qd, qdd, &contacts, mu).map_err(|e| e.to_string())?;
+        out.insert("tau".into(), named(robot, data));
+        out.insert("solver".into(), json!({"iterations": report.iterations}));
+    } else {
+        contact_inverse_dynamics::contact_inverse_dynamics(robot, data, base, q, qd, qdd, &contacts).map_err(|e| e.to_string())?;
+        out.insert("tau".into(), named(robot, data));
+    }
+    let mut wrenches = Map::new();
+    for (c, w) in contacts.iter().zip(&data.contact_wrench) {
+        // The centre of pressure of a flat contact pushing on the ground, in its sole plane.
+        let cop = (c.kind == ContactKind::Flat && w.linear.z > 1e-9 * robot.total_mass * robot.gravity)
+            .then(|| json!([-w.angular.y / w.linear.z, w.angular.x / w.linear.z, 0.0]));
+        wrenches.insert(robot.links[c.frame.link_index()].name.clone(), json!({"force": point(&w.linear), "torque": point(&w.angular), "cop": cop}));
+    }
+    out.insert("contacts".into(), Value::Object(wrenches));
+    Ok(Value::Object(out))
+}
+
+fn momentum(args: &Args) -> Result<Value, String> {
+    args.check_known(&["q", "qd", "qdd", "config", "convention", "floating", "base-pose", "base-velocity", "base-acceleration"])?;
+    let robot = args.robot()?;
+    let q = args.joint_values(&robot, "q")?.ok_or("--q is required (NAME=VALUE,... or values in model order)")?;
+    let zeros = vec![0.0; robot.nq()];
+    let qd = args.joint_values(&robot, "qd")?.unwrap_or_else(|| zeros.clone());
+    let qdd = args.joint_values(&robot, "qdd")?.unwrap_or_else(|| zeros.clone());
+    let mut data = Data::new(&robot);
+    if args.flags.iter().any(|f| f == "floating") {
+        let base = base_state(args)?;
+        centroidal_momentum_rate::centroidal_momentum_rate_floating(&robot, &mut data, &base, &q, &qd, &qdd).map_err(|e| e.to_string())?;
+    } else {
+        no_base_without_floating(args)?;
+        centroidal_momentum_rate::centroidal_momentum_rate(&robot, &mut data, &q, &qd, &qdd).map_err(|e| e.to_string())?;
+    }
+    let (h, hd) = (&data.centroidal_momentum, &data.centroidal_momentum_rate);
+    Ok(json!({"linear": point(&h.linear), "angular": point(&h.angular), "linear_rate": point(&hd.linear), "angular_rate": point(&hd.angular)}))
+}
+
+fn no_base_without_floating(args: &Args) -> Result<(), String> {
+    match ["base-pose", "base-velocity", "base-acceleration"].iter().find(|k| args.values.contains_key(**k)) {
+        Some(k) => Err(format!("--{k} needs --floating")),
+        None => Ok(()),
+    }
+}
+
+fn jacobian(args: &Args) -> Result<Value, String> {
+    args.check_known(&["q", "config", "convention", "frame", "reference", "floating", "base-pose"])?;
+    let robot = args.robot()?;
+    let q = args.joint_values(&robot, "q")?.ok_or("--q is required (NAME=VALUE,... or values in model order)")?;
+    let name = args.values.get("frame").ok_or("--frame is required (a link name, see biped info)")?;
+    let frame = robot.frame(name).map_err(|e| format!("--frame: {e}"))?;
+    let reference_name = args.values.get("reference").ok_or("--reference is required (local, world or local_world_aligned)")?;
+    let reference = Reference::parse(reference_name).map_err(|e| format!("--{e}"))?;
+    let mut data = Data::new(&robot);
+    let mut columns: Vec<String> = Vec::new();
+    let matrix = if args.flags.iter().any(|f| f == "floating") {
+        let base = base_state(args)?.pose().map_err(|e| e.to_string())?;
+        frame_jacobian::frame_jacobian_floating(&robot, &mut data, &base, frame, reference, &q).map_err(|e| e.to_string())?;
+        columns.extend(["base_vx", "base_vy", "base_vz", "base_wx", "base_wy", "base_wz"].map(String::from));
+        &data.frame_jacobian_floating
+    } else {
+        no_base_without_floating(args)?;
+        frame_jacobian::frame_jacobian(&robot, &mut data, frame, reference, &q).map_err(|e| e.to_string())?;
+        &data.frame_jacobian
+    };
+    columns.extend(robot.joint_names().map(String::from));
+    let rows: Vec<Value> = (0..6).map(|r| json!(matrix.row(r).iter().collect::<Vec<_>>())).collect();
+    Ok(json!({"frame": name, "reference": reference.name(), "columns": columns, "matrix": rows}))
 }
 
 fn render(args: &Args) -> Result<String, String> {
@@ -351,6 +474,8 @@ fn run(raw: Vec<String>) -> Result<String, String> {
         "fk" => fk(&args)?,
         "pendulum-forces" => pendulum_forces(&args)?,
         "torques" => torques(&args)?,
+        "momentum" => momentum(&args)?,
+        "jacobian" => jacobian(&args)?,
         "info" => info(&args)?,
         "urdf" => {
             args.check_known(&["config", "frame-prefix", "base-frame"])?;
@@ -363,7 +488,7 @@ fn run(raw: Vec<String>) -> Result<String, String> {
             args.check_known(&["config", "convention"])?;
             return Ok(args.model()?.description.to_yaml());
         }
-        other => return Err(format!("unknown command '{other}' (commands: fk, info, pendulum-forces, torques, urdf, render, config; see biped --help)")),
+        other => return Err(format!("unknown command '{other}' (commands: fk, info, momentum, jacobian, pendulum-forces, torques, urdf, render, config; see biped --help)")),
     };
     Ok(serde_json::to_string_pretty(&out).expect("JSON values serialise"))
 }
