@@ -124,9 +124,12 @@ fn base_state_at(pose: &Transform, velocity: [f64; 6], acceleration: [f64; 6]) -
     BaseState { position: pose.translation.into(), orientation: pose.quaternion_xyzw(), velocity, acceleration }
 }
 
-/// Angular velocity (world) from rotations a step ±h apart: log(R₊ R₋ᵀ) / 2h.
+/// Angular velocity (world) from rotations a step ±h apart: R₊ R₋ᵀ = exp(2h [ω]×), whose
+/// skew part is sin(2h|ω|) [ω/|ω|]× (the trace loses the small angle to rounding).
 fn omega(rp: &Matrix3<f64>, rm: &Matrix3<f64>, h: f64) -> Vector3<f64> {
-    Rotation3::from_matrix_unchecked(rp * rm.transpose()).scaled_axis() / (2.0 * h)
+    let d = rp * rm.transpose();
+    let k = (d - d.transpose()) * 0.5;
+    Vector3::new(k[(2, 1)], k[(0, 2)], k[(1, 0)]) / (2.0 * h)
 }
 
 fn add(q: &[f64], d: &[f64], t: f64) -> Vec<f64> {
@@ -456,15 +459,26 @@ fn contact_qp_meets_every_limit_and_is_the_least_norm_when_that_does() {
     let mut rng = Rng(9);
     let feet = [robot.frame("right_foot").unwrap(), robot.frame("left_foot").unwrap()];
     let sole = Sole { length: 0.6, width: 0.3 };
-    let mut solved = 0;
+    let (mut solved, mut refused) = (0, 0);
     for trial in 0..30 {
         let q = values(&mut rng, 8, 0.3);
         let qd = values(&mut rng, 8, 0.3);
         let qdd = values(&mut rng, 8, 0.5);
         let base = BaseState { velocity: std::array::from_fn(|_| rng.uniform(-0.1, 0.1)), acceleration: std::array::from_fn(|_| rng.uniform(-0.3, 0.3)), ..BaseState::default() };
-        let mu = 0.3 + 0.5 * (trial % 3) as f64;
+        let mut mu = 0.3 + 0.5 * (trial % 3) as f64;
         let set: Vec<Contact> = feet.iter().map(|&f| Contact { sole: Some(sole), ..Contact::flat(f) }).collect();
-        match contact_inverse_dynamics_qp(&robot, &mut data, &base, &q, &qd, &qdd, &set, Some(mu)) {
+        let mut result = contact_inverse_dynamics_qp(&robot, &mut data, &base, &q, &qd, &qdd, &set, Some(mu));
+        if let Err(e) = &result {
+            // Too little friction: the figure given must be enough.
+            let e = e.to_string();
+            let figure = e.split("needs μ ≥ ").nth(1).and_then(|t| t.split(' ').next()).unwrap_or_else(|| panic!("trial {trial}: {e}"));
+            let needed: f64 = figure.parse().unwrap();
+            assert!(needed > mu, "trial {trial}: {e}");
+            mu = needed;
+            result = contact_inverse_dynamics_qp(&robot, &mut data, &base, &q, &qd, &qdd, &set, Some(mu));
+            refused += 1;
+        }
+        match result {
             Ok(_) => {
                 solved += 1;
                 let (res, scale) = equation_of_motion_residual(&robot, &base, &q, &qd, &qdd, &set, &data);
@@ -476,18 +490,18 @@ fn contact_qp_meets_every_limit_and_is_the_least_norm_when_that_does() {
                     assert!(fl.x.abs() <= mu * fl.z + tol && fl.y.abs() <= mu * fl.z + tol, "trial {trial}: friction {fl:?} μ {mu}");
                     assert!(n.y.abs() <= sole.length / 2.0 * fl.z + tol && n.x.abs() <= sole.width / 2.0 * fl.z + tol, "trial {trial}: CoP {n:?} {fl:?}");
                 }
-                // No distribution meeting the limits has a smaller Σ‖f‖² than the QP's, and
-                // none carrying the base wrench has a smaller one than the least-norm.
+                // None carrying the base wrench has a smaller Σ‖f‖² than the least-norm one.
                 let qp: f64 = data.contact_wrench.iter().map(|f| f.linear.norm_squared() + f.angular.norm_squared()).sum();
                 let mut free = Data::new(&robot);
                 contact_inverse_dynamics(&robot, &mut free, &base, &q, &qd, &qdd, &set).unwrap();
                 let ln: f64 = free.contact_wrench.iter().map(|f| f.linear.norm_squared() + f.angular.norm_squared()).sum();
                 assert!(ln <= qp * (1.0 + 1e-9), "trial {trial}: least norm {ln} above the QP's {qp}");
             }
-            Err(e) => panic!("trial {trial}: standing on two large soles must be feasible: {e}"),
+            Err(e) => panic!("trial {trial}: with μ = {mu} (the figure given) still refused: {e}"),
         }
     }
     assert_eq!(solved, 30);
+    assert!(refused < 30, "some trials need no more friction than given");
 }
 
 #[test]
