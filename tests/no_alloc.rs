@@ -103,3 +103,47 @@ fn general_engine_does_not_allocate() {
         assert_eq!(n, 0, "{n} allocations on the general engine's hot paths for {file}");
     }
 }
+
+/// Centroidal momentum, frame Jacobians and their bias, and contact inverse dynamics
+/// without friction limits (one flat contact, least-norm over several): no allocation.
+#[test]
+fn centroidal_frames_and_contacts_do_not_allocate() {
+    use biped_model::centroidal_map::{centroidal_map, centroidal_map_floating};
+    use biped_model::centroidal_momentum_rate::{centroidal_momentum_rate, centroidal_momentum_rate_floating};
+    use biped_model::contact_inverse_dynamics::{contact_inverse_dynamics, Contact};
+    use biped_model::frame_acceleration::{frame_acceleration_bias, frame_acceleration_bias_floating};
+    use biped_model::frame_jacobian::{frame_jacobian, frame_jacobian_floating, Reference};
+    use biped_model::urdf_import::robot_from_urdf_file;
+    use biped_model::Data;
+    let dir = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/gold/urdf"));
+    for (file, a, b) in [("bolt.urdf", "FL_FOOT", "FR_FOOT"), ("simple_humanoid_classical.urdf", "l_ankle", "r_ankle")] {
+        let robot = robot_from_urdf_file(&dir.join(file)).unwrap();
+        let mut data = Data::new(&robot);
+        let q: Vec<f64> = (0..robot.nq()).map(|i| 0.1 * i as f64 - 0.5).collect();
+        let qd: Vec<f64> = (0..robot.nq()).map(|i| 0.05 * i as f64).collect();
+        let base = BaseState { orientation: [0.1, 0.2, 0.3, 0.9], velocity: [0.1; 6], acceleration: [0.2; 6], ..BaseState::default() };
+        let pose = base.pose().unwrap();
+        let (fa, fb) = (robot.frame(a).unwrap(), robot.frame(b).unwrap());
+        let one = [Contact::flat(fa)];
+        let two = [Contact::flat(fa), Contact::flat(fb)];
+        let points = [Contact::point(fa), Contact::point(fb), Contact::flat(robot.frame(robot.root_link()).unwrap())];
+        let n = allocations(|| {
+            for _ in 0..100 {
+                centroidal_map(&robot, &mut data, &q, &qd).unwrap();
+                centroidal_map_floating(&robot, &mut data, &base, &q, &qd).unwrap();
+                centroidal_momentum_rate(&robot, &mut data, &q, &qd, &qd).unwrap();
+                centroidal_momentum_rate_floating(&robot, &mut data, &base, &q, &qd, &qd).unwrap();
+                for r in Reference::ALL {
+                    frame_jacobian(&robot, &mut data, fa, r, &q).unwrap();
+                    frame_jacobian_floating(&robot, &mut data, &pose, fb, r, &q).unwrap();
+                    std::hint::black_box(frame_acceleration_bias(&robot, &mut data, fa, r, &q, &qd).unwrap());
+                    std::hint::black_box(frame_acceleration_bias_floating(&robot, &mut data, &base, fb, r, &q, &qd).unwrap());
+                }
+                contact_inverse_dynamics(&robot, &mut data, &base, &q, &qd, &qd, &one).unwrap();
+                contact_inverse_dynamics(&robot, &mut data, &base, &q, &qd, &qd, &two).unwrap();
+                contact_inverse_dynamics(&robot, &mut data, &base, &q, &qd, &qd, &points).unwrap();
+            }
+        });
+        assert_eq!(n, 0, "{n} allocations in the centroidal, frame and contact algorithms for {file}");
+    }
+}
