@@ -289,8 +289,10 @@ pub fn contact_inverse_dynamics_qp(
     let tol = 1e-9 * scale;
     // The least-norm distribution has the QP's objective: when it meets every limit it is
     // the QP's solution, and exact.
+    // When even the equations cannot be met, that is the reason, before any limit.
     let tau = data.tau.clone();
-    if least_norm(robot, data, contacts, &w).is_ok() && contacts.iter().zip(&data.contact_wrench).all(|(c, f)| meets(c, f, mu, 0.0)) {
+    least_norm(robot, data, contacts, &w)?;
+    if contacts.iter().zip(&data.contact_wrench).all(|(c, f)| meets(c, f, mu, 0.0)) {
         torques_from_contacts(robot, data, contacts);
         return Ok(QpReport { iterations: 0 });
     }

@@ -376,6 +376,9 @@ fn contact_torques(args: &Args, robot: &Robot, data: &mut Data, base: &BaseState
     if contacts.is_empty() {
         return Err("--contacts: no contact named (LINK[,LINK...], a point foot as LINK:point)".into());
     }
+    if sole.is_some() && contacts.iter().all(|c| c.kind == ContactKind::Point) {
+        return Err("--sole: every contact is a point contact (a sole applies to flat contacts only)".into());
+    }
     let mut out = Map::new();
     if mu.is_some() || sole.is_some() {
         let report = contact_qp::contact_inverse_dynamics_qp(robot, data, base, q, qd, qdd, &contacts, mu).map_err(|e| e.to_string())?;
