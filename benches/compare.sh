@@ -5,13 +5,18 @@
 #     29-joint humanoid, root fixed and free-flying, against Pinocchio's own URDF models;
 #   - the thesis robot through its own API (benches/model.rs: what the node calls).
 #   usage: benches/compare.sh [PINOCCHIO_CALLS_PER_REPEAT]   (default 300000)
-# Needs ../shared/anchors/pinocchio/run.sh beside the repository (it builds Pinocchio from
-# PyPI's `pin` wheel once, into /tmp/pinocchio-anchor).
+# The Pinocchio column needs the anchor script (BIPED_PINOCCHIO_ANCHOR, default
+# ../shared/anchors/pinocchio/run.sh beside the repository, an optional test resource that
+# builds Pinocchio from PyPI's `pin` wheel once); without it only our column is measured.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 export PATH="$HOME/.cargo/bin:$PATH"
-anchor=../shared/anchors/pinocchio/run.sh
-[ -f "$anchor" ] || { echo "compare.sh: $anchor not found" >&2; exit 1; }
+anchor="${BIPED_PINOCCHIO_ANCHOR:-../shared/anchors/pinocchio/run.sh}"
+have_anchor=1
+[ -f "$anchor" ] || {
+    have_anchor=0
+    echo "compare.sh: no Pinocchio anchor at $anchor: skipping the Pinocchio column and the ratios (set BIPED_PINOCCHIO_ANCHOR)" >&2
+}
 N="${1:-300000}"
 out=$(mktemp -d)
 urdf=tests/data/gold/urdf
@@ -19,7 +24,8 @@ cargo bench --bench engine --bench model --no-run >/dev/null 2>&1
 pin=""; command -v taskset >/dev/null && pin="taskset -c 1"
 echo "== $(date -u '+%Y-%m-%d %H:%M UTC'), load average: $(cut -d' ' -f1-3 /proc/loadavg), $(nproc) cores"
 echo "== Pinocchio 4.1 (anchor), N=$N"
-{
+touch "$out/pinocchio.txt"
+[ "$have_anchor" = 0 ] || {
     bash "$anchor" "$N" | sed 's/^RESULT/RESULT thesis/'
     bash "$anchor" "$N" "$PWD/$urdf/bolt.urdf" | sed 's/^RESULT/RESULT bolt/'
     bash "$anchor" "$N" "$PWD/$urdf/simple_humanoid_classical.urdf" | sed 's/^RESULT/RESULT humanoid/'

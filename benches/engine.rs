@@ -1,5 +1,5 @@
 //! Criterion benchmarks of the general engine on the robots of the Pinocchio anchor
-//! (`../shared/anchors/pinocchio/run.sh N ROBOT.urdf`): the thesis robot's tree, Bolt and
+//! (`benches/compare.sh` runs it when it is present): the thesis robot's tree, Bolt and
 //! the 29-joint humanoid, root fixed and free-flying. Same input pool as the anchor:
 //! 1000 random configurations, joint coordinates uniform in ±π, velocities and
 //! accelerations in ±1, random unit base quaternions and positions in ±1, each call on

@@ -1,5 +1,5 @@
 //! Criterion benchmarks of the model's hot paths, on the same robot and the same kind of
-//! input pool as the Pinocchio anchor (`../shared/anchors/pinocchio/bench.cpp`): 1000
+//! input pool as the Pinocchio anchor of `benches/compare.sh`: 1000
 //! random configurations, angles uniform in ±π, velocities and accelerations in ±1, each
 //! call on the next one. Every algorithm includes its forward kinematics, as Pinocchio's
 //! `jacobianCenterOfMass(q)`, `rnea(q, v, a)` and `crba(q)` do.

@@ -1,5 +1,5 @@
-//! The general engine on the URDF robots of `tests/data/gold/urdf/` (a copy of
-//! `../shared/gold/urdf/`: Bolt, a 29-joint humanoid, three random trees with every joint
+//! The general engine on the URDF robots of `tests/data/gold/urdf/` (provenance in its
+//! README.md): Bolt, a 29-joint humanoid, three random trees with every joint
 //! type, unaligned axes, rotated inertials and massless links) against Pinocchio 4.1:
 //! every link's pose, the CoM, RNEA with the root fixed and free-flying, to 1e-9.
 

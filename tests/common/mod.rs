@@ -4,7 +4,7 @@
 use biped_model::{Convention, Model, RobotDescription};
 use serde_json::Value;
 
-/// `tests/data/gold/reference.json` (a copy of `../shared/gold/reference.json`): values computed outside the
+/// `tests/data/gold/reference.json` (provenance: `tests/data/gold/README.md`): values computed outside the
 /// project (numpy, sympy, Pinocchio 4.1). Missing gold is a failure, never a skip.
 pub fn gold() -> Value {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/gold/reference.json");

@@ -11,13 +11,13 @@
 #   $CACHE/logs      logs of pip and of each cmake step
 #
 # Idempotent: stamp files keyed by hashes of requirements.txt, the ros2 tool wheels
-# (../shared/ros2-tools/*.whl), msg/, tests/ros/tf2_msgs/ and this script make a repeated run a no-op that takes a fraction of a second.
+# (tests/ros/wheels/*.whl), msg/, tests/ros/tf2_msgs/ and this script make a repeated run a no-op that takes a fraction of a second.
 # Then: `. tests/ros/env.sh`, or `bash tests/ros/netns.sh CMD...` for anything that
 # speaks DDS.
 #
 # Environment: BIPED_ROS_CACHE (see above), BIPED_ROS_PYTHON (default python3.11),
 # BIPED_ROS_FORCE=1 (redo everything but the venv's creation), BIPED_ROS2_TOOLS (the
-# folder of the ros2 tool wheels, default <repo>/../shared/ros2-tools).
+# folder of the ros2 tool wheels, default tests/ros/wheels).
 set -euo pipefail
 
 HERE="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -33,9 +33,9 @@ LOGS="$CACHE/logs"
 PYTHON="${BIPED_ROS_PYTHON:-python3.11}"
 PYVER=3.11
 REQ="$HERE/requirements.txt"
-# The real ros2 CLI, ros2 launch and launch_testing: wheels that are not on PyPI, in the
-# shared folder beside the repo (a clone and CI both have <repo>/../shared/).
-TOOLS="${BIPED_ROS2_TOOLS:-$REPO/../shared/ros2-tools}"
+# The real ros2 CLI, ros2 launch, launch_testing and sros2: pure-Python wheels that are not
+# on PyPI, carried in the repository (tests/ros/wheels/README.md: provenance, licence).
+TOOLS="${BIPED_ROS2_TOOLS:-$HERE/wheels}"
 VENV_STAMP="$CACHE/.venv.stamp"
 BUILD_STAMP="$CACHE/.build.stamp"
 T0=$SECONDS
@@ -66,7 +66,7 @@ mapfile -t MSG_FILES < <(find "$REPO/msg" "$HERE/tf2_msgs" "$HERE/composition_in
 [ "${#MSG_FILES[@]}" -gt 0 ] || fail "no interface sources under $REPO/msg"
 mapfile -t TOOL_WHEELS < <(find "$TOOLS" -maxdepth 1 -name '*.whl' 2>/dev/null | LC_ALL=C sort)
 [ "${#TOOL_WHEELS[@]}" -gt 0 ] ||
-    fail "no ros2 tool wheels in $TOOLS (expected ../shared/ros2-tools/*.whl beside the repo; or set BIPED_ROS2_TOOLS)"
+    fail "no ros2 tool wheels in $TOOLS (expected tests/ros/wheels/*.whl; or set BIPED_ROS2_TOOLS)"
 # The wheels are hashed by content: a rebuilt wheel with the same name reinstalls.
 VENV_KEY="$(printf '%s\n' "$(hash_files "$REQ" "$SELF")" "$(sha256sum "${TOOL_WHEELS[@]}" | sed 's|  .*/|  |' | sha256sum)" "$PYTHON" | sha256sum | cut -c1-64)"
 BUILD_KEY="$(printf '%s\n' "$VENV_KEY" "$(hash_files "${MSG_FILES[@]}")" | sha256sum | cut -c1-64)"

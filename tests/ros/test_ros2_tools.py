@@ -1,4 +1,4 @@
-"""The node through the real ROS 2 Jazzy tools (../shared/ros2-tools wheels): `ros2 launch`
+"""The node through the real ROS 2 Jazzy tools (tests/ros/wheels): `ros2 launch`
 of the launch file itself, `ros2 topic pub/echo`, `ros2 service call` with YAML requests
 and `ros2 param list/get/describe/set` — each answer checked against the independent
 numpy model (reference_model.py) or the values the node was given."""
