@@ -48,8 +48,10 @@ pub fn best_effort_subscription<M: 'static>(
     node.create_subscription::<M>(&t, Some(qos)).map_err(|e| format!("subscription on '{resolved}': {e}"))
 }
 
-/// Reliable, volatile, a short history; a full reliable window drops the sample instead
-/// of blocking (rclpy's default publisher, but never stalling the caller).
+/// Reliable, volatile, keeping the last `depth` (rclpy's default publisher): a reader that
+/// stops acknowledging (a crashed subscriber, until its lease ends) only misses old
+/// samples, as with Fast DDS (vendored RustDDS patch 7), and a congested socket drops the
+/// sample (`WhenFull::Fail`) instead of stalling the caller.
 pub fn reliable_volatile(depth: usize) -> QosProfile {
     QosProfile::publisher_default()
         .reliability_reliable(WhenFull::Fail)

@@ -5,8 +5,8 @@ fails with the unpatched crate and passes with vendor/rustdds (see its PATCHES.m
   same client's next call still works.
 * Stopped and continued (SIGSTOP/SIGCONT: Ctrl-Z and fg, a debugger attaching) again and
   again, the node keeps serving topics and services without a restart.
-* A reliable subscriber to a stream does not answer every few samples with an ACKNACK,
-  and one that lost samples still gets them repaired.
+* A reliable subscriber to a stream does not answer every few samples with an ACKNACK;
+  one killed or stopped costs only itself (KEEP_LAST writers never wait for it).
 
 The node binary is target/release/biped_dynamics_node (or $BIPED_NODE_BIN).
 """
@@ -262,11 +262,102 @@ def udp_receive_buffer_errors() -> int:
     return int(lines[1][lines[0].index("RcvbufErrors")])
 
 
-def test_a_reader_that_lost_samples_gets_them_repaired(start_node, probe, executor, tmp_path):
-    """With final piggybacked heartbeats a reader is still told what it missed: a reliable
-    subscriber stopped for 3 s under a 1 kHz stream (its socket buffer overflows, the
-    datagrams are gone) gets, after SIGCONT, every /com that a subscriber that never
-    stopped got."""
+def rss_kib(pid: int) -> int:
+    for line in open(f"/proc/{pid}/status"):
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1])
+    raise AssertionError(f"no VmRSS for {pid}")
+
+
+# A reliable subscriber of /com, /link_poses and /markers in its own process, to be killed.
+VICTIM = r"""
+import sys
+import rclpy
+from geometry_msgs.msg import PointStamped, PoseArray
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from visualization_msgs.msg import MarkerArray
+rclpy.init()
+node = rclpy.create_node("victim")
+qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+subs = [node.create_subscription(t, n, lambda m: None, qos)
+        for t, n in ((PointStamped, "/com"), (PoseArray, "/link_poses"), (MarkerArray, "/markers"))]
+ready = sys.argv[1]
+while True:
+    if ready and all(s.get_publisher_count() for s in subs):
+        open(ready, "w").close()
+        ready = ""
+    rclpy.spin_once(node, timeout_sec=0.05)
+"""
+
+
+def stream(executor, pub, first: int, count: int, rate: float, on_tick=None):
+    """Publishes JointStates stamped (3, first..first+count) at `rate`, spinning between."""
+    t0 = time.monotonic()
+    for k in range(count):
+        if on_tick is not None:
+            on_tick(k)
+        pub.publish(joint_state((3, first + k)))
+        while (left := t0 + (k + 1) / rate - time.monotonic()) > 0:
+            executor.spin_once(timeout_sec=left)
+
+
+def test_a_killed_subscriber_does_not_silence_the_others(start_node, probe, executor, tmp_path):
+    """A reliable subscriber killed with SIGKILL never acknowledges again until its lease
+    ends (20 s for Fast DDS). Under a 1 kHz stream the node's KEEP_LAST writers keep their
+    last samples and go on: a surviving reliable /com subscriber goes on hearing /com as
+    before the kill, with no gap, for the 14 s after it (stock rustdds: its reliable window
+    of 8192 unacknowledged samples fills ~8 s after the kill, and /com stops for ~12 s),
+    and the node does not grow holding samples for the dead reader. (The JointState input
+    is best effort, so on a loaded machine some never reach the node: the share heard
+    before the kill is the yardstick, not 100 %.)"""
+    import subprocess
+    import sys
+
+    from geometry_msgs.msg import PointStamped
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+
+    node = start_node()
+    ready = tmp_path / "ready"
+    victim = subprocess.Popen([sys.executable, "-c", VICTIM, str(ready)])
+    try:
+        arrivals: list[tuple[float, tuple[int, int]]] = []
+        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        probe.create_subscription(PointStamped, "/com", lambda m: arrivals.append((time.monotonic(), stamp_of(m))), qos)
+        pub = probe.create_publisher(JointState, "/joint_states", qos)
+        assert spin_until(executor, lambda: arrivals and ready.exists(), TIMEOUT,
+                          every=lambda: pub.publish(joint_state((1, 0))), every_period=0.05), "no /com or no victim"
+        stream(executor, pub, 0, 2000, 1000.0)
+        victim.kill()
+        victim.wait(5)
+        rss_at_kill = rss_kib(node.proc.pid)
+        t_kill = time.monotonic()
+        stream(executor, pub, 2000, 14000, 1000.0)
+        spin_until(executor, lambda: False, 0.5)
+        rss_after = rss_kib(node.proc.pid)
+    finally:
+        if victim.poll() is None:
+            victim.kill()
+    before = {s for t, s in arrivals if s[0] == 3 and s[1] < 2000}
+    after = [(t, s) for t, s in arrivals if s[0] == 3 and s[1] >= 2000]
+    got = {s for _, s in after}
+    times = [t_kill] + [t for t, _ in after]
+    gap = max(b - a for a, b in zip(times, times[1:]))
+    print(f"before the kill: {len(before)} of 2000 /com heard; after: {len(got)} of 14000, longest "
+          f"gap {gap * 1e3:.0f} ms; node RSS {rss_at_kill} -> {rss_after} KiB")
+    assert "could not publish" not in node.log(), node.log()[-2000:]
+    assert gap < 1.0, f"/com stopped for {gap:.1f} s after a subscriber was killed"
+    # A blackout from 8.2 s on would leave at most 8.2 / 14 of the samples.
+    assert len(got) / 14000 >= 0.9 * len(before) / 2000, f"{len(got)} of 14000 after, {len(before)} of 2000 before"
+    assert rss_after - rss_at_kill < 8 * 1024, f"node RSS grew {rss_at_kill} -> {rss_after} KiB"
+
+
+def test_a_stopped_reader_misses_only_what_left_the_history(start_node, probe, executor, tmp_path):
+    """KEEP_LAST as Fast DDS does it: a reliable subscriber stopped for 3 s under a 1 kHz
+    stream (its socket buffer overflows, the datagrams are gone) costs nobody else a
+    sample; after SIGCONT it is told by GAP of what left the node's history and gets every
+    /com from shortly after it resumed, in order, instead of waiting for samples that no
+    longer exist."""
     import subprocess
     import sys
 
@@ -297,26 +388,29 @@ def test_a_reader_that_lost_samples_gets_them_repaired(start_node, probe, execut
                 executor.spin_once(timeout_sec=left)
         spin_until(executor, lambda: False, 1.0)
         dropped = udp_receive_buffer_errors() - dropped_before
-        reference = {stamp_of(m) for m in inbox["/com"] if stamp_of(m)[0] == 2}
-        assert len(reference) > 4000, f"the node published only {len(reference)} of 5000"
+        reference = {stamp_of(m)[1] for m in inbox["/com"] if stamp_of(m)[0] == 2}
 
         def recorded():
             recorder.send_signal(signal.SIGTERM)
             recorder.wait(10)
-            return {tuple(map(int, line.split())) for line in out.read_text().splitlines() if line}
+            return [tuple(map(int, line.split())) for line in out.read_text().splitlines() if line]
 
-        # Repairs of a few thousand samples take a few heartbeat periods.
-        time.sleep(5.0)
-        got = {s for s in recorded() if s[0] == 2}
+        time.sleep(2.0)
+        got = [s[1] for s in recorded() if s[0] == 2]
     finally:
         if recorder.poll() is None:
             recorder.send_signal(signal.SIGCONT)
             recorder.kill()
-    stopped_for = [s for s in reference if 1000 <= s[1] < 4000]
-    missing = sorted(reference - got)
-    print(f"recorder got {len(got)} of the {len(reference)} the probe got; missing {len(missing)}; "
+    missing = sorted(reference - set(got))
+    print(f"the probe got {len(reference)} of 5000, the recorder {len(got)}; missing {len(missing)} "
+          f"({missing[0] if missing else '-'}..{missing[-1] if missing else '-'}); "
           f"{dropped} datagrams dropped by full socket buffers")
-    assert len(stopped_for) > 2500
-    # The stop did lose datagrams, so what the recorder has it got through repair.
+    # The probe went on hearing /com while the recorder was stopped, as much as before.
+    stopped = [k for k in reference if 1000 <= k < 4000]
+    assert len(stopped) / 3000 >= 0.9 * (len(reference) - len(stopped)) / 2000, (len(stopped), len(reference))
+    # The stop did lose datagrams.
     assert dropped > 500, dropped
-    assert not missing, f"{len(missing)} samples never repaired, e.g. {missing[:5]}"
+    assert got == sorted(got), "samples out of order"
+    # What it misses lies in the stop (plus the socket buffer's drain after SIGCONT).
+    assert missing and all(1000 <= k < 4500 for k in missing), missing[:5] + missing[-5:]
+    assert not [k for k in reference if k >= 4500 and k not in set(got)]
