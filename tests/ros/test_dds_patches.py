@@ -333,6 +333,7 @@ def test_a_killed_subscriber_does_not_silence_the_others(start_node, probe, exec
         rss_at_kill = rss_kib(node.proc.pid)
         t_kill = time.monotonic()
         stream(executor, pub, 2000, 14000, 1000.0)
+        t_end = time.monotonic()
         spin_until(executor, lambda: False, 0.5)
         rss_after = rss_kib(node.proc.pid)
     finally:
@@ -341,7 +342,7 @@ def test_a_killed_subscriber_does_not_silence_the_others(start_node, probe, exec
     before = {s for t, s in arrivals if s[0] == 3 and s[1] < 2000}
     after = [(t, s) for t, s in arrivals if s[0] == 3 and s[1] >= 2000]
     got = {s for _, s in after}
-    times = [t_kill] + [t for t, _ in after]
+    times = [t_kill] + [t for t, _ in after if t <= t_end] + [t_end]
     gap = max(b - a for a, b in zip(times, times[1:]))
     print(f"before the kill: {len(before)} of 2000 /com heard; after: {len(got)} of 14000, longest "
           f"gap {gap * 1e3:.0f} ms; node RSS {rss_at_kill} -> {rss_after} KiB")
