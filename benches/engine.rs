@@ -9,6 +9,11 @@
 //!
 //!     cargo bench --bench engine            (or: benches/compare.sh, for the table)
 
+use biped_model::centroidal_map::{centroidal_map, centroidal_map_floating};
+use biped_model::centroidal_momentum_rate::{centroidal_momentum_rate, centroidal_momentum_rate_floating};
+use biped_model::contact_inverse_dynamics::{contact_inverse_dynamics, Contact, Sole};
+use biped_model::contact_qp::contact_inverse_dynamics_qp;
+use biped_model::frame_jacobian::{frame_jacobian, frame_jacobian_floating, Reference};
 use biped_model::inverse_dynamics::{self, BaseState};
 use biped_model::urdf_import::robot_from_urdf_file;
 use biped_model::{centre_of_mass, crba, kinematics, Data, Model, Robot, Transform};
@@ -49,17 +54,26 @@ fn pool(n: usize) -> Vec<Sample> {
         .collect()
 }
 
-fn robots() -> Vec<(&'static str, Robot)> {
+/// The robots, with the two feet whose frame Jacobian and contacts are timed (the first
+/// also in the Pinocchio anchor's extended rows).
+fn robots() -> Vec<(&'static str, Robot, [&'static str; 2])> {
     let dir = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/gold/urdf"));
-    vec![
-        ("thesis", Model::thesis().robot),
-        ("bolt", robot_from_urdf_file(&dir.join("bolt.urdf")).unwrap()),
-        ("humanoid", robot_from_urdf_file(&dir.join("simple_humanoid_classical.urdf")).unwrap()),
-    ]
+    let mut robots = vec![
+        ("thesis", Model::thesis().robot, ["right_foot", "left_foot"]),
+        ("bolt", robot_from_urdf_file(&dir.join("bolt.urdf")).unwrap(), ["FR_FOOT", "FL_FOOT"]),
+        ("humanoid", robot_from_urdf_file(&dir.join("simple_humanoid_classical.urdf")).unwrap(), ["r_ankle", "l_ankle"]),
+    ];
+    match robot_from_urdf_file(&dir.join("talos_reduced.urdf")) {
+        Ok(r) => robots.push(("talos", r, ["right_sole_link", "left_sole_link"])),
+        Err(e) => eprintln!("talos_reduced.urdf not benchmarked: {e}"),
+    }
+    robots
 }
 
 fn benchmarks(c: &mut Criterion) {
-    for (name, robot) in robots() {
+    for (name, robot, feet) in robots() {
+        let foot = robot.frame(feet[0]).unwrap();
+        let other = robot.frame(feet[1]).unwrap();
         let samples = pool(robot.nq());
         let mut data = Data::new(&robot);
         let mut i = 0usize;
@@ -103,6 +117,27 @@ fn benchmarks(c: &mut Criterion) {
                 data.tau[0]
             })
         });
+        g.bench_function("frame_jacobian", |b| {
+            b.iter(|| {
+                let s = black_box(&samples[next()]);
+                frame_jacobian(&robot, &mut data, foot, Reference::LocalWorldAligned, &s.q).unwrap();
+                data.frame_jacobian[(0, 0)]
+            })
+        });
+        g.bench_function("centroidal", |b| {
+            b.iter(|| {
+                let s = black_box(&samples[next()]);
+                centroidal_map(&robot, &mut data, &s.q, &s.qd).unwrap();
+                data.centroidal_momentum.linear.x
+            })
+        });
+        g.bench_function("momentum_rate", |b| {
+            b.iter(|| {
+                let s = black_box(&samples[next()]);
+                centroidal_momentum_rate(&robot, &mut data, &s.q, &s.qd, &s.qdd).unwrap();
+                data.centroidal_momentum_rate.linear.x
+            })
+        });
         g.finish();
         let mut g = c.benchmark_group(format!("{name}_floating"));
         g.bench_function("fk_com", |b| {
@@ -138,6 +173,51 @@ fn benchmarks(c: &mut Criterion) {
                 inverse_dynamics::gravity_torques_floating(&robot, &mut data, &s.base, &s.q).unwrap()[0]
             })
         });
+        g.bench_function("frame_jacobian", |b| {
+            b.iter(|| {
+                let s = black_box(&samples[next()]);
+                frame_jacobian_floating(&robot, &mut data, &s.base_pose, foot, Reference::LocalWorldAligned, &s.q).unwrap();
+                data.frame_jacobian_floating[(0, 0)]
+            })
+        });
+        g.bench_function("centroidal", |b| {
+            b.iter(|| {
+                let s = black_box(&samples[next()]);
+                centroidal_map_floating(&robot, &mut data, &s.base, &s.q, &s.qd).unwrap();
+                data.centroidal_momentum.linear.x
+            })
+        });
+        g.bench_function("momentum_rate", |b| {
+            b.iter(|| {
+                let s = black_box(&samples[next()]);
+                centroidal_momentum_rate_floating(&robot, &mut data, &s.base, &s.q, &s.qd, &s.qdd).unwrap();
+                data.centroidal_momentum_rate.linear.x
+            })
+        });
+        let one = [Contact::flat(foot)];
+        g.bench_function("contact_one", |b| {
+            b.iter(|| {
+                let s = black_box(&samples[next()]);
+                contact_inverse_dynamics(&robot, &mut data, &s.base, &s.q, &s.qd, &s.qdd, &one).unwrap();
+                data.tau[0]
+            })
+        });
+        // The QP: standing still, the base accelerating sideways and turning, μ = 0.7 and a
+        // 10 × 5 cm sole (small enough that the least-norm wrenches leave it).
+        let sole = Some(Sole { length: 0.1, width: 0.05 });
+        let zero = vec![0.0; robot.nq()];
+        let qp_base = BaseState { acceleration: [0.3, 0.2, 0.0, 0.0, 0.0, 0.2], ..BaseState::default() };
+        for (label, set) in [("qp_one", vec![Contact { sole, ..Contact::flat(foot) }]), ("qp_two", vec![Contact { sole, ..Contact::flat(foot) }, Contact { sole, ..Contact::flat(other) }])] {
+            match contact_inverse_dynamics_qp(&robot, &mut data, &qp_base, &zero, &zero, &zero, &set, Some(0.7)) {
+                Ok(report) => {
+                    println!("{name}_floating/{label}: {} solver iterations", report.iterations);
+                    g.bench_function(label, |b| {
+                        b.iter(|| contact_inverse_dynamics_qp(&robot, &mut data, &qp_base, &zero, &zero, &zero, black_box(&set), Some(0.7)).unwrap())
+                    });
+                }
+                Err(e) => println!("{name}_floating/{label}: refused ({e})"),
+            }
+        }
         g.finish();
     }
 }
