@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Our criterion benchmarks and the Pinocchio 4.1 anchor, in one sitting, on the same
 # core (taskset -c 1), and the ratio ours/Pinocchio per algorithm:
-#   - the general engine (benches/engine.rs) on the thesis robot's tree, Bolt and the
-#     29-joint humanoid, root fixed and free-flying, against Pinocchio's own URDF models;
+#   - the general engine (benches/engine.rs) on the thesis robot's tree, Bolt, the
+#     29-joint humanoid and Talos reduced, root fixed and free-flying, against Pinocchio's
+#     own URDF models (the URDF robots through benches/pinocchio/, the anchor's copy with
+#     the frame Jacobian, centroidal and one-contact rows); the contact QP in µs;
 #   - the thesis robot through its own API (benches/model.rs: what the node calls).
 #   usage: benches/compare.sh [PINOCCHIO_CALLS_PER_REPEAT]   (default 300000)
 # The Pinocchio column needs the anchor script (BIPED_PINOCCHIO_ANCHOR, default
@@ -27,11 +29,15 @@ echo "== Pinocchio 4.1 (anchor), N=$N"
 touch "$out/pinocchio.txt"
 [ "$have_anchor" = 0 ] || {
     bash "$anchor" "$N" | sed 's/^RESULT/RESULT thesis/'
-    bash "$anchor" "$N" "$PWD/$urdf/bolt.urdf" | sed 's/^RESULT/RESULT bolt/'
-    bash "$anchor" "$N" "$PWD/$urdf/simple_humanoid_classical.urdf" | sed 's/^RESULT/RESULT humanoid/'
+    # The URDF robots through the repository's extended copy of the anchor (the same
+    # timing, plus the frame Jacobian, centroidal and one-contact rows on the named foot).
+    ext=benches/pinocchio/run.sh
+    bash "$ext" "$N" "$PWD/$urdf/bolt.urdf" FR_FOOT | sed 's/^RESULT/RESULT bolt/' || echo "compare.sh: the extended anchor failed" >&2
+    bash "$ext" "$N" "$PWD/$urdf/simple_humanoid_classical.urdf" r_ankle | sed 's/^RESULT/RESULT humanoid/' || echo "compare.sh: the extended anchor failed" >&2
+    bash "$ext" "$N" "$PWD/$urdf/talos_reduced.urdf" right_sole_link | sed 's/^RESULT/RESULT talos/' || echo "compare.sh: the extended anchor failed" >&2
 } | grep '^RESULT' | tee "$out/pinocchio.txt"
 echo "== ours (criterion, pinned to cpu 1)"
-$pin cargo bench --bench engine 2>&1 | grep -E "time:" | tee "$out/ours.txt"
+$pin cargo bench --bench engine 2>&1 | grep -E "time:|solver iterations|refused" | tee "$out/ours.txt"
 $pin cargo bench --bench model 2>&1 | grep -E "time:" | tee -a "$out/ours.txt"
 echo "== load average after: $(cut -d' ' -f1-3 /proc/loadavg)"
 python3 - "$out" <<'PY'
@@ -46,16 +52,33 @@ for line in open(os.path.join(out, "pinocchio.txt")):
     if m:
         pin[(m.group(1), m.group(2), m.group(3))] = float(m.group(4))
 algos = [("FK + CoM", "fk_com", "fk+com(POS,false)"), ("CoM Jacobian", "com_jacobian", "jacCoM(q)"),
-         ("RNEA", "rnea", "rnea(q,v,a)"), ("Mass matrix (CRBA)", "crba", "crba(q)"), ("Gravity vector", "gravity", "gravity(q)")]
+         ("RNEA", "rnea", "rnea(q,v,a)"), ("Mass matrix (CRBA)", "crba", "crba(q)"), ("Gravity vector", "gravity", "gravity(q)"),
+         ("Frame Jacobian (a foot)", "frame_jacobian", "frameJac(q)"), ("Centroidal map + momentum", "centroidal", "ccrba(q,v)"),
+         ("Centroidal momentum rate", "momentum_rate", "dhg(q,v,a)"), ("Contact ID, one flat contact", "contact_one", "contact1(q,v,a)")]
 print("\n### The general engine (`cargo bench --bench engine`)\n")
 print("| robot | root | algorithm | ours (ns) | Pinocchio (ns) | ours/Pinocchio |")
 print("| --- | --- | --- | ---: | ---: | ---: |")
-for robot in ("thesis", "bolt", "humanoid"):
+for robot in ("thesis", "bolt", "humanoid", "talos"):
     for mode in ("fixed", "floating"):
         for label, key, pkey in algos:
             o, p = median(f"{robot}_{mode}/{key}"), pin.get((robot, mode, pkey))
+            if o is None and p is None:
+                continue
             r = f"{o / p:.2f}" if o and p else "n/a"
             print(f"| {robot} | {mode} | {label} | {o:.0f} | {p:.0f} | {r} |" if o and p else f"| {robot} | {mode} | {label} | {o} | {p} | n/a |")
+print("\n### Contact QP (friction pyramid, CoP in the sole; `cargo bench --bench engine`)\n")
+print("| robot | contacts | ours (µs) | solver iterations |")
+print("| --- | --- | ---: | --- |")
+notes = {}
+for line in open(os.path.join(out, "ours.txt")):
+    m = re.match(r"(\S+)_floating/(qp_one|qp_two): (.*)", line)
+    if m:
+        notes[(m.group(1), m.group(2))] = m.group(3).strip()
+for robot in ("thesis", "bolt", "humanoid", "talos"):
+    for key, label in (("qp_one", "one"), ("qp_two", "two")):
+        o, note = median(f"{robot}_floating/{key}"), notes.get((robot, key))
+        if o is not None or note is not None:
+            print(f"| {robot} | {label} | {o / 1000:.1f} | {note} |" if o else f"| {robot} | {label} | n/a | {note} |")
 rows = [
     ("FK + CoM", "fk_com", ("fixed", "fk+com(POS,false)")),
     ("CoM Jacobian", "com_jacobian", ("fixed", "jacCoM(q)")),

@@ -202,12 +202,17 @@ fn benchmarks(c: &mut Criterion) {
                 data.tau[0]
             })
         });
-        // The QP: standing still, the base accelerating sideways and turning, μ = 0.7 and a
-        // 10 × 5 cm sole (small enough that the least-norm wrenches leave it).
-        let sole = Some(Sole { length: 0.1, width: 0.05 });
+        // The QP, standing still with the base accelerating and tilting: one flat contact
+        // (its wrench is unique: checked against the limits, no solver iteration) on a
+        // roomy sole; two on 10 × 5 cm soles, where the least-norm wrenches leave the soles
+        // and the solver runs. μ = 0.7.
         let zero = vec![0.0; robot.nq()];
-        let qp_base = BaseState { acceleration: [0.3, 0.2, 0.0, 0.0, 0.0, 0.2], ..BaseState::default() };
-        for (label, set) in [("qp_one", vec![Contact { sole, ..Contact::flat(foot) }]), ("qp_two", vec![Contact { sole, ..Contact::flat(foot) }, Contact { sole, ..Contact::flat(other) }])] {
+        let qp_base = BaseState { acceleration: [0.3, 0.2, 0.0, 1.0, 0.5, 0.0], ..BaseState::default() };
+        let (roomy, small) = (Some(Sole { length: 4.0, width: 4.0 }), Some(Sole { length: 0.1, width: 0.05 }));
+        for (label, set) in [
+            ("qp_one", vec![Contact { sole: roomy, ..Contact::flat(foot) }]),
+            ("qp_two", vec![Contact { sole: small, ..Contact::flat(foot) }, Contact { sole: small, ..Contact::flat(other) }]),
+        ] {
             match contact_inverse_dynamics_qp(&robot, &mut data, &qp_base, &zero, &zero, &zero, &set, Some(0.7)) {
                 Ok(report) => {
                     println!("{name}_floating/{label}: {} solver iterations", report.iterations);
