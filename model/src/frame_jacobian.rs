@@ -9,7 +9,7 @@
 
 use crate::data::Data;
 use crate::error::Error;
-use crate::kinematics::{check_input, child_pose};
+use crate::kinematics::{check_input, child_pose, joint_transform};
 use crate::robot::{JointType, Robot};
 use crate::transform::Transform;
 use nalgebra::{Matrix6xX, Vector3};
@@ -97,10 +97,15 @@ impl Reference {
 pub(crate) fn support_poses(robot: &Robot, data: &mut Data, root: &Transform, body: usize, q: &[f64]) {
     fill_support(robot, data, body);
     data.body_pose[0] = *root;
+    let root_is_identity = root == &Transform::IDENTITY;
     for k in (0..data.support.len()).rev() {
         let b = data.support[k];
         let joint = &robot.joints[b - 1];
-        data.body_pose[b] = child_pose(joint, &data.body_pose[joint.parent], q[b - 1]);
+        data.body_pose[b] = if joint.parent == 0 && root_is_identity {
+            joint_transform(joint, q[b - 1])
+        } else {
+            child_pose(joint, &data.body_pose[joint.parent], q[b - 1])
+        };
     }
 }
 
