@@ -8,6 +8,7 @@
 use crate::data::Data;
 use crate::error::Error;
 use crate::kinematics::{body_poses, check_input};
+use crate::mimic::with_full;
 use crate::robot::{JointType, Robot};
 use nalgebra::Vector3;
 
@@ -38,16 +39,23 @@ pub(crate) fn weighted_column(robot: &Robot, data: &Data, j: usize) -> Vector3<f
     }
 }
 
-/// Forward kinematics, the CoM and its Jacobian (3 × nq, root frame) into `data`.
+/// Forward kinematics, the CoM and its Jacobian (3 × nv, independent coordinates, root
+/// frame) into `data`.
 pub fn com_jacobian(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), Error> {
     check_input(robot, data, "q", q)?;
-    body_poses(robot, data, q);
-    subtree_moments(robot, data);
-    let inv = 1.0 / robot.total_mass;
-    data.com = data.subtree_moment[0] * inv;
-    for j in 0..robot.nq() {
-        let col = weighted_column(robot, data, j) * inv;
-        data.com_jacobian.set_column(j, &col);
+    with_full(robot, data, q, &[], &[], |data, q, _, _| {
+        body_poses(robot, data, q);
+        subtree_moments(robot, data);
+        let inv = 1.0 / robot.total_mass;
+        data.com = data.subtree_moment[0] * inv;
+        for j in 0..robot.njoints() {
+            let col = weighted_column(robot, data, j) * inv;
+            data.com_jacobian.set_column(j, &col);
+        }
+    });
+    if !robot.mimic.is_identity() {
+        // J G: a mimic joint's column adds, scaled, to the one it follows.
+        robot.mimic.fold_columns(&data.full.com_jacobian, &mut data.com_jacobian, 0);
     }
     crate::error::check_overflow("centre of mass", data.com.as_slice())?;
     crate::error::check_overflow("CoM Jacobian", data.com_jacobian.as_slice())
@@ -67,7 +75,7 @@ pub fn com_jacobian_floating(robot: &Robot, data: &mut Data, base: &crate::trans
         jac.set_column(k, &r.column(k));
         jac.set_column(3 + k, &(-rc.column(k)));
     }
-    for j in 0..robot.nq() {
+    for j in 0..robot.nv() {
         let col = r * data.com_jacobian.column(j);
         jac.set_column(6 + j, &col);
     }
@@ -79,9 +87,11 @@ pub fn com_jacobian_floating(robot: &Robot, data: &mut Data, base: &crate::trans
 pub fn com_velocity(robot: &Robot, data: &mut Data, q: &[f64], qd: &[f64]) -> Result<Vector3<f64>, Error> {
     check_input(robot, data, "qd", qd)?;
     com_jacobian(robot, data, q)?;
+    // A full q̇ (njoints values, a robot with mimic joints) goes with the full Jacobian.
+    let jac = if qd.len() == robot.nv() { &data.com_jacobian } else { &data.full.com_jacobian };
     let mut v = Vector3::zeros();
     for (j, &w) in qd.iter().enumerate() {
-        v += data.com_jacobian.column(j) * w;
+        v += jac.column(j) * w;
     }
     crate::error::check_overflow("CoM velocity", v.as_slice())?;
     Ok(v)
@@ -90,7 +100,7 @@ pub fn com_velocity(robot: &Robot, data: &mut Data, q: &[f64], qd: &[f64]) -> Re
 /// g(q) = ∂V/∂q with V = M g c_z: the z row of the weighted Jacobian, the fixed root's
 /// gravity torques without a Newton–Euler pass.
 pub(crate) fn gravity_from_moments(robot: &Robot, data: &mut Data, gravity: f64) {
-    for j in 0..robot.nq() {
+    for j in 0..robot.njoints() {
         data.tau[j] = gravity * weighted_column(robot, data, j).z;
     }
 }

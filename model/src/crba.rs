@@ -6,6 +6,7 @@
 use crate::data::{Data, Motion, SpatialInertia};
 use crate::error::Error;
 use crate::kinematics::{body_poses, check_input};
+use crate::mimic::with_full;
 use crate::robot::{JointType, Robot};
 use nalgebra::{DMatrix, Matrix3};
 
@@ -63,7 +64,7 @@ fn power(s: &Motion, f: &crate::data::Force) -> f64 {
 /// root's columns (F_j itself is the coupling of joint j with the root's twist).
 #[inline]
 fn fill(robot: &Robot, composite: &[SpatialInertia], subspace: &[Motion], mm: &mut DMatrix<f64>, off: usize) {
-    for j in 0..robot.nq() {
+    for j in 0..robot.njoints() {
         let f = composite[j + 1].apply(&subspace[j]);
         mm[(off + j, off + j)] = power(&subspace[j], &f);
         let mut b = robot.joints[j].parent;
@@ -92,12 +93,19 @@ fn check_diagonal(what: &str, m: &DMatrix<f64>) -> Result<(), Error> {
     Ok(())
 }
 
-/// M(q) (nq × nq) for the fixed root, into `data.mass_matrix`.
+/// M(q) (nv × nv, independent coordinates: Gᵀ M G with mimic joints) for the fixed
+/// root, into `data.mass_matrix`.
 pub fn crba(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), Error> {
     check_input(robot, data, "q", q)?;
-    composites(robot, data, q);
-    let Data { composite, subspace, mass_matrix, .. } = data;
-    fill(robot, composite, subspace, mass_matrix, 0);
+    with_full(robot, data, q, &[], &[], |data, q, _, _| {
+        composites(robot, data, q);
+        let Data { composite, subspace, mass_matrix, .. } = data;
+        fill(robot, composite, subspace, mass_matrix, 0);
+    });
+    if !robot.mimic.is_identity() {
+        robot.mimic.fold_symmetric(&data.full.mass_matrix, &mut data.mass_matrix, 0);
+    }
+    let mass_matrix = &data.mass_matrix;
     // M is positive semi-definite, |M_ij| ≤ √(M_ii M_jj): a finite diagonal bounds the rest.
     check_diagonal("mass matrix", mass_matrix)
 }
@@ -107,20 +115,26 @@ pub fn crba(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), Error> {
 /// not depend on the root's pose.
 pub fn crba_floating(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), Error> {
     check_input(robot, data, "q", q)?;
-    composites(robot, data, q);
-    let Data { composite, subspace, mass_matrix_floating: mm, .. } = data;
-    fill(robot, composite, subspace, mm, 6);
-    // The root's own block: the whole tree's composite inertia about the root origin.
-    let all = &composite[0];
-    let sx = crate::so3::skew(&all.first_moment);
-    for r in 0..3 {
-        for c in 0..3 {
-            mm[(r, c)] = if r == c { all.mass } else { 0.0 };
-            // f_lin for a unit ω_c is e_c × s = −[s]× e_c.
-            mm[(r, 3 + c)] = -sx[(r, c)];
-            mm[(3 + c, r)] = -sx[(r, c)];
-            mm[(3 + r, 3 + c)] = all.rotational[(r, c)];
+    with_full(robot, data, q, &[], &[], |data, q, _, _| {
+        composites(robot, data, q);
+        let Data { composite, subspace, mass_matrix_floating: mm, .. } = data;
+        fill(robot, composite, subspace, mm, 6);
+        // The root's own block: the whole tree's composite inertia about the root origin.
+        let all = &composite[0];
+        let sx = crate::so3::skew(&all.first_moment);
+        for r in 0..3 {
+            for c in 0..3 {
+                mm[(r, c)] = if r == c { all.mass } else { 0.0 };
+                // f_lin for a unit ω_c is e_c × s = −[s]× e_c.
+                mm[(r, 3 + c)] = -sx[(r, c)];
+                mm[(3 + c, r)] = -sx[(r, c)];
+                mm[(3 + r, 3 + c)] = all.rotational[(r, c)];
+            }
         }
+    });
+    if !robot.mimic.is_identity() {
+        robot.mimic.fold_symmetric(&data.full.mass_matrix_floating, &mut data.mass_matrix_floating, 6);
     }
+    let mm = &data.mass_matrix_floating;
     check_diagonal("floating mass matrix", mm)
 }

@@ -96,14 +96,29 @@ pub struct Data {
     pub(crate) composite: Vec<SpatialInertia>,
     /// Per joint, its motion subspace in the root frame (about the root origin).
     pub(crate) subspace: Vec<Motion>,
+    /// The full-coordinate inputs and outputs for a robot with mimic joints (empty
+    /// otherwise): see [`mimic::with_full`](crate::mimic::with_full).
+    pub full: crate::mimic::FullCoordinates,
 }
 
 impl Data {
     pub fn new(robot: &Robot) -> Data {
-        Data::with_sizes(robot.nq(), robot.bodies.len(), robot.links.len())
+        let mut data = Data::with_sizes(robot.njoints(), robot.bodies.len(), robot.links.len());
+        let nv = robot.nv();
+        if nv != robot.njoints() {
+            // The public results are in the independent coordinates.
+            data.com_jacobian = Matrix3xX::zeros(nv);
+            data.com_jacobian_floating = Matrix3xX::zeros(nv + 6);
+            data.tau = DVector::zeros(nv);
+            data.mass_matrix = DMatrix::zeros(nv, nv);
+            data.mass_matrix_floating = DMatrix::zeros(nv + 6, nv + 6);
+            data.full = crate::mimic::FullCoordinates::new(robot);
+        }
+        data
     }
 
-    /// A workspace for any robot of `n` joints, `nb` bodies and `nl` links.
+    /// A workspace for any robot of `n` joints (none of them a mimic joint), `nb` bodies
+    /// and `nl` links.
     pub fn with_sizes(n: usize, nb: usize, nl: usize) -> Data {
         Data {
             body_pose: vec![Transform::IDENTITY; nb],
@@ -122,11 +137,15 @@ impl Data {
             subtree_moment: vec![Vector3::zeros(); nb],
             composite: vec![SpatialInertia::default(); nb],
             subspace: vec![Motion::default(); n],
+            full: Default::default(),
         }
     }
 
     /// True when this workspace was sized for `robot`.
     pub fn fits(&self, robot: &Robot) -> bool {
-        self.body_pose.len() == robot.bodies.len() && self.link_pose.len() == robot.links.len() && self.tau.len() == robot.nq()
+        self.body_pose.len() == robot.bodies.len()
+            && self.link_pose.len() == robot.links.len()
+            && self.tau.len() == robot.nv()
+            && self.full.q.len() == if robot.mimic.is_identity() { 0 } else { robot.njoints() }
     }
 }

@@ -11,6 +11,7 @@ use crate::centre_of_mass::{gravity_from_moments, subtree_moments};
 use crate::data::{Data, Force, Motion};
 use crate::error::Error;
 use crate::kinematics::{body_poses, check_input, joint_transform};
+use crate::mimic::with_full;
 use crate::robot::{JointType, Robot};
 use crate::so3;
 use crate::transform::{rotate, rotate_transposed};
@@ -124,6 +125,14 @@ fn body_force(inertia: &crate::data::SpatialInertia, v: &Motion, a: &Motion) -> 
     Force { linear: ia.linear + c.linear, angular: ia.angular + c.angular }
 }
 
+/// τ = Gᵀ τ_full after a full-coordinate pass (nothing to do without mimic joints).
+#[inline(always)]
+fn fold_tau(robot: &Robot, data: &mut Data) {
+    if !robot.mimic.is_identity() {
+        robot.mimic.fold_forces(data.full.tau.as_slice(), data.tau.as_mut_slice());
+    }
+}
+
 fn check_all(robot: &Robot, data: &Data, q: &[f64], qd: &[f64], qdd: &[f64]) -> Result<(), Error> {
     check_input(robot, data, "q", q)?;
     check_input(robot, data, "qd", qd)?;
@@ -146,7 +155,8 @@ pub fn rnea(robot: &Robot, data: &mut Data, q: &[f64], qd: &[f64], qdd: &[f64]) 
 pub(crate) fn rnea_in_gravity(robot: &Robot, data: &mut Data, gravity: f64, q: &[f64], qd: &[f64], qdd: &[f64]) -> Result<(), Error> {
     check_all(robot, data, q, qd, qdd)?;
     let a0 = Motion { linear: Vector3::new(0.0, 0.0, gravity), angular: Vector3::zeros() };
-    newton_euler(robot, data, q, qd, qdd, Motion::default(), a0, false);
+    with_full(robot, data, q, qd, qdd, |data, q, qd, qdd| newton_euler(robot, data, q, qd, qdd, Motion::default(), a0, false));
+    fold_tau(robot, data);
     check_output("joint torques", data.tau.as_slice())
 }
 
@@ -170,7 +180,8 @@ pub(crate) fn rnea_floating_in_gravity(
     let v0 = Motion::from_array(&base.velocity);
     let mut a0 = Motion::from_array(&base.acceleration);
     a0.linear += base.gravity_up(gravity)?;
-    let wrench = newton_euler(robot, data, q, qd, qdd, v0, a0, true).to_array();
+    let wrench = with_full(robot, data, q, qd, qdd, |data, q, qd, qdd| newton_euler(robot, data, q, qd, qdd, v0, a0, true)).to_array();
+    fold_tau(robot, data);
     data.base_wrench = wrench;
     check_output("joint torques", data.tau.as_slice())?;
     check_output("base wrench", &wrench)?;
@@ -184,9 +195,12 @@ pub fn gravity_torques(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), 
 
 pub(crate) fn gravity_torques_in_gravity(robot: &Robot, data: &mut Data, gravity: f64, q: &[f64]) -> Result<(), Error> {
     check_input(robot, data, "q", q)?;
-    body_poses(robot, data, q);
-    subtree_moments(robot, data);
-    gravity_from_moments(robot, data, gravity);
+    with_full(robot, data, q, &[], &[], |data, q, _, _| {
+        body_poses(robot, data, q);
+        subtree_moments(robot, data);
+        gravity_from_moments(robot, data, gravity);
+    });
+    fold_tau(robot, data);
     check_output("gravity torques", data.tau.as_slice())
 }
 
@@ -198,11 +212,14 @@ pub fn gravity_torques_floating(robot: &Robot, data: &mut Data, base: &BaseState
     check_input(robot, data, "q", q)?;
     base.check()?;
     let up = base.gravity_up(robot.gravity)?;
-    body_poses(robot, data, q);
-    subtree_moments(robot, data);
-    for j in 0..robot.nq() {
-        data.tau[j] = crate::centre_of_mass::weighted_column(robot, data, j).dot(&up);
-    }
+    with_full(robot, data, q, &[], &[], |data, q, _, _| {
+        body_poses(robot, data, q);
+        subtree_moments(robot, data);
+        for j in 0..robot.njoints() {
+            data.tau[j] = crate::centre_of_mass::weighted_column(robot, data, j).dot(&up);
+        }
+    });
+    fold_tau(robot, data);
     let force = up * robot.total_mass;
     let moment = data.subtree_moment[0].cross(&up);
     let wrench = [force.x, force.y, force.z, moment.x, moment.y, moment.z];

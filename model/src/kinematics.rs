@@ -5,6 +5,7 @@
 use crate::data::Data;
 use crate::error::Error;
 use crate::robot::{Joint, JointType, Robot};
+use crate::mimic::with_full;
 use crate::so3;
 use crate::transform::Transform;
 use nalgebra::Vector3;
@@ -13,7 +14,9 @@ use nalgebra::Vector3;
 #[inline]
 pub(crate) fn check_input(robot: &Robot, data: &Data, what: &str, values: &[f64]) -> Result<(), Error> {
     // One pass over the values on the good path; the slow path names what is wrong.
-    if values.len() == robot.nq() && data.fits(robot) && values.iter().all(|v| v.is_finite()) {
+    // nv values are the independent coordinates; njoints values (a robot with mimic
+    // joints) a full joint vector, taken as given.
+    if (values.len() == robot.nv() || values.len() == robot.njoints()) && data.fits(robot) && values.iter().all(|v| v.is_finite()) {
         return Ok(());
     }
     explain_input(robot, data, what, values)
@@ -25,8 +28,8 @@ fn explain_input(robot: &Robot, data: &Data, what: &str, values: &[f64]) -> Resu
     if !data.fits(robot) {
         return Err(Error::Domain(format!("the workspace was not made for robot '{}' (use Data::new(&robot))", robot.name)));
     }
-    if values.len() != robot.nq() {
-        return Err(Error::WrongLength { what: static_name(what), expected: robot.nq(), got: values.len() });
+    if values.len() != robot.nv() && values.len() != robot.njoints() {
+        return Err(Error::WrongLength { what: static_name(what), expected: robot.nv(), got: values.len() });
     }
     crate::error::check_finite(what, values)
 }
@@ -72,10 +75,11 @@ fn child_pose(joint: &Joint, parent: &Transform, q: f64) -> Transform {
 }
 
 /// Every body's pose in the root frame and the whole-body centre of mass (root link
-/// included) at `q`.
+/// included) at `q` (the independent coordinates, or a full joint vector: see
+/// [`mimic`](crate::mimic)).
 pub fn forward_kinematics(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), Error> {
     check_input(robot, data, "q", q)?;
-    body_poses(robot, data, q);
+    with_full(robot, data, q, &[], &[], |data, q, _, _| body_poses(robot, data, q));
     data.com = weighted_com_sum(robot, data) / robot.total_mass;
     check_poses(robot, data)
 }
@@ -101,7 +105,7 @@ pub fn forward_kinematics_floating(robot: &Robot, data: &mut Data, base: &Transf
     check_input(robot, data, "q", q)?;
     crate::error::check_finite("base pose", base.rotation.as_slice())?;
     crate::error::check_finite("base pose", base.translation.as_slice())?;
-    body_poses_from(robot, data, base, q);
+    with_full(robot, data, q, &[], &[], |data, q, _, _| body_poses_from(robot, data, base, q));
     data.com = weighted_com_sum(robot, data) / robot.total_mass;
     check_poses(robot, data)
 }

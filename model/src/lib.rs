@@ -32,6 +32,7 @@ pub mod gait;
 pub mod inverse_dynamics;
 pub mod joints;
 pub mod kinematics;
+pub mod mimic;
 pub mod model;
 pub mod pendulum;
 pub mod render;

@@ -41,7 +41,7 @@ fn tree_of(
             FrameJoint::Revolute { name, axis, origin, .. } => (name.clone(), Some(JointType::Revolute), *origin, *axis),
             FrameJoint::Fixed { name, origin } => (name.clone(), None, *origin, Vector3::x()),
         };
-        b.joint(JointSpec { name, kind, parent, child: frame.name.clone(), origin: Transform::from_translation(origin), axis, limits: None });
+        b.joint(JointSpec { name, kind, parent, child: frame.name.clone(), origin: Transform::from_translation(origin), axis, limits: None, mimic: None });
     }
     Ok(b.build()?.with_gravity(d.gravity))
 }

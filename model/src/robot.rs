@@ -8,6 +8,7 @@
 //! Every algorithm's results live in a [`Data`](crate::data::Data) sized here.
 
 use crate::error::Error;
+use crate::mimic::{Coordinate, Dof, MimicMap};
 use crate::transform::{AxisKind, Transform};
 use nalgebra::{Matrix3, Vector3};
 
@@ -126,6 +127,9 @@ pub struct Joint {
     /// The URDF links it joins.
     pub parent_link: String,
     pub child_link: String,
+    /// The description's `<mimic>`, when the joint follows another (the resolved
+    /// relation, chains composed, is in [`Robot::mimic`]).
+    pub mimic: Option<MimicSpec>,
     pub(crate) axis_kind: AxisKind,
     /// No rotation in the placement: the joint rotation is the body's whole rotation.
     pub(crate) placement_rotation_free: bool,
@@ -195,14 +199,52 @@ pub struct Robot {
     pub total_mass: f64,
     /// Along −z of the root frame, m/s².
     pub gravity: f64,
+    /// Per joint, its coordinate: independent, or following another (mimic joints).
+    pub mimic: MimicMap,
+    /// What the description holds that the engine keeps but a user should know (a
+    /// physically impossible inertia, a mimic tag naming no joint): one line each, for
+    /// the CLI and the node to print once.
+    pub warnings: Vec<String>,
     /// Bodies whose placement on their body is the identity need no product in FK.
     pub(crate) link_placement_free: Vec<bool>,
 }
 
 impl Robot {
-    /// Number of joint coordinates (= velocities: a continuous joint takes an angle).
-    pub fn nq(&self) -> usize {
+    /// Number of moving joints of the tree, mimic joints included: the length of a full
+    /// joint vector, and of `joints`.
+    #[inline(always)]
+    pub fn njoints(&self) -> usize {
         self.joints.len()
+    }
+
+    /// Number of independent coordinates (= velocities: a continuous joint takes an angle;
+    /// a mimic joint has none of its own). The length of q, q̇, q̈ and τ.
+    #[inline(always)]
+    pub fn nv(&self) -> usize {
+        self.mimic.nv()
+    }
+
+    /// As Pinocchio's `nq` with mimic joints: [`Robot::nv`].
+    #[inline(always)]
+    pub fn nq(&self) -> usize {
+        self.nv()
+    }
+
+    /// The independent coordinate of an independent joint (None for a mimic joint or an
+    /// unknown name).
+    pub fn dof_index(&self, name: &str) -> Option<Dof> {
+        self.joint_index(name).and_then(|j| self.mimic.dof_of(j))
+    }
+
+    /// The independent joints' names, in coordinate order.
+    pub fn dof_names(&self) -> impl Iterator<Item = &str> {
+        (0..self.nv()).map(move |d| self.joints[self.mimic.joint_of(Dof(d))].name.as_str())
+    }
+
+    /// The mimic joints: (mimic joint, the joint it follows as the description says,
+    /// multiplier, offset).
+    pub fn mimic_joints(&self) -> impl Iterator<Item = (&str, &str, f64, f64)> {
+        self.joints.iter().filter_map(|j| j.mimic.as_ref().map(|m| (j.name.as_str(), m.joint.as_str(), m.multiplier, m.offset)))
     }
 
     pub fn root_link(&self) -> &str {
@@ -236,21 +278,39 @@ impl Robot {
         self.links.iter().filter(|l| l.merged).map(|l| (l.name.as_str(), self.bodies[l.body].name.as_str()))
     }
 
-    /// Reads NAME=VALUE pairs (or, with no names, values in model order) into `out`;
-    /// joints not named stay 0.
-    pub fn joint_values_from_pairs(&self, pairs: &[(&str, f64)], what: &str, out: &mut [f64]) -> Result<(), Error> {
-        out.iter_mut().for_each(|v| *v = 0.0);
-        let mut seen = vec![false; self.nq()];
+    /// Reads NAME=VALUE pairs into `out`, a full joint vector (njoints values, the
+    /// algorithms take it as given): independent joints not named are 0; a mimic joint
+    /// follows its primary (`positions`: with its offset; velocities and accelerations
+    /// without), unless it is named itself — then its own value is used for it, as
+    /// robot_state_publisher does.
+    pub fn joint_values_from_pairs(&self, pairs: &[(&str, f64)], what: &str, positions: bool, out: &mut [f64]) -> Result<(), Error> {
+        if out.len() != self.njoints() {
+            return Err(Error::WrongLength { what: "joint values", expected: self.njoints(), got: out.len() });
+        }
+        let mut independent = vec![0.0; self.nv()];
+        let mut given: Vec<Option<f64>> = vec![None; self.njoints()];
         for &(name, v) in pairs {
             let i = self.joint_index(name).ok_or_else(|| Error::UnknownJoint(name.to_string()))?;
-            if seen[i] {
+            if given[i].is_some() {
                 return Err(Error::DuplicateJoint(name.to_string()));
             }
             if !v.is_finite() {
                 return Err(Error::InvalidValue { key: format!("{what} of '{name}'"), value: format!("{v}"), reason: "must be a finite number".into() });
             }
-            seen[i] = true;
-            out[i] = v;
+            given[i] = Some(v);
+            if let Some(d) = self.mimic.dof_of(i) {
+                independent[d.0] = v;
+            }
+        }
+        if positions {
+            self.mimic.expand_positions(&independent, out);
+        } else {
+            self.mimic.expand_motion(&independent, out);
+        }
+        for (o, g) in out.iter_mut().zip(&given) {
+            if let Some(v) = g {
+                *o = *v;
+            }
         }
         Ok(())
     }
@@ -259,6 +319,28 @@ impl Robot {
         self.gravity = gravity;
         self
     }
+}
+
+/// The warning for an inertia no rigid body can have: principal moments below zero, or
+/// one larger than the sum of the other two (the triangle inequality). Rounding in a
+/// file's decimals is no defect: the tolerance is relative to the largest entry.
+fn physical_inertia_warning(name: &str, inertia: &Matrix3<f64>) -> Option<String> {
+    let scale = inertia.abs().max();
+    if scale == 0.0 {
+        return None;
+    }
+    let tol = 1e-9 * scale;
+    let mut eig: Vec<f64> = nalgebra::SymmetricEigen::new(*inertia).eigenvalues.iter().copied().collect();
+    eig.sort_by(|a, b| a.total_cmp(b));
+    let moments = format!("principal moments {:e}, {:e}, {:e} kg·m²", eig[0], eig[1], eig[2]);
+    let off = if eig[0] < -tol {
+        format!("the smallest is {:e} kg·m² below zero", -eig[0])
+    } else if eig[0] + eig[1] < eig[2] - tol {
+        format!("the largest exceeds the sum of the other two by {:e} kg·m² (triangle inequality)", eig[2] - eig[0] - eig[1])
+    } else {
+        return None;
+    };
+    Some(format!("link '{name}': inertia is not physically possible ({moments}; {off}); kept as given, as Pinocchio does"))
 }
 
 /// What a description (URDF, YAML, the thesis robot) says, before it becomes a tree.
@@ -282,6 +364,14 @@ pub enum ChildOrder {
     JointName,
 }
 
+/// A `<mimic>` element: this joint's coordinate is multiplier · q[joint] + offset.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MimicSpec {
+    pub joint: String,
+    pub multiplier: f64,
+    pub offset: f64,
+}
+
 #[derive(Clone, Debug)]
 pub struct JointSpec {
     pub name: String,
@@ -292,6 +382,8 @@ pub struct JointSpec {
     pub origin: Transform,
     pub axis: Vector3<f64>,
     pub limits: Option<JointLimits>,
+    /// Ignored on a fixed joint (a fixed joint has no coordinate to drive).
+    pub mimic: Option<MimicSpec>,
 }
 
 fn invalid(what: String, reason: &str) -> Error {
@@ -321,13 +413,16 @@ impl RobotBuilder {
         self
     }
 
-    fn check_inertial(name: &str, i: &Inertial) -> Result<(), Error> {
+    /// Finite numbers, a mass not below zero, sums that stay finite: refused otherwise.
+    /// An inertia no body can have is kept (as Pinocchio and robot_state_publisher keep
+    /// it: it does not stop the kinematics), with the warning returned.
+    fn check_inertial(name: &str, i: &Inertial) -> Result<Option<String>, Error> {
         let what = format!("link '{name}': inertial");
         check_vector(&format!("{what} mass"), &[i.mass])?;
         check_vector(&format!("{what} origin"), i.com.as_slice())?;
         check_vector(&format!("{what} inertia"), i.inertia.as_slice())?;
         if i.is_massless() {
-            return Ok(());
+            return Ok(None);
         }
         // Zero is a massless link (Bolt's feet carry a rotational inertia with mass 0,
         // which Pinocchio keeps, and so do we); below zero is no body.
@@ -346,18 +441,7 @@ impl RobotBuilder {
         if !(about_origin <= MAX_DERIVED) {
             return Err(too_large(what, "inertia about the link origin (inertia + mass × origin distance²)", about_origin, "kg·m²"));
         }
-        let sym = i.inertia;
-        // The smallest eigenvalue, relative to the largest entry: rounding in a file's
-        // decimals must not refuse a real robot.
-        let scale = sym.abs().max().max(f64::MIN_POSITIVE);
-        let eig = nalgebra::SymmetricEigen::new(sym / scale).eigenvalues;
-        if eig.min() < -1e-9 {
-            return Err(invalid(
-                what,
-                &format!("inertia is not positive semi-definite (eigenvalues {:?})", (eig * scale).as_slice()),
-            ));
-        }
-        Ok(())
+        Ok(physical_inertia_warning(name, &i.inertia))
     }
 
     /// The tree, checked: one root, every link reached once, no cycle, every joint's links
@@ -368,12 +452,13 @@ impl RobotBuilder {
         if self.links.is_empty() {
             return Err(Error::Config(format!("robot '{}': no links", self.name)));
         }
+        let mut warnings = Vec::new();
         let mut link_of: HashMap<&str, usize> = HashMap::new();
         for (i, (name, inertial)) in self.links.iter().enumerate() {
             if link_of.insert(name.as_str(), i).is_some() {
                 return Err(Error::Config(format!("link '{name}': defined more than once")));
             }
-            Self::check_inertial(name, inertial)?;
+            warnings.extend(Self::check_inertial(name, inertial)?);
         }
         let mut parent_joint: Vec<Option<usize>> = vec![None; self.links.len()];
         let mut joint_names = std::collections::HashSet::new();
@@ -496,6 +581,7 @@ impl RobotBuilder {
                         limits: spec.limits,
                         parent_link: spec.parent.clone(),
                         child_link: spec.child.clone(),
+                        mimic: spec.mimic.clone(),
                         axis_kind: AxisKind::classify(&axis),
                         placement_rotation_free: placement.rotation == Matrix3::identity(),
                         sparse_rotation: if kind.is_revolute() && placement.rotation == Matrix3::identity() {
@@ -557,7 +643,109 @@ impl RobotBuilder {
         // weight's torque here, and the algorithms check their outputs anyway.
         let links: Vec<LinkFrame> = link_frames.into_iter().map(|l| l.expect("every link was placed")).collect();
         let link_placement_free = links.iter().map(|l| l.placement.is_identity()).collect();
-        Ok(Robot { name: self.name.clone(), joints, bodies, links, fixed_joints, total_mass, gravity: STANDARD_GRAVITY, link_placement_free })
+        let mimic = self.resolve_mimics(&mut joints, &mut warnings)?;
+        Ok(Robot {
+            name: self.name.clone(),
+            joints,
+            bodies,
+            links,
+            fixed_joints,
+            total_mass,
+            gravity: STANDARD_GRAVITY,
+            mimic,
+            warnings,
+            link_placement_free,
+        })
+    }
+
+    /// Each moving joint's coordinate: chains of mimics composed down to an independent
+    /// joint (whatever the order of the joints in the tree or the file), cycles refused by
+    /// name. A mimic naming no moving joint leaves its joint independent, with a warning.
+    fn resolve_mimics(&self, joints: &mut [Joint], warnings: &mut Vec<String>) -> Result<MimicMap, Error> {
+        use std::collections::HashMap;
+        let index: HashMap<&str, usize> = joints.iter().enumerate().map(|(j, joint)| (joint.name.as_str(), j)).collect();
+        let n = joints.len();
+        // Per joint: the joint it follows directly, with multiplier and offset.
+        let mut direct: Vec<Option<(usize, f64, f64)>> = vec![None; n];
+        let mut unknown = Vec::new();
+        for j in 0..n {
+            let Some(m) = joints[j].mimic.clone() else { continue };
+            let what = format!("joint '{}'", joints[j].name);
+            if !m.multiplier.is_finite() || !m.offset.is_finite() {
+                return Err(invalid(what, &format!("mimic multiplier and offset must be finite numbers (got {}, {})", m.multiplier, m.offset)));
+            }
+            match index.get(m.joint.as_str()) {
+                Some(&p) => direct[j] = Some((p, m.multiplier, m.offset)),
+                None => {
+                    let why = if self.joints.iter().any(|s| s.name == m.joint && s.kind.is_none()) {
+                        "a fixed joint, which has no coordinate to follow"
+                    } else {
+                        "no joint of this robot"
+                    };
+                    warnings.push(format!("{what}: <mimic joint=\"{}\"> names {why}; '{}' is kept as an independent joint", m.joint, joints[j].name));
+                    unknown.push(j);
+                }
+            }
+        }
+        drop(index);
+        for j in unknown {
+            joints[j].mimic = None;
+        }
+        if direct.iter().all(Option::is_none) {
+            return Ok(MimicMap::identity(n));
+        }
+        // Resolve each chain to its independent end: (end, multiplier, offset).
+        let mut resolved: Vec<Option<(usize, f64, f64)>> = vec![None; n];
+        for start in 0..n {
+            let mut path = Vec::new();
+            let mut j = start;
+            let (end, mut m, mut o) = loop {
+                if let Some(r) = resolved[j] {
+                    break r;
+                }
+                match direct[j] {
+                    None => break (j, 1.0, 0.0),
+                    Some((p, _, _)) => {
+                        if let Some(k) = path.iter().position(|&x| x == j) {
+                            let cycle: Vec<String> = path[k..].iter().chain(std::iter::once(&j)).map(|&x: &usize| format!("'{}'", joints[x].name)).collect();
+                            return Err(Error::Config(format!(
+                                "robot '{}': mimic joints follow each other in a cycle ({}), so none has a coordinate",
+                                self.name,
+                                cycle.join(" follows ")
+                            )));
+                        }
+                        path.push(j);
+                        j = p;
+                    }
+                }
+            };
+            // Compose back along the path: q_x = mx q_next + ox.
+            for &x in path.iter().rev() {
+                let (_, mx, ox) = direct[x].expect("on the path, a mimic joint");
+                o = mx * o + ox;
+                m *= mx;
+                resolved[x] = Some((end, m, o));
+            }
+            resolved[start] = resolved[start].or(Some((end, m, o)));
+        }
+        let mut dof = vec![None; n];
+        let mut next = 0;
+        for j in 0..n {
+            if direct[j].is_none() {
+                dof[j] = Some(Dof(next));
+                next += 1;
+            }
+        }
+        let coordinates = (0..n)
+            .map(|j| match direct[j] {
+                None => Coordinate::Independent(dof[j].expect("numbered")),
+                Some(_) => {
+                    let (end, multiplier, offset) = resolved[j].expect("resolved");
+                    Coordinate::Mimic { primary: dof[end].expect("a chain ends at an independent joint"), multiplier, offset }
+                }
+            })
+            .collect();
+        Ok(MimicMap::from_coordinates(coordinates))
     }
 }
 

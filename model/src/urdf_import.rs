@@ -24,11 +24,6 @@ pub fn robot_from_urdf(text: &str) -> Result<Robot, Error> {
     }
     for j in &urdf.joints {
         let what = format!("joint '{}'", j.name);
-        if j.mimic.is_some() {
-            return Err(Error::Config(format!(
-                "{what}: mimic joints are not supported (make it an independent joint, or fixed)"
-            )));
-        }
         let kind = match &j.joint_type {
             urdf_rs::JointType::Revolute => Some(JointType::Revolute),
             urdf_rs::JointType::Continuous => Some(JointType::Continuous),
@@ -56,6 +51,7 @@ pub fn robot_from_urdf(text: &str) -> Result<Robot, Error> {
             origin: Transform::from_xyz_rpy(j.origin.xyz.0, j.origin.rpy.0),
             axis: Vector3::from(j.axis.xyz.0),
             limits,
+            mimic: j.mimic.as_ref().map(|m| crate::robot::MimicSpec { joint: m.joint.clone(), multiplier: m.multiplier.unwrap_or(1.0), offset: m.offset.unwrap_or(0.0) }),
         });
     }
     b.build()

@@ -35,7 +35,9 @@ commands:
 
 Joint values: NAME=VALUE,... (joints not named are 0), or bare values in the model order
 (`biped info`; for the thesis robot θ1..θ8: right_hip_pitch, right_hip_roll, right_knee,
-right_ankle, left_...). Angles in rad (a continuous joint too), prismatic joints in m.
+right_ankle, left_...). Angles in rad (a continuous joint too), prismatic joints in m. With mimic joints
+(docs/urdf.md) the joints are the independent ones; a mimic joint follows its joint
+unless named itself, and \"tau\" holds the independent joints' generalized forces.
 --config takes a URDF (*.urdf, or text starting with '<') or a YAML robot description;
 without it the embedded thesis robot is used. Gravity 9.80665 m/s^2 along -z of the root
 unless the description says otherwise.";
@@ -104,7 +106,12 @@ impl Args {
         if self.values.contains_key("convention") {
             return Err("--convention applies to the thesis robot's YAML descriptions, not to a URDF".into());
         }
-        robot_from_urdf_file(std::path::Path::new(path)).map(Some).map_err(|e| e.to_string())
+        let robot = robot_from_urdf_file(std::path::Path::new(path)).map_err(|e| e.to_string())?;
+        // What the engine kept but the user should know, once, apart from the JSON.
+        for w in &robot.warnings {
+            eprintln!("biped: warning: {w}");
+        }
+        Ok(Some(robot))
     }
 
     /// The general tree of any `--config` (a YAML description's tree in the chained convention).
@@ -121,10 +128,11 @@ impl Args {
         }
     }
 
-    /// Joint values by name (NAME=VALUE,...) or in model order (bare values).
+    /// Joint values by name (NAME=VALUE,...: a full joint vector, mimic joints following
+    /// their primaries unless named) or bare values in model order (the independent joints).
     fn joint_values(&self, robot: &Robot, key: &str) -> Result<Option<Vec<f64>>, String> {
         let Some(text) = self.values.get(key) else { return Ok(None) };
-        let mut out = vec![0.0; robot.nq()];
+        let mut out = vec![0.0; robot.njoints()];
         let items: Vec<&str> = text.split(',').map(str::trim).filter(|s| !s.is_empty()).collect();
         let number = |s: &str, what: &str| -> Result<f64, String> {
             let v = s.parse::<f64>().map_err(|_| format!("--{key}: '{s}' is not a number ({what})"))?;
@@ -142,9 +150,9 @@ impl Args {
                 let v = number(value.trim(), &format!("joint '{name}'"))?;
                 pairs.push((name, v));
             }
-            robot.joint_values_from_pairs(&pairs, &format!("--{key}"), &mut out).map_err(|e| format!("--{key}: {e}"))?;
+            robot.joint_values_from_pairs(&pairs, &format!("--{key}"), key == "q", &mut out).map_err(|e| format!("--{key}: {e}"))?;
         } else {
-            let values = self.list(key, robot.nq()).map_err(|e| {
+            let values = self.list(key, robot.nv()).map_err(|e| {
                 if e.contains("expected") {
                     format!("{e} (in model order, see biped info; or NAME=VALUE pairs)")
                 } else {
@@ -223,8 +231,9 @@ fn info(args: &Args) -> Result<Value, String> {
         .iter()
         .map(|j| {
             let limits = j.limits.map(|l| json!({"lower": l.lower, "upper": l.upper, "effort": l.effort, "velocity": l.velocity}));
+            let mimic = j.mimic.as_ref().map(|m| json!({"joint": m.joint, "multiplier": m.multiplier, "offset": m.offset}));
             json!({"name": j.name, "type": j.kind.name(), "axis": [j.axis.x, j.axis.y, j.axis.z], "limits": limits,
-                   "parent": j.parent_link, "child": j.child_link})
+                   "parent": j.parent_link, "child": j.child_link, "mimic": mimic})
         })
         .collect();
     let links: Vec<Value> = robot
@@ -233,6 +242,19 @@ fn info(args: &Args) -> Result<Value, String> {
         .map(|l| json!({"name": l.name, "mass": l.mass, "merged_into": if l.merged { Some(robot.bodies[l.body].name.clone()) } else { None }}))
         .collect();
     let merged: Map<String, Value> = robot.merged_links().map(|(l, b)| (l.to_string(), json!(b))).collect();
+    // Each mimic joint with the joint it follows and, chains resolved, the independent
+    // joint whose coordinate drives it: q = multiplier · q[follows] + offset.
+    let mimic: Map<String, Value> = robot
+        .mimic
+        .mimic_joints()
+        .map(|(j, dof, m, o)| {
+            let spec = robot.joints[j].mimic.as_ref().expect("a resolved mimic joint has its <mimic>");
+            let primary = &robot.joints[robot.mimic.joint_of(dof)].name;
+            (robot.joints[j].name.clone(), json!({"follows": spec.joint, "multiplier": spec.multiplier, "offset": spec.offset,
+                "independent": primary, "independent_multiplier": m, "independent_offset": o}))
+        })
+        .collect();
+    let independent: Vec<&str> = robot.dof_names().collect();
     Ok(json!({
         "name": robot.name,
         "root": robot.root_link(),
@@ -241,6 +263,8 @@ fn info(args: &Args) -> Result<Value, String> {
         "total_mass": robot.total_mass,
         "merged": merged,
         "gravity": robot.gravity,
+        "mimic": mimic,
+        "independent_joints": independent,
     }))
 }
 
@@ -292,7 +316,7 @@ fn torques(args: &Args) -> Result<Value, String> {
     args.check_known(&["q", "qd", "qdd", "config", "convention", "floating", "base-pose", "base-velocity", "base-acceleration"])?;
     let robot = args.robot()?;
     let q = args.joint_values(&robot, "q")?.ok_or("--q is required (NAME=VALUE,... or values in model order)")?;
-    let zeros = vec![0.0; robot.nq()];
+    let zeros = vec![0.0; robot.nv()];
     let qd = args.joint_values(&robot, "qd")?.unwrap_or_else(|| zeros.clone());
     let qdd = args.joint_values(&robot, "qdd")?.unwrap_or_else(|| zeros.clone());
     let mut data = Data::new(&robot);
@@ -303,8 +327,9 @@ fn torques(args: &Args) -> Result<Value, String> {
     }
     let named = |data: &Data| {
         let mut m = Map::new();
-        for (j, tau) in robot.joints.iter().zip(data.tau.iter()) {
-            m.insert(j.name.clone(), json!(tau));
+        // The independent joints' generalized forces (a mimic joint's effort is in its primary's).
+        for (name, tau) in robot.dof_names().zip(data.tau.iter()) {
+            m.insert(name.to_string(), json!(tau));
         }
         Value::Object(m)
     };

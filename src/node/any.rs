@@ -189,7 +189,8 @@ pub struct AnyCore {
 impl AnyCore {
     pub fn new(settings: AnySettings) -> AnyCore {
         let robot = &settings.robot;
-        let n = robot.nq();
+        // Full joint vectors (mimic joints included): what JointStates name.
+        let n = robot.njoints();
         let prefix = &settings.frame_prefix;
         let frame = |i: usize| FrameId::new(&format!("{prefix}{}", robot.links[i].name));
         let link = |name: &str| robot.link_index(name).expect("the engine names only its own links");
@@ -278,8 +279,10 @@ impl AnyCore {
         self.settings.urdf.clone()
     }
 
-    /// Reads `values` by `names` into `out` (joint order); unknown names are ignored,
-    /// every joint must be named once.
+    /// Reads `values` by `names` into `out` (joint order, mimic joints included);
+    /// unknown names are ignored, every independent joint must be named once; a mimic
+    /// joint not named follows its joint (as robot_state_publisher: a named one keeps
+    /// its own value).
     fn by_name(
         robot: &Robot,
         seen: &mut [bool],
@@ -309,11 +312,19 @@ impl AnyCore {
             }
             seen[i] = true;
             out[i] = v;
-            known += 1;
+            if robot.mimic.dof_of(i).is_some() {
+                known += 1;
+            }
         }
-        if known < robot.nq() {
-            let missing: Vec<&str> =
-                robot.joints.iter().zip(seen.iter()).filter(|(_, s)| !**s).map(|(j, _)| j.name.as_str()).collect();
+        if known < robot.nv() {
+            let missing: Vec<&str> = robot
+                .joints
+                .iter()
+                .enumerate()
+                .zip(seen.iter())
+                .filter(|((j, _), s)| !**s && robot.mimic.dof_of(*j).is_some())
+                .map(|((_, joint), _)| joint.name.as_str())
+                .collect();
             let (reason, hint) = if known == 0 {
                 (Reason::NoKnownJoint, format!(": is this the robot '{}' of the URDF?", robot.name))
             } else {
@@ -324,12 +335,13 @@ impl AnyCore {
                 format!(
                     "{what}: {} of the robot's {} joints are missing ({}{}){hint}",
                     missing.len(),
-                    robot.nq(),
+                    robot.nv(),
                     missing.iter().take(12).copied().collect::<Vec<_>>().join(", "),
                     if missing.len() > 12 { ", ..." } else { "" }
                 ),
             );
         }
+        robot.mimic.complete(out, seen, what == "position");
         Ok(())
     }
 
@@ -528,7 +540,8 @@ impl AnyCore {
     pub fn joint_torques(&mut self, req: &JointTorquesRequest) -> JointTorquesResponse {
         let fail = |message: String| JointTorquesResponse { success: false, message, ..Default::default() };
         let robot = &self.settings.robot;
-        let n = robot.nq();
+        let n = robot.njoints();
+        let nv = robot.nv();
         let names: Vec<String>;
         let (mut q, mut qd, mut qdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         if req.use_current_state {
@@ -542,9 +555,9 @@ impl AnyCore {
                         .into(),
                 );
             }
-            if !(req.acceleration.is_empty() || req.acceleration.len() == n) {
+            if !(req.acceleration.is_empty() || req.acceleration.len() == nv) {
                 return fail(format!(
-                    "rejected: with use_current_state, acceleration must be empty or hold {n} values in the robot's \
+                    "rejected: with use_current_state, acceleration must be empty or hold {nv} values in the robot's \
                      joint order (see joint_torques without use_current_state for names), got {}",
                     req.acceleration.len()
                 ));
@@ -552,9 +565,10 @@ impl AnyCore {
             q.copy_from_slice(&self.q);
             qd.copy_from_slice(&self.qd);
             if !req.acceleration.is_empty() {
-                qdd.copy_from_slice(&req.acceleration);
+                // The independent joints' accelerations; mimic joints follow.
+                robot.mimic.expand_motion(&req.acceleration, &mut qdd);
             }
-            names = robot.joint_names().map(str::to_string).collect();
+            names = robot.dof_names().map(str::to_string).collect();
         } else {
             for name in &req.name {
                 if robot.joint_index(name).is_none() {
@@ -595,7 +609,9 @@ impl AnyCore {
             }
             Wrench::default()
         };
-        let effort = names.iter().map(|n| robot.joint_index(n).map_or(f64::NAN, |i| data.tau[i])).collect();
+        // Generalized forces of the independent joints; a mimic joint has none of its own
+        // (its effort is in its primary's): NaN.
+        let effort = names.iter().map(|n| robot.dof_index(n).map_or(f64::NAN, |d| data.tau[d.0])).collect();
         JointTorquesResponse {
             name: names,
             effort,
