@@ -1,5 +1,6 @@
 //! Centroidal momentum, frame Jacobians and contact inverse dynamics on random trees
-//! (every joint type, unaligned axes, rotated origins and inertials, massless links),
+//! (every joint type, unaligned axes, rotated origins and inertials, massless links, mimic
+//! joints and chains of them),
 //! against references computed here from forward kinematics alone:
 //!
 //! - A_G q̇ equals the sum of the bodies' momenta about the CoM, each body's velocity
@@ -46,6 +47,7 @@ fn random_urdf(rng: &mut Rng, n_links: usize) -> String {
         )
     };
     urdf += &format!("<link name=\"l0\">{}</link>\n", inertial(rng, false));
+    let mut movable: Vec<usize> = Vec::new();
     for l in 1..n_links {
         let kind = match rng.next_u64() % 8 {
             0..=2 => "revolute",
@@ -63,11 +65,21 @@ fn random_urdf(rng: &mut Rng, n_links: usize) -> String {
         let parent = (rng.next_u64() % l as u64) as usize;
         let xyz = [rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5)];
         let massless = kind == "fixed" && rng.next_u64() % 2 == 0;
+        // A quarter of the moving joints mimic an earlier one (chains of mimics arise).
+        let mimic = if kind != "fixed" && !movable.is_empty() && rng.next_u64() % 4 == 0 {
+            let primary = movable[(rng.next_u64() % movable.len() as u64) as usize];
+            format!("<mimic joint=\"j{primary}\" multiplier=\"{:?}\" offset=\"{:?}\"/>", rng.uniform(-2.0, 2.0), rng.uniform(-0.5, 0.5))
+        } else {
+            String::new()
+        };
+        if kind != "fixed" {
+            movable.push(l);
+        }
         urdf += &format!("<link name=\"l{l}\">{}</link>\n", inertial(rng, massless));
         urdf += &format!(
             "<joint name=\"j{l}\" type=\"{kind}\"><parent link=\"l{parent}\"/><child link=\"l{l}\"/>\
              <origin xyz=\"{:?} {:?} {:?}\" rpy=\"{:?} {:?} {:?}\"/><axis xyz=\"{:?} {:?} {:?}\"/>\
-             <limit lower=\"-3\" upper=\"3\" effort=\"10\" velocity=\"5\"/></joint>\n",
+             <limit lower=\"-3\" upper=\"3\" effort=\"10\" velocity=\"5\"/>{mimic}</joint>\n",
             xyz[0], xyz[1], xyz[2], rpy[0], rpy[1], rpy[2], axis[0], axis[1], axis[2]
         );
     }
@@ -76,13 +88,15 @@ fn random_urdf(rng: &mut Rng, n_links: usize) -> String {
 
 fn trees() -> Vec<Robot> {
     let mut rng = Rng(77);
-    (0..24)
+    let trees: Vec<Robot> = (0..24)
         .map(|k| {
             let urdf = random_urdf(&mut rng, 3 + k % 12);
             robot_from_urdf(&urdf).unwrap_or_else(|e| panic!("tree {k}: {e}\n{urdf}"))
         })
         .filter(|r| r.nq() > 0)
-        .collect()
+        .collect();
+    assert!(trees.iter().filter(|r| r.njoints() > r.nv()).count() >= 5, "some trees have mimic joints");
+    trees
 }
 
 fn values(rng: &mut Rng, n: usize, a: f64) -> Vec<f64> {
@@ -436,7 +450,7 @@ fn contact_inverse_dynamics_satisfies_the_equation_of_motion() {
                 let mut on = vec![false; n];
                 let mut b = robot.links[set[0].frame.link_index()].body;
                 while b != 0 {
-                    on[b - 1] = true;
+                    on[robot.mimic.column_of(b - 1).0 .0] = true;
                     b = robot.joints[b - 1].parent;
                 }
                 for j in (0..n).filter(|&j| !on[j]) {

@@ -40,10 +40,10 @@ fn list(v: &Value) -> String {
     f(v).iter().map(|x| format!("{x:?}")).collect::<Vec<_>>().join(",")
 }
 
-/// (robot file, first case) of each non-mimic robot of gold2.json.
+/// (robot file, first case) of each robot of gold2.json (mimic joints included).
 fn cases() -> Vec<(String, Value)> {
     let gold: Value = serde_json::from_str(&std::fs::read_to_string(gold_dir().join("gold2.json")).unwrap()).unwrap();
-    ["bolt", "simple_humanoid_classical"]
+    ["bolt", "simple_humanoid_classical", "talos_reduced", "panda", "random_mimic_tree"]
         .iter()
         .map(|r| (gold_dir().join(gold[r]["file"].as_str().unwrap()).to_string_lossy().into_owned(), gold[r]["cases"][0].clone()))
         .collect()

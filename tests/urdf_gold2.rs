@@ -1,6 +1,7 @@
 //! Centroidal momentum and its rate, frame Jacobians in the three references, and contact
 //! inverse dynamics with one and two contacts, against Pinocchio 4.1 (`gold2.json` in
-//! tests/data/gold/urdf/, made by its `make_gold2.py`), to 1e-9.
+//! tests/data/gold/urdf/, made by its `make_gold2.py`), to 1e-9, mimic joints included
+//! (in the independent coordinates).
 
 use biped_model::centroidal_map::{centroidal_map, centroidal_map_floating};
 use biped_model::centroidal_momentum_rate::{centroidal_momentum_rate, centroidal_momentum_rate_floating};
@@ -28,8 +29,8 @@ fn f(v: &Value) -> Vec<f64> {
 fn by_name(robot: &Robot, values: &Value) -> Vec<f64> {
     let mut out = vec![0.0; robot.nq()];
     for (name, v) in values.as_object().expect("object") {
-        let i = robot.joint_index(name).unwrap_or_else(|| panic!("gold names joint '{name}', which the model lacks"));
-        out[i] = v.as_f64().unwrap();
+        let i = robot.dof_index(name).unwrap_or_else(|| panic!("gold names joint '{name}', which the model lacks"));
+        out[i.0] = v.as_f64().unwrap();
     }
     out
 }
@@ -55,8 +56,9 @@ fn v3(v: &nalgebra::Vector3<f64>) -> Vec<f64> {
     vec![v.x, v.y, v.z]
 }
 
-/// The robots of gold2.json without mimic joints (their mimic-free reading is the model's).
-const ROBOTS: [&str; 2] = ["bolt", "simple_humanoid_classical"];
+/// Every robot of gold2.json: Panda has a mimic finger, Talos mimic tags on fixed joints
+/// (ignored), the random tree a chain of mimics and a primary later in the file.
+const ROBOTS: [&str; 5] = ["bolt", "simple_humanoid_classical", "talos_reduced", "panda", "random_mimic_tree"];
 
 fn each_case(mut check: impl FnMut(&str, &Robot, &mut Data, &Value)) {
     let gold = gold();
@@ -64,7 +66,7 @@ fn each_case(mut check: impl FnMut(&str, &Robot, &mut Data, &Value)) {
         let g = &gold[name];
         let robot = robot_from_urdf_file(&gold_dir().join(g["file"].as_str().unwrap())).unwrap_or_else(|e| panic!("{name}: {e}"));
         let joints: Vec<&str> = g["joints"].as_array().unwrap().iter().map(|j| j.as_str().unwrap()).collect();
-        assert_eq!(robot.joint_names().collect::<Vec<_>>(), joints, "{name}: joints in Pinocchio's order");
+        assert_eq!(robot.dof_names().collect::<Vec<_>>(), joints, "{name}: independent joints in Pinocchio's order");
         let mut data = Data::new(&robot);
         for (k, case) in g["cases"].as_array().unwrap().iter().enumerate() {
             check(&format!("{name} case {k}"), &robot, &mut data, case);
@@ -126,7 +128,7 @@ fn frame_jacobians_match_pinocchio() {
             n += 1;
         }
     });
-    assert!(n >= 2 * 6 * 4, "every Jacobian of the gold file was checked ({n})");
+    assert!(n >= 5 * 6 * 4, "every Jacobian of the gold file was checked ({n})");
 }
 
 fn contacts(what: &str, robot: &Robot, data: &mut Data, case: &Value, key: &str) {

@@ -17,6 +17,7 @@ use crate::error::Error;
 use crate::frame_jacobian::set;
 use crate::inverse_dynamics::BaseState;
 use crate::kinematics::check_input;
+use crate::mimic::with_full;
 use crate::robot::Robot;
 use nalgebra::{Matrix3, Vector3};
 
@@ -31,13 +32,19 @@ fn put(map: &mut nalgebra::Matrix6xX<f64>, col: usize, lin: &Vector3<f64>, ang: 
     set(map, col, (*lin, *ang));
 }
 
-/// The joint columns in the root frame, about the CoM `c`, from column `off`, and Σ col q̇.
+/// The joint columns in the root frame, about the CoM `c`, from column `off`, and Σ col q̇
+/// (q̇ in full coordinates). A mimic joint's column adds, times its multiplier, to its
+/// primary's: A_G G.
 #[inline(always)]
 fn joint_columns(robot: &Robot, data: &mut Data, c: &Vector3<f64>, qd: &[f64], floating: bool, rotation: &Matrix3<f64>) -> Force {
     let Data { composite, subspace, centroidal_map, centroidal_map_floating, .. } = data;
     let (map, off) = if floating { (centroidal_map_floating, 6) } else { (centroidal_map, 0) };
+    let identity = robot.mimic.is_identity();
+    if !identity {
+        map.columns_mut(off, robot.nv()).fill(0.0);
+    }
     let mut h = Force::default();
-    for j in 0..robot.nq() {
+    for j in 0..robot.njoints() {
         let f = composite[j + 1].apply(&subspace[j]);
         // The moment about G of the momentum about the root origin: n_G = n_O − c × p.
         let mut lin = f.linear;
@@ -46,7 +53,16 @@ fn joint_columns(robot: &Robot, data: &mut Data, c: &Vector3<f64>, qd: &[f64], f
             lin = rotation * lin;
             ang = rotation * ang;
         }
-        put(map, off + j, &lin, &ang);
+        if identity {
+            put(map, off + j, &lin, &ang);
+        } else {
+            let (dof, m) = robot.mimic.column_of(j);
+            let mut col = map.column_mut(off + dof.0);
+            for r in 0..3 {
+                col[r] += m * lin[r];
+                col[3 + r] += m * ang[r];
+            }
+        }
         h.linear += lin * qd[j];
         h.angular += ang * qd[j];
     }
@@ -72,12 +88,14 @@ fn joint_columns(robot: &Robot, data: &mut Data, c: &Vector3<f64>, qd: &[f64], f
 pub fn centroidal_map(robot: &Robot, data: &mut Data, q: &[f64], qd: &[f64]) -> Result<(), Error> {
     check_input(robot, data, "q", q)?;
     check_input(robot, data, "qd", qd)?;
-    composites(robot, data, q);
-    let all = data.composite[0];
-    let c = all.first_moment / all.mass;
-    data.com = c;
-    data.centroidal_inertia = about_com(&all.rotational, all.mass, &c);
-    data.centroidal_momentum = joint_columns(robot, data, &c, qd, false, &Matrix3::identity());
+    with_full(robot, data, q, qd, &[], |data, q, qd, _| {
+        composites(robot, data, q);
+        let all = data.composite[0];
+        let c = all.first_moment / all.mass;
+        data.com = c;
+        data.centroidal_inertia = about_com(&all.rotational, all.mass, &c);
+        data.centroidal_momentum = joint_columns(robot, data, &c, qd, false, &Matrix3::identity());
+    });
     crate::error::check_overflow("centroidal momentum matrix", data.centroidal_map.as_slice())?;
     check_momentum(&data.centroidal_momentum)
 }
@@ -91,12 +109,15 @@ pub fn centroidal_map_floating(robot: &Robot, data: &mut Data, base: &BaseState,
     check_input(robot, data, "qd", qd)?;
     base.check()?;
     let r = base.rotation()?;
-    composites(robot, data, q);
-    let all = data.composite[0];
+    let (all, mut h) = with_full(robot, data, q, qd, &[], |data, q, qd, _| {
+        composites(robot, data, q);
+        let all = data.composite[0];
+        let h = joint_columns(robot, data, &(all.first_moment / all.mass), qd, true, &r);
+        (all, h)
+    });
     let m = all.mass;
     let c = all.first_moment / m;
     let ig = about_com(&all.rotational, m, &c);
-    let mut h = joint_columns(robot, data, &c, qd, true, &r);
     // The base's own columns: the locked body moving with the root's twist, about G:
     // [m·1, −m[c]×; 0, I_G] in the root frame, then turned into the world.
     let map = &mut data.centroidal_map_floating;

@@ -4,7 +4,7 @@
 //!
 //! RNEA's forward sweep gives every body's momentum I v and its rate I a + v ×* I v
 //! (body frame, gravity left out); one backward sweep sums them, and the subtrees' first
-//! moments, into the root frame. About the moving CoM G the angular rate is the rate
+//! moments, into the root frame (in full coordinates: a mimic joint moves with its primary). About the moving CoM G the angular rate is the rate
 //! about the root origin less c × ṗ: the term ċ × p vanishes, p = m ċ being parallel to ċ.
 
 use crate::centroidal_map::check_momentum;
@@ -12,6 +12,7 @@ use crate::data::{Data, Force, Motion};
 use crate::error::Error;
 use crate::inverse_dynamics::{forward_pass, BaseState};
 use crate::kinematics::check_input;
+use crate::mimic::with_full;
 use crate::robot::Robot;
 use crate::transform::rotate;
 use nalgebra::{Matrix3, Vector3};
@@ -75,7 +76,7 @@ pub fn centroidal_momentum_rate(robot: &Robot, data: &mut Data, q: &[f64], qd: &
     check_input(robot, data, "q", q)?;
     check_input(robot, data, "qd", qd)?;
     check_input(robot, data, "qdd", qdd)?;
-    let (h, hd, s) = sweep(robot, data, q, qd, qdd, Motion::default(), Motion::default());
+    let (h, hd, s) = with_full(robot, data, q, qd, qdd, |data, q, qd, qdd| sweep(robot, data, q, qd, qdd, Motion::default(), Motion::default()));
     let c = s / robot.total_mass;
     data.com = c;
     data.centroidal_momentum = about(&c, &h, None);
@@ -101,7 +102,7 @@ pub fn centroidal_momentum_rate_floating(
     let r = base.rotation()?;
     let v0 = Motion::from_array(&base.velocity);
     let a0 = Motion::from_array(&base.acceleration);
-    let (h, hd, s) = sweep(robot, data, q, qd, qdd, v0, a0);
+    let (h, hd, s) = with_full(robot, data, q, qd, qdd, |data, q, qd, qdd| sweep(robot, data, q, qd, qdd, v0, a0));
     let c = s / robot.total_mass;
     data.com = r * c + Vector3::from(base.position);
     data.centroidal_momentum = about(&c, &h, Some(&r));

@@ -108,11 +108,14 @@ fn subtract_along_support(robot: &Robot, data: &mut Data, body: usize, w: &Force
         let pose = &data.body_pose[b];
         let joint = &robot.joints[b - 1];
         let u = joint.axis_in(&pose.rotation);
-        data.tau[b - 1] -= match joint.kind {
+        let power = match joint.kind {
             JointType::Prismatic => u.dot(&w.linear),
             // S = (p × u, u): its power against (f, n) is u·n + (p × u)·f = u·(n − p × f).
             _ => u.dot(&(w.angular - pose.translation.cross(&w.linear))),
         };
+        // Gᵀ: a mimic joint's share goes to its primary, times the multiplier.
+        let (dof, m) = robot.mimic.column_of(b - 1);
+        data.tau[dof.0] -= m * power;
         b = joint.parent;
     }
 }

@@ -12,6 +12,7 @@ use crate::error::Error;
 use crate::frame_jacobian::{check_frame, fill_support, FrameId, Reference};
 use crate::inverse_dynamics::BaseState;
 use crate::kinematics::{check_input, joint_transform};
+use crate::mimic::with_full;
 use crate::robot::{JointType, Robot};
 use crate::transform::Transform;
 use nalgebra::Vector3;
@@ -90,7 +91,7 @@ pub fn frame_acceleration_bias(robot: &Robot, data: &mut Data, frame: FrameId, r
     check_input(robot, data, "q", q)?;
     check_input(robot, data, "qd", qd)?;
     check_frame(robot, frame)?;
-    let a = bias(robot, data, &Transform::IDENTITY, Motion::default(), frame, reference, q, qd);
+    let a = with_full(robot, data, q, qd, &[], |data, q, qd, _| bias(robot, data, &Transform::IDENTITY, Motion::default(), frame, reference, q, qd));
     crate::error::check_overflow("frame acceleration bias", &a.to_array())?;
     Ok(a)
 }
@@ -111,7 +112,8 @@ pub fn frame_acceleration_bias_floating(
     check_frame(robot, frame)?;
     base.check()?;
     let root = base.pose()?;
-    let a = bias(robot, data, &root, Motion::from_array(&base.velocity), frame, reference, q, qd);
+    let v0 = Motion::from_array(&base.velocity);
+    let a = with_full(robot, data, q, qd, &[], |data, q, qd, _| bias(robot, data, &root, v0, frame, reference, q, qd));
     crate::error::check_overflow("frame acceleration bias", &a.to_array())?;
     Ok(a)
 }

@@ -10,6 +10,7 @@
 use crate::data::Data;
 use crate::error::Error;
 use crate::kinematics::{check_input, child_pose, joint_transform};
+use crate::mimic::with_full;
 use crate::robot::{JointType, Robot};
 use crate::transform::Transform;
 use nalgebra::{Matrix6xX, Vector3};
@@ -153,13 +154,14 @@ pub(crate) fn set(jac: &mut Matrix6xX<f64>, col: usize, (lin, ang): (Vector3<f64
 
 fn fill(robot: &Robot, data: &mut Data, root: &Transform, frame: FrameId, reference: Reference, q: &[f64], floating: bool) {
     let body = robot.links[frame.0].body;
-    support_poses(robot, data, root, body, q);
+    with_full(robot, data, q, &[], &[], |data, q, _, _| support_poses(robot, data, root, body, q));
     let pose = frame_pose_of(robot, data, frame);
     data.frame_pose = pose;
     let p_f = pose.translation;
     let Data { frame_jacobian, frame_jacobian_floating, support, body_pose, .. } = data;
     let (jac, off) = if floating { (frame_jacobian_floating, 6) } else { (frame_jacobian, 0) };
     jac.fill(0.0);
+    let identity = robot.mimic.is_identity();
     for &b in support.iter() {
         // A turn about the line (p, u) moves p_f with u × (p_f − p).
         let (lin, ang) = {
@@ -171,7 +173,18 @@ fn fill(robot: &Robot, data: &mut Data, root: &Transform, frame: FrameId, refere
                 _ => (u.cross(&(p_f - bp.translation)), u),
             }
         };
-        set(jac, off + b - 1, reference.express(&pose, lin, ang));
+        let (lin, ang) = reference.express(&pose, lin, ang);
+        if identity {
+            set(jac, off + b - 1, (lin, ang));
+        } else {
+            // J G: a mimic joint's column adds, times its multiplier, to its primary's.
+            let (dof, m) = robot.mimic.column_of(b - 1);
+            let mut col = jac.column_mut(off + dof.0);
+            for r in 0..3 {
+                col[r] += m * lin[r];
+                col[3 + r] += m * ang[r];
+            }
+        }
     }
     if floating {
         let r = &root.rotation;
