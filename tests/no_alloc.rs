@@ -116,7 +116,7 @@ fn centroidal_frames_and_contacts_do_not_allocate() {
     use biped_model::urdf_import::robot_from_urdf_file;
     use biped_model::Data;
     let dir = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/gold/urdf"));
-    for (file, a, b) in [("bolt.urdf", "FL_FOOT", "FR_FOOT"), ("simple_humanoid_classical.urdf", "l_ankle", "r_ankle")] {
+    for (file, a, b) in [("bolt.urdf", "FL_FOOT", "FR_FOOT"), ("simple_humanoid_classical.urdf", "l_ankle", "r_ankle"), ("random_mimic_tree.urdf", "link16", "link2")] {
         let robot = robot_from_urdf_file(&dir.join(file)).unwrap();
         let mut data = Data::new(&robot);
         let q: Vec<f64> = (0..robot.nq()).map(|i| 0.1 * i as f64 - 0.5).collect();
