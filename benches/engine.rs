@@ -202,13 +202,14 @@ fn benchmarks(c: &mut Criterion) {
                 data.tau[0]
             })
         });
-        // The QP, standing still with the base accelerating and tilting: one flat contact
+        // The QP, standing still with the base accelerating and rolling: one flat contact
         // (its wrench is unique: checked against the limits, no solver iteration) on a
-        // roomy sole; two on 10 × 5 cm soles, where the least-norm wrenches leave the soles
-        // and the solver runs. μ = 0.7.
+        // roomy sole; two on long, 2 cm wide soles, where the least-norm wrenches would put
+        // the roll moment under each sole and the solver moves it into the feet's normal
+        // forces instead. μ = 0.7.
         let zero = vec![0.0; robot.nq()];
-        let qp_base = BaseState { acceleration: [0.3, 0.2, 0.0, 1.0, 0.5, 0.0], ..BaseState::default() };
-        let (roomy, small) = (Some(Sole { length: 4.0, width: 4.0 }), Some(Sole { length: 0.1, width: 0.05 }));
+        let qp_base = BaseState { acceleration: [0.3, 0.2, 0.0, 10.0, 0.0, 0.0], ..BaseState::default() };
+        let (roomy, small) = (Some(Sole { length: 4.0, width: 4.0 }), Some(Sole { length: 4.0, width: 0.02 }));
         for (label, set) in [
             ("qp_one", vec![Contact { sole: roomy, ..Contact::flat(foot) }]),
             ("qp_two", vec![Contact { sole: small, ..Contact::flat(foot) }, Contact { sole: small, ..Contact::flat(other) }]),
