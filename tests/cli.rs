@@ -233,15 +233,17 @@ fn bad_urdfs_and_joint_values_are_refused_by_name() {
     let robot = |body: String| format!("<?xml version=\"1.0\"?><robot name=\"bad\">{body}</robot>");
     let mass = |n: &str, m: &str, i: &str| format!("<link name=\"{n}\"><inertial><mass value=\"{m}\"/><inertia {i}/></inertial></link>");
     let cases: Vec<(&str, String, &str)> = vec![
-        ("floating", robot(format!("{}{}{}", link("a"), link("b"), joint("j", "floating", "a", "b", ""))), "joint 'j': type 'floating'"),
+        // Floating is the free-flying root only from a massless root link (docs/urdf.md).
+        ("floating", robot(format!("{}{}{}{}{}", link("a"), link("b"), link("c"), joint("i", "revolute", "a", "b", ""), joint("j", "floating", "b", "c", ""))), "joint 'j': type 'floating'"),
         ("planar", robot(format!("{}{}{}", link("a"), link("b"), joint("j", "planar", "a", "b", ""))), "joint 'j': type 'planar'"),
-        ("mimic", robot(format!("{}{}{}{}{}", link("a"), link("b"), link("c"), joint("j", "revolute", "a", "b", ""), joint("k", "revolute", "b", "c", "<mimic joint=\"j\"/>"))), "joint 'k': mimic"),
+        ("mimic", robot(format!("{}{}{}{}{}", link("a"), link("b"), link("c"), joint("j", "revolute", "a", "b", "<mimic joint=\"k\"/>"), joint("k", "revolute", "b", "c", "<mimic joint=\"j\"/>"))), "mimic joints follow each other in a cycle ('j' follows 'k' follows 'j')"),
         ("two roots", robot(format!("{}{}{}{}", link("a"), link("b"), link("c"), joint("j", "revolute", "a", "b", ""))), "several root links (a, c)"),
         ("cycle", robot(format!("{}{}{}{}{}", link("a"), link("b"), link("c"), joint("j", "revolute", "a", "b", ""), joint("k", "revolute", "c", "b", ""))), "link 'b' is already the child of joint 'j'"),
         ("loop", robot(format!("{}{}{}{}{}{}", link("r"), link("a"), link("b"), joint("j0", "revolute", "r", "a", ""), joint("j", "revolute", "a", "b", ""), joint("k", "revolute", "b", "a", ""))), "link 'a' is already the child of joint"),
         ("missing link", robot(format!("{}{}", link("a"), joint("j", "revolute", "a", "nowhere", ""))), "joint 'j': child link 'nowhere' does not exist"),
         ("negative mass", robot(mass("a", "-1", "ixx=\"1\" iyy=\"1\" izz=\"1\" ixy=\"0\" ixz=\"0\" iyz=\"0\"")), "link 'a': inertial: mass must not be negative (got -1)"),
-        ("inertia", robot(mass("a", "1", "ixx=\"1\" iyy=\"1\" izz=\"-1\" ixy=\"0\" ixz=\"0\" iyz=\"0\"")), "link 'a': inertial: inertia is not positive semi-definite"),
+        // An impossible but finite inertia is kept with a warning (tests/urdf_lenient.rs).
+        ("inertia", robot(mass("a", "1", "ixx=\"1\" iyy=\"1\" izz=\"nan\" ixy=\"0\" ixz=\"0\" iyz=\"0\"")), "link 'a': inertial inertia izz: must be a finite number"),
         ("zero axis", robot(format!("{}{}{}", mass("a", "1", "ixx=\"1\" iyy=\"1\" izz=\"1\" ixy=\"0\" ixz=\"0\" iyz=\"0\""), link("b"), joint("j", "revolute", "a", "b", "<axis xyz=\"0 0 0\"/>"))), "joint 'j': axis is zero"),
         ("not xml", "this is not a robot".to_string(), "not a valid URDF"),
     ];

@@ -80,11 +80,14 @@ fn general_engine_does_not_allocate() {
     use biped_model::urdf_import::robot_from_urdf_file;
     use biped_model::{centre_of_mass, crba, inverse_dynamics, kinematics, Data};
     let dir = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/gold/urdf"));
-    for file in ["bolt.urdf", "simple_humanoid_classical.urdf", "random_tree_2.urdf"] {
+    // Panda and the random mimic tree have mimic joints: inputs expanded, results folded,
+    // in the workspace's own buffers; a full joint vector (njoints values) as well.
+    for file in ["bolt.urdf", "simple_humanoid_classical.urdf", "random_tree_2.urdf", "panda.urdf", "random_mimic_tree.urdf"] {
         let robot = robot_from_urdf_file(&dir.join(file)).unwrap();
         let mut data = Data::new(&robot);
         let q: Vec<f64> = (0..robot.nq()).map(|i| 0.1 * i as f64 - 0.5).collect();
         let qd: Vec<f64> = (0..robot.nq()).map(|i| 0.05 * i as f64).collect();
+        let q_full: Vec<f64> = (0..robot.njoints()).map(|i| 0.1 * i as f64 - 0.5).collect();
         let base = BaseState { orientation: [0.1, 0.2, 0.3, 0.9], velocity: [0.1; 6], acceleration: [0.2; 6], ..BaseState::default() };
         let n = allocations(|| {
             for _ in 0..100 {
@@ -98,6 +101,9 @@ fn general_engine_does_not_allocate() {
                 std::hint::black_box(inverse_dynamics::gravity_torques_floating(&robot, &mut data, &base, &q).unwrap());
                 crba::crba(&robot, &mut data, &q).unwrap();
                 crba::crba_floating(&robot, &mut data, &q).unwrap();
+                kinematics::forward_kinematics(&robot, &mut data, &q_full).unwrap();
+                inverse_dynamics::rnea(&robot, &mut data, &q_full, &q_full, &qd).unwrap();
+                std::hint::black_box(centre_of_mass::com_velocity(&robot, &mut data, &q, &q_full).unwrap());
             }
         });
         assert_eq!(n, 0, "{n} allocations on the general engine's hot paths for {file}");

@@ -614,6 +614,7 @@ impl RobotBuilder {
                 self.links[root].0
             )));
         }
+        let mimic = self.resolve_mimics(&mut joints, &mut warnings)?;
         for b in bodies.iter_mut() {
             b.finish();
         }
@@ -643,7 +644,6 @@ impl RobotBuilder {
         // weight's torque here, and the algorithms check their outputs anyway.
         let links: Vec<LinkFrame> = link_frames.into_iter().map(|l| l.expect("every link was placed")).collect();
         let link_placement_free = links.iter().map(|l| l.placement.is_identity()).collect();
-        let mimic = self.resolve_mimics(&mut joints, &mut warnings)?;
         Ok(Robot {
             name: self.name.clone(),
             joints,

@@ -404,13 +404,22 @@ fn serve(
                 resolver.node_fqn(),
                 r.name,
                 s.source,
-                r.nq(),
+                r.njoints(),
                 r.links.len(),
                 r.root_link(),
                 r.fixed_joints.len(),
                 r.total_mass,
                 r.gravity,
             ));
+            // What the model kept but the user should know (an impossible inertia, a
+            // mimic tag naming no joint): once, at startup.
+            for w in &r.warnings {
+                log.warn(&format!("robot '{}': {w}", r.name));
+            }
+            if !r.mimic.is_identity() {
+                let mimics: Vec<String> = r.mimic_joints().map(|(j, p, m, o)| format!("{j} = {m} * {p} + {o}")).collect();
+                log.info(&format!("mimic joints (follow their joint unless a JointState names them): {}", mimics.join(", ")));
+            }
             let pendulum_topics = if core.has_feet() {
                 format!("{t_pivot}, {t_coordinates}, {t_rates}, {t_capture}, ")
             } else {
