@@ -11,7 +11,7 @@ fn the_model_crate_depends_on_no_ros_or_dds_crate() {
     assert!(out.status.success(), "cargo tree failed: {}", String::from_utf8_lossy(&out.stderr));
     let tree = String::from_utf8(out.stdout).unwrap();
     let crates: Vec<&str> = tree.lines().filter_map(|l| l.split_whitespace().next()).collect();
-    assert!(crates.contains(&"biped_model") && crates.contains(&"nalgebra") && crates.contains(&"urdf-rs"), "{tree}");
+    assert!(crates.contains(&"biped_model") && crates.contains(&"nalgebra") && crates.contains(&"quick-xml"), "{tree}");
     for banned in ["ros2-client", "rustdds", "mio", "futures", "smol"] {
         assert!(!crates.contains(&banned), "biped_model depends on {banned}:\n{tree}");
     }
