@@ -16,6 +16,11 @@ use crate::throttle::Throttle;
 use biped_model::NUM_LINKS;
 use ros2_client::{Node, Publisher};
 
+/// The history of every per-JointState output. KEEP_LAST writers repair only what they still
+/// hold (vendored RustDDS patch 7), so at 1 kHz this is 100 ms in which a subscriber that
+/// lost datagrams (a full socket buffer) gets them back, as tf2_ros keeps 100 for /tf.
+const OUTPUT_DEPTH: usize = 100;
+
 /// Every name the node uses, after namespace expansion and remapping.
 #[derive(Clone)]
 pub struct Names {
@@ -158,7 +163,7 @@ pub struct Publishers {
 
 impl Publishers {
     pub fn create(node: &mut Node, n: &Names, s: &Settings) -> Result<Publishers, String> {
-        let q = || reliable_volatile(10);
+        let q = || reliable_volatile(OUTPUT_DEPTH);
         Ok(Publishers {
             link_poses: output(node, &n.link_poses, "geometry_msgs", "PoseArray", q())?,
             com: output(node, &n.com, "geometry_msgs", "PointStamped", q())?,
@@ -242,7 +247,7 @@ pub struct AnyPublishers {
 
 impl AnyPublishers {
     pub fn create(node: &mut Node, n: &Names, s: &AnySettings) -> Result<AnyPublishers, String> {
-        let q = || reliable_volatile(10);
+        let q = || reliable_volatile(OUTPUT_DEPTH);
         let feet = s.feet.is_some();
         Ok(AnyPublishers {
             link_poses: output(node, &n.link_poses, "geometry_msgs", "PoseArray", q())?,
