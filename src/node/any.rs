@@ -768,7 +768,10 @@ mod tests {
     #[test]
     fn urdf_robots_match_pinocchio() {
         let g = gold();
-        for robot in ["bolt", "simple_humanoid_classical", "random_tree_2"] {
+        let g2: Value = serde_json::from_str(&std::fs::read_to_string(format!("{GOLD}gold2.json")).unwrap()).unwrap();
+        // gold2: mimic joints (Panda's finger; a chain and a later primary in the random
+        // tree), named by no JointState: they follow; torques of the independent joints.
+        for (g, robot) in [(&g, "bolt"), (&g, "simple_humanoid_classical"), (&g, "random_tree_2"), (&g2, "panda"), (&g2, "random_mimic_tree")] {
             let r = &g[robot];
             let mut c = core_for(r["file"].as_str().unwrap(), NodeParams::default());
             let names: Vec<String> = c.settings.link_names();
