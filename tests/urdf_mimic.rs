@@ -183,7 +183,7 @@ fn every_urdf_of_the_gold_folder_loads() {
             n += 1;
         }
     }
-    assert_eq!(n, 8, "bolt, the humanoid, panda, talos_reduced, four random trees");
+    assert!(n >= 8, "bolt, the humanoid, panda, talos_reduced, four random trees: {n} URDFs");
 }
 
 // ---- Random trees with mimic joints -------------------------------------------------

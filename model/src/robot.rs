@@ -5,6 +5,8 @@
 //!
 //! Indexing, as in Pinocchio: body 0 is the root; joint j moves body j + 1, whose parent
 //! body has a smaller index, so one forward sweep and one backward sweep visit the tree.
+//! Mimic joints are joints of the tree with no coordinate of their own: the robot's
+//! coordinates ([`Dof`]) are the independent joints' (see [`mimic`](crate::mimic)).
 //! Every algorithm's results live in a [`Data`](crate::data::Data) sized here.
 
 use crate::error::Error;
@@ -445,8 +447,9 @@ impl RobotBuilder {
     }
 
     /// The tree, checked: one root, every link reached once, no cycle, every joint's links
-    /// present, finite numbers, positive masses, positive semi-definite inertias, non-zero
-    /// axes. Each refusal names the element.
+    /// present, finite numbers, masses not below zero, non-zero axes, mimic joints that
+    /// resolve to an independent joint. Each refusal names the element. An inertia no
+    /// body can have is kept, with a line in [`Robot::warnings`].
     pub fn build(&self) -> Result<Robot, Error> {
         use std::collections::HashMap;
         if self.links.is_empty() {

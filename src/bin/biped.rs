@@ -167,7 +167,13 @@ impl Args {
     fn model(&self) -> Result<Model, String> {
         let model = match self.values.get("config") {
             None => Model::thesis(),
-            Some(path) => Model::from_file(std::path::Path::new(path)).map_err(|e| e.to_string())?,
+            Some(path) => {
+                let model = Model::from_file(std::path::Path::new(path)).map_err(|e| e.to_string())?;
+                for w in &model.robot.warnings {
+                    eprintln!("biped: warning: {w}");
+                }
+                model
+            }
         };
         Ok(match self.values.get("convention") {
             None => model,
