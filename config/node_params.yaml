@@ -3,7 +3,7 @@
 /**:
   ros__parameters:
     config_file: ""            # robot description YAML; "" = the embedded thesis robot
-    axis_convention: ""        # thesis | chained; "" = the description's (default chained)
+    axis_convention: ""        # chained; "" = the description's (the thesis convention is the CLI's: biped fk --convention thesis)
     stance_side: auto          # left | right | auto (the lower foot)
     pivot: foot_centre         # foot_centre | ankle | toe
     base_frame: pelvis         # name of the root frame (TF, link_poses, markers)

@@ -12,6 +12,6 @@ geometry:
   foot_com: 0.25           # f, from the ankle
 masses: {pelvis: 1.0, thigh: 1.0, shank: 1.0, foot: 0.5}
 gravity: 9.80665
-axis_convention: chained   # or: thesis (the appendix algorithm; see README)
+axis_convention: chained   # or: thesis (the appendix algorithm: the CLI only, `biped fk --convention thesis`)
 joints: [right_hip_pitch, right_hip_roll, right_knee, right_ankle,
          left_hip_pitch, left_hip_roll, left_knee, left_ankle]

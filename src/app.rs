@@ -246,7 +246,7 @@ impl Spin {
     }
 
     /// Runs `main_loop` beside the spinner until it ends, then stops the spinner.
-    pub fn run_until(self, node: &Node, main_loop: impl Future<Output = ()>) {
+    pub fn run_until(&self, node: &Node, main_loop: impl Future<Output = ()>) {
         smol::block_on(self.executor.run(main_loop));
         node.stop_spinner();
     }

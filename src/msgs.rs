@@ -378,13 +378,6 @@ pub fn vector(v: &nalgebra::Vector3<f64>) -> Vector3 {
     Vector3 { x: v.x, y: v.y, z: v.z }
 }
 
-/// geometry_msgs/PoseArray with one pose per link.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
-pub struct PoseArray<const N: usize> {
-    pub header: OutHeader,
-    pub poses: InlineSeq<Pose, N>,
-}
-
 /// geometry_msgs/PointStamped
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct PointStamped {
@@ -405,18 +398,6 @@ pub struct TransformStamped {
     pub header: OutHeader,
     pub child_frame_id: FrameId,
     pub transform: Transform,
-}
-
-/// tf2_msgs/TFMessage with a fixed number of transforms.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct TfMessage<const N: usize> {
-    pub transforms: InlineSeq<TransformStamped, N>,
-}
-
-impl<const N: usize> Default for TfMessage<N> {
-    fn default() -> Self {
-        TfMessage { transforms: InlineSeq(std::array::from_fn(|_| TransformStamped::default())) }
-    }
 }
 
 /// A CDR sequence of a length known only at startup (any robot's links and joints).
@@ -630,18 +611,6 @@ pub mod marker {
     pub const LINE_LIST: i32 = 5;
     pub const ADD: i32 = 0;
     pub const DELETE: i32 = 2;
-}
-
-/// visualization_msgs/MarkerArray with a fixed number of markers.
-#[derive(Clone, Debug, Serialize)]
-pub struct MarkerArray<const N: usize> {
-    pub markers: InlineSeq<Marker, N>,
-}
-
-impl<const N: usize> Default for MarkerArray<N> {
-    fn default() -> Self {
-        MarkerArray { markers: InlineSeq(std::array::from_fn(|_| Marker::default())) }
-    }
 }
 
 /// biped_dynamics_interfaces/srv/PendulumForces request (msg/srv/PendulumForces.srv).

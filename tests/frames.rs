@@ -4,13 +4,13 @@
 
 mod common;
 
-use biped_model::frames::{FramePose, FrameJoint, FrameTree, NUM_FRAMES};
+use biped_model::frames::{FramePose, FrameJoint, NUM_FRAMES};
 use biped_model::{chain, so3, Convention, Kinematics, Link, Model};
 
 #[test]
 fn chained_transforms_are_urdf_joints() {
     let model = Model::thesis();
-    let tree = FrameTree::new(&model);
+    let tree = model.frame_tree();
     assert_eq!(tree.frames.len(), NUM_FRAMES);
     let names: Vec<&str> = tree.frames.iter().map(|f| f.name.as_str()).collect();
     assert_eq!(
@@ -23,7 +23,7 @@ fn chained_transforms_are_urdf_joints() {
         let mut kin = Kinematics::new();
         chain::forward_kinematics(&model, &mut kin, &q);
         let mut rel = [FramePose::default(); NUM_FRAMES];
-        tree.relative_poses(&kin, &mut rel);
+        chain::relative_frame_poses(&tree, &kin, &mut rel);
         for (i, frame) in tree.frames.iter().enumerate() {
             match &frame.joint {
                 FrameJoint::Revolute { index, axis, origin, name } => {
@@ -45,12 +45,12 @@ fn chained_transforms_are_urdf_joints() {
 fn composing_the_tree_gives_the_link_poses_in_both_conventions() {
     for convention in [Convention::Chained, Convention::Thesis] {
         let model = Model::thesis().with_convention(convention);
-        let tree = FrameTree::new(&model);
+        let tree = model.frame_tree();
         let q = common::Rng(5).joints(1.2);
         let mut kin = Kinematics::new();
         chain::forward_kinematics(&model, &mut kin, &q);
         let mut rel = [FramePose::default(); NUM_FRAMES];
-        tree.relative_poses(&kin, &mut rel);
+        chain::relative_frame_poses(&tree, &kin, &mut rel);
         let mut absolute = [FramePose::default(); NUM_FRAMES];
         for i in 1..NUM_FRAMES {
             let p = absolute[tree.frames[i].parent.unwrap()];

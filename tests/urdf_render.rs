@@ -3,7 +3,7 @@
 
 mod common;
 
-use biped_model::frames::{FramePose, FrameTree, NUM_FRAMES};
+use biped_model::frames::{FramePose, NUM_FRAMES};
 use biped_model::pendulum::{robot_pendulum, Pivot, Stance};
 use biped_model::render::{svg, View};
 use biped_model::{chain, so3, Kinematics, LegPoint, Model, Side};
@@ -51,7 +51,7 @@ fn urdf_parsed_independently_gives_the_model_poses_and_com() {
         let text = biped_model::urdf::urdf(&model, "", "pelvis");
         let robot = urdf_rs::read_from_string(&text).expect("urdf-rs parses our URDF");
         assert_eq!(robot.name, model.description.name);
-        let tree = FrameTree::new(&model);
+        let tree = model.frame_tree();
         assert_eq!(robot.links.len(), NUM_FRAMES);
         for frame in &tree.frames {
             assert!(robot.links.iter().any(|l| l.name == frame.name), "link {}", frame.name);
@@ -69,7 +69,7 @@ fn urdf_parsed_independently_gives_the_model_poses_and_com() {
             let mut kin = Kinematics::new();
             chain::forward_kinematics(&model, &mut kin, &q);
             let mut ours = [FramePose::default(); NUM_FRAMES];
-            tree.poses(&kin, &mut ours);
+            chain::frame_poses(&kin, &mut ours);
             let poses = urdf_fk(&robot, &|name| q[model.joint_index(name).expect("a configured joint")]);
             for (i, frame) in tree.frames.iter().enumerate() {
                 let p = poses[&frame.name];

@@ -5,7 +5,7 @@ use crate::description::Convention;
 use crate::joints::{JointVector, LegPoint, Link, Side, NUM_JOINTS, NUM_LINKS};
 use crate::model::Model;
 use crate::data::Data;
-use crate::frames::NUM_FRAMES;
+use crate::frames::{FramePose, FrameTree, FRAMES_PER_LEG, NUM_FRAMES};
 use crate::{centre_of_mass, kinematics, so3};
 use nalgebra::{Matrix3, Vector3};
 
@@ -254,4 +254,35 @@ pub fn leg_differentials(kin: &Kinematics, side: Side) -> LegDifferentials {
         d.d_ankle[k] = d.d_knee[k] + link_omega[2].cross(&(ankle - knee));
     }
     d
+}
+
+/// Every frame's pose (in the frame tree's order) in the pelvis frame at the configuration
+/// of `kin`.
+pub fn frame_poses(kin: &Kinematics, out: &mut [FramePose; NUM_FRAMES]) {
+    out[0] = FramePose::default();
+    for side in Side::BOTH {
+        let base = 1 + side as usize * FRAMES_PER_LEG;
+        let l = Link::of_leg(side, 0) as usize;
+        let p = &kin.points[side as usize];
+        let foot = kin.link_rotation[l + 2];
+        out[base] = FramePose { rotation: kin.hip_rotation[side as usize], translation: p[0] };
+        out[base + 1] = FramePose { rotation: kin.link_rotation[l], translation: p[0] };
+        out[base + 2] = FramePose { rotation: kin.link_rotation[l + 1], translation: p[1] };
+        out[base + 3] = FramePose { rotation: foot, translation: p[2] };
+        out[base + 4] = FramePose { rotation: foot, translation: p[3] };
+        out[base + 5] = FramePose { rotation: foot, translation: (p[2] + p[3]) * 0.5 };
+    }
+}
+
+/// Parent → child transforms (TF) of `tree`, in frame order; the root's entry is the
+/// identity.
+pub fn relative_frame_poses(tree: &FrameTree, kin: &Kinematics, out: &mut [FramePose; NUM_FRAMES]) {
+    let mut absolute = [FramePose::default(); NUM_FRAMES];
+    frame_poses(kin, &mut absolute);
+    for (i, frame) in tree.frames.iter().enumerate() {
+        out[i] = match frame.parent {
+            None => FramePose::default(),
+            Some(p) => absolute[p].relative(&absolute[i]),
+        };
+    }
 }

@@ -5,72 +5,15 @@ use crate::robot::Robot;
 use crate::transform::Transform;
 use nalgebra::{DMatrix, DVector, Matrix3, Matrix3xX, Vector3};
 
-/// A spatial motion (velocity or acceleration) in some body's frame: the velocity of the
-/// point at the frame origin and the angular velocity, linear part first (Pinocchio's order).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Motion {
-    pub linear: Vector3<f64>,
-    pub angular: Vector3<f64>,
-}
-
-/// A spatial force (wrench): force and moment about the frame origin.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Force {
-    pub linear: Vector3<f64>,
-    pub angular: Vector3<f64>,
-}
-
-impl Motion {
-    pub fn from_array(v: &[f64; 6]) -> Motion {
-        Motion { linear: Vector3::new(v[0], v[1], v[2]), angular: Vector3::new(v[3], v[4], v[5]) }
-    }
-}
-
-impl Force {
-    pub fn to_array(&self) -> [f64; 6] {
-        [self.linear.x, self.linear.y, self.linear.z, self.angular.x, self.angular.y, self.angular.z]
-    }
-}
-
-/// A spatial inertia about the origin of the frame it is expressed in: mass, first moment
-/// m c, and rotational inertia about the origin. Composites add entry by entry.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SpatialInertia {
-    pub mass: f64,
-    pub first_moment: Vector3<f64>,
-    pub rotational: Matrix3<f64>,
-}
-
-impl Default for SpatialInertia {
-    fn default() -> Self {
-        SpatialInertia { mass: 0.0, first_moment: Vector3::zeros(), rotational: Matrix3::zeros() }
-    }
-}
-
-impl SpatialInertia {
-    /// I · v (RBDA eq 2.62, linear part first): the momentum of a body moving with v.
-    #[inline(always)]
-    pub fn apply(&self, v: &Motion) -> Force {
-        Force {
-            linear: v.linear * self.mass + v.angular.cross(&self.first_moment),
-            angular: self.rotational * v.angular + self.first_moment.cross(&v.linear),
-        }
-    }
-
-    #[inline(always)]
-    pub fn add(&mut self, other: &SpatialInertia) {
-        self.mass += other.mass;
-        self.first_moment += other.first_moment;
-        self.rotational += other.rotational;
-    }
-}
+// Where they were first defined; the robot's bodies carry them too.
+pub use crate::spatial::{Force, Motion, SpatialInertia};
 
 #[derive(Clone, Debug)]
 pub struct Data {
     /// Per body, its pose in the root frame (body 0: the root, the identity).
     pub body_pose: Vec<Transform>,
     /// Per link (the robot's link order), its pose in the root frame; filled by
-    /// [`update_link_poses`](crate::kinematics::update_link_poses).
+    /// `kinematics::update_link_poses`.
     pub link_pose: Vec<Transform>,
     /// Whole-body centre of mass in the root frame, every body's mass included.
     pub com: Vector3<f64>,

@@ -1,11 +1,10 @@
 //! The robot's frame tree as URDF, TF and RViz see it: the seven links, the massless
 //! link between the two hip joints, and fixed frames at the toe tip and the sole centre.
-//! The TF published by the node and the URDF printed by `biped urdf` both come from here,
-//! so the two always agree.
+//! The URDF printed by `biped urdf` (which the node publishes and runs) comes from here;
+//! the poses of the frames at a configuration of the chain model are
+//! [`chain::frame_poses`](crate::chain::frame_poses).
 
-use crate::chain::Kinematics;
 use crate::joints::{LegJoint, Link, Side};
-use crate::model::Model;
 use nalgebra::{Matrix3, Vector3};
 
 /// How a frame hangs from its parent.
@@ -60,12 +59,8 @@ pub struct FrameTree {
 }
 
 impl FrameTree {
-    pub fn new(model: &Model) -> FrameTree {
-        FrameTree::from_parts(&model.description, &model.axes)
-    }
-
-    /// The tree of a description whose joint axes are already classified (the model
-    /// builds its rigid-body tree from this before it exists itself).
+    /// The tree of a description whose joint axes are already classified
+    /// ([`Model::frame_tree`](crate::model::Model::frame_tree) of a model).
     pub fn from_parts(description: &crate::description::RobotDescription, axes: &[crate::so3::Axis; 4]) -> FrameTree {
         let g = &description.geometry;
         let hip = |side: Side| Vector3::new(side.sign() * g.pelvis_half_width, 0.0, 0.0);
@@ -114,35 +109,6 @@ impl FrameTree {
 
     pub fn index(&self, name: &str) -> Option<usize> {
         self.frames.iter().position(|f| f.name == name)
-    }
-
-    /// Every frame's pose in the pelvis frame at the configuration of `kin`.
-    pub fn poses(&self, kin: &Kinematics, out: &mut [FramePose; NUM_FRAMES]) {
-        out[0] = FramePose::default();
-        for side in Side::BOTH {
-            let base = 1 + side as usize * FRAMES_PER_LEG;
-            let l = Link::of_leg(side, 0) as usize;
-            let p = &kin.points[side as usize];
-            let foot = kin.link_rotation[l + 2];
-            out[base] = FramePose { rotation: kin.hip_rotation[side as usize], translation: p[0] };
-            out[base + 1] = FramePose { rotation: kin.link_rotation[l], translation: p[0] };
-            out[base + 2] = FramePose { rotation: kin.link_rotation[l + 1], translation: p[1] };
-            out[base + 3] = FramePose { rotation: foot, translation: p[2] };
-            out[base + 4] = FramePose { rotation: foot, translation: p[3] };
-            out[base + 5] = FramePose { rotation: foot, translation: (p[2] + p[3]) * 0.5 };
-        }
-    }
-
-    /// Parent → child transforms (TF), in frame order; the root's entry is the identity.
-    pub fn relative_poses(&self, kin: &Kinematics, out: &mut [FramePose; NUM_FRAMES]) {
-        let mut absolute = [FramePose::default(); NUM_FRAMES];
-        self.poses(kin, &mut absolute);
-        for (i, frame) in self.frames.iter().enumerate() {
-            out[i] = match frame.parent {
-                None => FramePose::default(),
-                Some(p) => absolute[p].relative(&absolute[i]),
-            };
-        }
     }
 
     /// True for frames that move with a joint (TF publishes those on /tf, the rest once

@@ -38,6 +38,7 @@ pub mod render;
 pub mod rnea;
 pub mod robot;
 pub mod so3;
+pub mod spatial;
 pub mod transform;
 pub mod urdf;
 pub mod urdf_import;

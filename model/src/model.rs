@@ -114,6 +114,12 @@ impl Model {
         })
     }
 
+    /// The robot's frame tree: its links, the massless link between the two hip joints,
+    /// the toes and soles (the URDF's and the general tree's frames).
+    pub fn frame_tree(&self) -> FrameTree {
+        FrameTree::from_parts(&self.description, &self.axes)
+    }
+
     /// The embedded thesis robot, `chained` convention.
     pub fn thesis() -> Model {
         Model::new(RobotDescription::thesis()).expect("the embedded description is valid")

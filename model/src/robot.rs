@@ -5,7 +5,7 @@
 //!
 //! Indexing, as in Pinocchio: body 0 is the root; joint j moves body j + 1, whose parent
 //! body has a smaller index, so one forward sweep and one backward sweep visit the tree.
-//! Every algorithm's results live in a [`Data`](crate::data::Data) sized here.
+//! Every algorithm's results live in a `Data` workspace sized for the robot.
 
 use crate::error::Error;
 use crate::transform::{AxisKind, Transform};
@@ -155,7 +155,7 @@ pub struct Body {
     pub subtree_mass: f64,
     /// Spatial inertia about the body origin: mass, first moment m c and rotational
     /// inertia about the origin, the form the recursions multiply with.
-    pub(crate) spatial: crate::data::SpatialInertia,
+    pub(crate) spatial: crate::spatial::SpatialInertia,
     pub(crate) massless: bool,
     pub(crate) has_rotational_inertia: bool,
 }
@@ -568,7 +568,7 @@ impl Body {
             name: name.to_string(),
             inertial,
             subtree_mass: 0.0,
-            spatial: crate::data::SpatialInertia::default(),
+            spatial: crate::spatial::SpatialInertia::default(),
             massless: true,
             has_rotational_inertia: false,
         }

@@ -1,7 +1,7 @@
 //! A URDF of the `chained` model, built from the same frame tree as the node's TF, so
 //! robot_state_publisher, RViz's RobotModel and the node agree frame for frame.
 
-use crate::frames::{FrameJoint, FrameTree};
+use crate::frames::FrameJoint;
 use crate::joints::{LegJoint, Link};
 use crate::model::Model;
 use nalgebra::{Matrix3, Vector3};
@@ -66,7 +66,7 @@ fn comment_text(s: &str) -> String {
 /// `frame_prefix` parameter does to TF frames); `root` names the pelvis link (the node's
 /// `base_frame`, normally "pelvis"). Joint names are not prefixed.
 pub fn urdf(model: &Model, frame_prefix: &str, root: &str) -> String {
-    let mut tree = FrameTree::new(model);
+    let mut tree = model.frame_tree();
     tree.frames[0].name = root.to_string();
     let frame_prefix = &xml(frame_prefix);
     let d = &model.description;

@@ -3,6 +3,7 @@
 //! ([`biped_model::footprint`]). Shared by both robot paths; each gives the rotation of
 //! the IMU's link in its root frame.
 
+use super::input::Refused;
 use crate::msgs::{FrameId, Imu, JointTorquesRequest};
 use biped_model::inverse_dynamics::BaseState;
 use biped_model::so3::quaternion_xyzw;
@@ -34,6 +35,39 @@ impl ImuSettings {
     }
 }
 
+/// How far from 1 the squared norm of an Imu orientation may be: tf2 refuses the
+/// rotation of a transform outside the same bound (its QUATERNION_NORMALIZATION_TOLERANCE).
+/// A driver's quaternion normalised in single precision is within 1e-6 of it; one scaled
+/// by a broken driver (to 1e-300, or denormal) is not a rotation the node should guess.
+pub const UNIT_TOLERANCE: f64 = 0.01;
+
+/// Why an Imu was refused: each reason is throttled on its own, so that one kind of
+/// fault does not hide another.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ImuReason {
+    NoOrientation = 0,
+    /// Zero or not finite.
+    Quaternion = 1,
+    NotUnit = 2,
+    AngularVelocity = 3,
+    /// `use_imu` is false (no reader: not reached).
+    Off = 4,
+}
+
+pub const NUM_IMU_REASONS: usize = 5;
+
+pub type ImuRefused = Refused<ImuReason>;
+
+impl ImuRefused {
+    fn new(reason: ImuReason, message: String) -> ImuRefused {
+        ImuRefused { reason, message }
+    }
+
+    pub fn off() -> ImuRefused {
+        ImuRefused::new(ImuReason::Off, "use_imu is false".into())
+    }
+}
+
 /// The latest IMU reading, and the frame its outputs are published in.
 #[derive(Clone, Debug)]
 pub struct Gravity {
@@ -53,13 +87,29 @@ impl Gravity {
     }
 
     /// Takes an Imu message, or says what is wrong with it (the previous reading stays).
-    pub fn update(&mut self, m: &Imu) -> Result<(), String> {
+    pub fn update(&mut self, m: &Imu) -> Result<(), ImuRefused> {
         // sensor_msgs/Imu: a first covariance element of -1 marks a field as not given.
         if m.orientation_covariance[0] == -1.0 {
-            return Err("it carries no orientation (orientation_covariance[0] = -1)".into());
+            return Err(ImuRefused::new(ImuReason::NoOrientation, "it carries no orientation (orientation_covariance[0] = -1)".into()));
         }
         let o = &m.orientation;
-        let unit = normalized_xyzw(&[o.x, o.y, o.z, o.w]).map_err(|e| e.to_string().replace("base orientation", "orientation"))?;
+        let xyzw = [o.x, o.y, o.z, o.w];
+        let unit = normalized_xyzw(&xyzw).map_err(|e| {
+            ImuRefused::new(ImuReason::Quaternion, e.to_string().replace("base orientation", "orientation"))
+        })?;
+        // Scaled first: the squares of a denormal-small quaternion underflow to zero.
+        let largest = xyzw.iter().fold(0.0f64, |a, c| a.max(c.abs()));
+        let norm = largest * xyzw.iter().map(|c| (c / largest).powi(2)).sum::<f64>().sqrt();
+        if !((norm * norm - 1.0).abs() < UNIT_TOLERANCE) {
+            return Err(ImuRefused::new(
+                ImuReason::NotUnit,
+                format!(
+                    "orientation: the quaternion ({}, {}, {}, {}) has norm {norm:e}, not 1: an Imu orientation is a unit \
+                     quaternion (accepted within |x²+y²+z²+w² − 1| < {UNIT_TOLERANCE}, tf2's tolerance)",
+                    o.x, o.y, o.z, o.w
+                ),
+            ));
+        }
         let w = &m.angular_velocity;
         let measured = m.angular_velocity_covariance[0] != -1.0;
         let omega = if !measured {
@@ -67,7 +117,10 @@ impl Gravity {
         } else if [w.x, w.y, w.z].iter().all(|v| v.is_finite()) {
             Vector3::new(w.x, w.y, w.z)
         } else {
-            return Err(format!("angular_velocity must be finite, got ({}, {}, {})", w.x, w.y, w.z));
+            return Err(ImuRefused::new(
+                ImuReason::AngularVelocity,
+                format!("angular_velocity must be finite, got ({}, {}, {})", w.x, w.y, w.z),
+            ));
         };
         self.world_r_imu = Some(matrix_from_xyzw(&unit));
         self.omega_imu = omega;
@@ -126,19 +179,38 @@ mod tests {
         let mut g = Gravity::new(s, 0, "r1/");
         assert_eq!(g.frame_id.as_str(), "r1/base_footprint");
         assert!(g.attitude(&Matrix3::identity()).is_none());
-        let mut m = Imu { orientation: Quaternion { x: 0.0, y: 0.0, z: 1e-9, w: 1e-9 }, ..Default::default() };
+        let h = std::f64::consts::FRAC_1_SQRT_2;
+        // 90° about z, as a driver in single precision gives it
+        let mut m = Imu { orientation: Quaternion { x: 0.0, y: 0.0, z: h as f32 as f64, w: h as f32 as f64 }, ..Default::default() };
         g.update(&m).unwrap();
         let (a, _) = g.attitude(&Matrix3::identity()).unwrap();
-        // 90° about z, from a quaternion of scale 1e-9
-        assert!((a.rotation * Vector3::x() - Vector3::y()).norm() < 1e-12);
+        assert!((a.rotation * Vector3::x() - Vector3::y()).norm() < 1e-7);
+        let refused = |g: &mut Gravity, m: &Imu| g.update(m).unwrap_err();
         m.orientation = Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 0.0 };
-        assert!(g.update(&m).unwrap_err().contains("zero"));
+        let e = refused(&mut g, &m);
+        assert!(e.reason == ImuReason::Quaternion && e.message.contains("zero"), "{e:?}");
+        // a pitch of 0.3 rad scaled far from 1, down to a denormal: refused by name
+        let (s, c) = (0.15f64.sin(), 0.15f64.cos());
+        for scale in [3e-323, 1e-300, 1e-9, 0.99, 1.006, 1e300] {
+            m.orientation = Quaternion { x: 0.0, y: s * scale, z: 0.0, w: c * scale };
+            let e = refused(&mut g, &m);
+            assert_eq!(e.reason, ImuReason::NotUnit, "{scale}: {e:?}");
+            assert!(e.message.contains("not 1") && e.message.contains("0.01"), "{}", e.message);
+        }
+        // within the tolerance: normalised
+        m.orientation = Quaternion { x: 0.0, y: s * 1.004, z: 0.0, w: c * 1.004 };
+        g.update(&m).unwrap();
+        let (a, _) = g.attitude(&Matrix3::identity()).unwrap();
+        assert!((a.rotation * Vector3::z() - Vector3::new(0.3f64.sin(), 0.0, 0.3f64.cos())).norm() < 1e-12);
+        g.update(&Imu { orientation: Quaternion { x: 0.0, y: 0.0, z: h, w: h }, ..Default::default() }).unwrap();
         m.orientation = Quaternion::default();
         m.orientation_covariance[0] = -1.0;
-        assert!(g.update(&m).unwrap_err().contains("no orientation"));
+        let e = refused(&mut g, &m);
+        assert!(e.reason == ImuReason::NoOrientation && e.message.contains("no orientation"), "{e:?}");
         m.orientation_covariance[0] = 0.0;
         m.angular_velocity.y = f64::NAN;
-        assert!(g.update(&m).unwrap_err().contains("angular_velocity"));
+        let e = refused(&mut g, &m);
+        assert!(e.reason == ImuReason::AngularVelocity && e.message.contains("angular_velocity"), "{e:?}");
         // the rejected readings left the last good one
         assert!((g.attitude(&Matrix3::identity()).unwrap().0.rotation * Vector3::x() - Vector3::y()).norm() < 1e-12);
         assert!(ImuSettings::from_params(true, "", "x", "north").unwrap_err().contains("footprint_heading"));

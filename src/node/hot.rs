@@ -1,7 +1,7 @@
 //! The JointState path (and the Imu input it depends on), run on RustDDS's event-loop thread.
 //!
 //! Handing each sample to the main thread and each output back costs two thread
-//! wake-ups per JointState, more than the work itself (issue 10). So the node installs
+//! wake-ups per JointState, more than the work itself. So the node installs
 //! [`on_traffic`] as the participant's user-traffic hook
 //! (`DomainParticipant::set_user_traffic_hook`, vendor/rustdds/PATCHES.md): it takes the
 //! JointStates right where RustDDS has put them and its writes go out in the same loop
@@ -10,9 +10,10 @@
 //! /clock, so the hook almost never waits. The hook logs through a queue: a log line may
 //! go to /rosout, and a write that can block does not belong on the event-loop thread.
 
+use super::engine::Core;
+use super::gravity::NUM_IMU_REASONS;
 use super::input::{Rejected, NUM_REASONS};
-use super::publishers::Names;
-use super::Engine;
+use super::publishers::{Names, Publishers};
 use crate::endpoints::suppressed;
 use crate::logging::{LogLevel, LogSink};
 use crate::msgs::{Imu, ImuInto, JointState, JointStateInto, Refilled, Time};
@@ -35,13 +36,14 @@ const KEEP_NAMES: usize = 256;
 
 /// The engine and the state of its JointState path, behind the one lock both sides take.
 pub struct Hot {
-    pub engine: Engine,
+    pub core: Core,
+    publishers: Publishers,
     names: Names,
     publish_throttle: Throttle<1>,
     drop_throttle: Throttle<NUM_REASONS>,
     rates_throttle: Throttle<1>,
     read_throttle: Throttle<2>,
-    imu_throttle: Throttle<1>,
+    imu_throttle: Throttle<NUM_IMU_REASONS>,
     first: bool,
     first_imu: bool,
 }
@@ -66,9 +68,10 @@ pub fn lock(hot: &Mutex<Hot>) -> MutexGuard<'_, Hot> {
 }
 
 impl Hot {
-    pub fn new(engine: Engine, names: Names) -> Hot {
+    pub fn new(core: Core, publishers: Publishers, names: Names) -> Hot {
         Hot {
-            engine,
+            core,
+            publishers,
             names,
             publish_throttle: Throttle::new(THROTTLE_PERIOD),
             drop_throttle: Throttle::new(THROTTLE_PERIOD),
@@ -83,8 +86,9 @@ impl Hot {
     /// One JointState through the engine, its outputs published, what is worth saying logged.
     pub fn joint_state(&mut self, js: &JointState, log: &dyn LogSink) {
         let n = &self.names;
-        match self.engine.joint_state(js, n, &mut self.publish_throttle, log) {
-            Ok(stamp_not_increasing) => {
+        match self.core.process(js) {
+            Ok(out) => {
+                self.publishers.publish(out, n, &mut self.publish_throttle, log);
                 if self.first {
                     self.first = false;
                     log.log(
@@ -96,7 +100,7 @@ impl Hot {
                         ),
                     );
                 }
-                if stamp_not_increasing {
+                if out.stamp_not_increasing {
                     if let Some(k) = self.rates_throttle.check(0, Instant::now()) {
                         log.log(
                             LogLevel::Warn,
@@ -124,9 +128,14 @@ impl Hot {
         }
     }
 
+    /// Which outputs have a subscriber, after a change of the graph.
+    pub fn refresh(&mut self, node: &ros2_client::Node) {
+        self.core.heard = self.publishers.refresh(node);
+    }
+
     /// One Imu: the base orientation for the JointStates that follow.
     pub fn imu(&mut self, m: &Imu, log: &dyn LogSink) {
-        match self.engine.imu(m) {
+        match self.core.imu(m) {
             Ok(()) => {
                 if self.first_imu {
                     self.first_imu = false;
@@ -137,8 +146,8 @@ impl Hot {
                 }
             }
             Err(e) => {
-                if let Some(k) = self.imu_throttle.check(0, Instant::now()) {
-                    log.log(LogLevel::Warn, &format!("dropped an Imu on {}: {e}{}", self.names.imu, suppressed(k)));
+                if let Some(k) = self.imu_throttle.check(e.reason as usize, Instant::now()) {
+                    log.log(LogLevel::Warn, &format!("dropped an Imu on {}: {}{}", self.names.imu, e.message, suppressed(k)));
                 }
             }
         }

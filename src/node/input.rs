@@ -1,6 +1,6 @@
 //! Which JointStates are refused, and the one line that says why.
 
-use biped_model::{Error, Model};
+use biped_model::Robot;
 use std::time::{Duration, Instant};
 
 /// The largest serialized sample the node's best-effort readers (`joint_states`, and
@@ -56,11 +56,14 @@ pub enum Reason {
 
 pub const NUM_REASONS: usize = 8;
 
+/// An input refused: why (its throttle slot) and the line that says it.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Rejected {
-    pub reason: Reason,
+pub struct Refused<R> {
+    pub reason: R,
     pub message: String,
 }
+
+pub type Rejected = Refused<Reason>;
 
 /// The velocity outputs of a sample, refused when finite inputs made them infinite or NaN
 /// (a velocity of 1e308 times a lever arm): never published as inf/NaN.
@@ -87,45 +90,92 @@ pub fn check_outputs(
     Ok(())
 }
 
-pub fn classify(e: Error) -> Rejected {
-    let reason = match &e {
-        Error::WrongLength { .. } => Reason::Lengths,
-        // joint_vector_from_names reports a non-finite value as InvalidValue (older
-        // versions: NonFinite); it has no other InvalidValue.
-        Error::NonFinite { .. } | Error::InvalidValue { .. } => Reason::NonFinite,
-        Error::MissingJoint(_) | Error::UnknownJoint(_) => Reason::MissingJoint,
-        Error::DuplicateJoint(_) => Reason::DuplicateJoint,
-        _ => Reason::Pendulum,
-    };
-    let message = match &e {
-        Error::WrongLength { what, expected, got } => {
-            format!("{what} has {got} values but name has {expected} (the arrays must match)")
-        }
-        _ => e.to_string(),
-    };
-    Rejected { reason, message }
+fn fail<T>(reason: Reason, message: String) -> Result<T, Rejected> {
+    Err(Rejected { reason, message })
 }
 
-/// As `classify`, but a JointState none of whose names is a configured joint gets a
-/// message saying what to do.
-pub fn classify_joint_state(e: Error, model: &Model, names: &[String]) -> Rejected {
-    if matches!(e, Error::MissingJoint(_)) && !names.is_empty() && names.iter().all(|n| model.joint_index(n).is_none())
-    {
-        const SHOWN: usize = 12;
-        let given: Vec<&str> = names.iter().take(SHOWN).map(String::as_str).collect();
-        let more = names.len().saturating_sub(SHOWN);
-        let more = if more > 0 { format!(", ... ({more} more)") } else { String::new() };
-        return Rejected {
-            reason: Reason::NoKnownJoint,
-            message: format!(
-                "none of the {} configured joints ({}) is in this JointState (names: {}{more}): set config_file to \
-                 a description whose `joints` list your robot's names",
-                model.joint_names().len(),
-                model.joint_names().join(", "),
-                given.join(", "),
-            ),
-        };
+/// A few names of a list, for messages: one huge name or list must not make one.
+pub fn some_names<'a>(names: impl Iterator<Item = &'a str>, total: usize) -> String {
+    const SHOWN: usize = 12;
+    let mut s: Vec<String> = names.take(SHOWN).map(short_name).collect();
+    if total > SHOWN {
+        s.push(format!("... ({} more)", total - SHOWN));
     }
-    classify(e)
+    s.join(", ")
 }
 
+/// A name as quoted in a message: cut to a short prefix.
+pub fn short_name(name: &str) -> String {
+    const KEEP: usize = 64;
+    match name.char_indices().nth(KEEP) {
+        None => name.to_string(),
+        Some((end, _)) => format!("{}...", &name[..end]),
+    }
+}
+
+/// Reads `values` by `names` into `out` (joint order): every joint of the robot named
+/// once; other names ignored when `ignore_unknown`, else refused. `seen` is scratch.
+pub fn read_joints(
+    robot: &Robot,
+    seen: &mut [bool],
+    names: &[String],
+    values: &[f64],
+    what: &str,
+    ignore_unknown: bool,
+    out: &mut [f64],
+) -> Result<(), Rejected> {
+    if values.len() != names.len() {
+        return fail(
+            Reason::Lengths,
+            format!("{what} has {} values but name has {} (the arrays must match)", values.len(), names.len()),
+        );
+    }
+    seen.iter_mut().for_each(|s| *s = false);
+    let mut known = 0;
+    let mut next = 0;
+    for (name, &v) in names.iter().zip(values) {
+        let Some(i) = robot.joint_index_from(name, next) else {
+            if ignore_unknown {
+                continue;
+            }
+            return fail(
+                Reason::MissingJoint,
+                format!("unknown joint name '{}' (this robot's joints: {})", short_name(name), some_names(robot.joint_names(), robot.nq())),
+            );
+        };
+        next = i + 1;
+        if seen[i] {
+            return fail(Reason::DuplicateJoint, format!("joint '{name}' is given more than once"));
+        }
+        if !v.is_finite() {
+            return fail(Reason::NonFinite, format!("{what} of '{name}' must be a finite number, got {v}"));
+        }
+        seen[i] = true;
+        out[i] = v;
+        known += 1;
+    }
+    if known < robot.nq() {
+        let mut missing = robot.joints.iter().zip(seen.iter()).filter(|(_, s)| !**s).map(|(j, _)| j.name.as_str());
+        let count = robot.nq() - known;
+        if known == 0 && !names.is_empty() {
+            return fail(
+                Reason::NoKnownJoint,
+                format!(
+                    "none of the {} configured joints ({}) is in this JointState (names: {}): is this the robot '{}'? \
+                     set config_file or robot_description to a description whose `joints` are your robot's names",
+                    robot.nq(),
+                    some_names(robot.joint_names(), robot.nq()),
+                    some_names(names.iter().map(String::as_str), names.len()),
+                    robot.name
+                ),
+            );
+        }
+        let message = if count == 1 {
+            format!("{what}: joint '{}' is missing", missing.next().unwrap_or_default())
+        } else {
+            format!("{what}: {count} of the robot's {} joints are missing ({})", robot.nq(), some_names(missing, count))
+        };
+        return fail(Reason::MissingJoint, message);
+    }
+    Ok(())
+}

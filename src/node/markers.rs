@@ -1,109 +1,194 @@
-//! The RViz markers: the links as line strips, the CoM, the pendulum and the capture point
-//! (the thesis's figure 17). Everything but the points is set once.
+//! The RViz markers: the robot's links as lines in their URDF colours, the CoM, the
+//! pendulum and the capture point (for the thesis robot, the thesis's figure 17).
+//! Everything but the points is set once.
+//!
+//! Each link of `link_poses` is one LINE_STRIP (ns `links`, id = its index there) along
+//! the long axis of its visual when that is a box or a cylinder (the thesis robot's links
+//! are), in the colour of its `<material>`; a link without one is drawn as the line from
+//! its parent link's origin to its own (ns `joints`), as robot_state_publisher's frames
+//! would be. Then the CoM (ns `com`), the pivot and the leg (ns `pendulum`, ids 0 and 1)
+//! and the capture point (ns `capture_point`), hidden without feet.
 
 use crate::msgs::*;
-use biped_model::urdf::SEGMENT_COLOURS;
-use biped_model::{Kinematics, Model, NUM_LINKS};
+use biped_model::{Data, Robot, Transform};
 use nalgebra::Vector3 as V3;
 
-/// The markers on `markers`, in message order: one LINE_STRIP per link (ns `links`,
-/// id = link index), the CoM (ns `com`), the pendulum's pivot and leg (ns `pendulum`, ids 0
-/// and 1) and the capture point (ns `capture_point`).
-pub const NUM_MARKERS: usize = NUM_LINKS + 4;
-pub const MARKER_COM: usize = NUM_LINKS;
-pub const MARKER_PIVOT: usize = NUM_LINKS + 1;
-pub const MARKER_LEG: usize = NUM_LINKS + 2;
-pub const MARKER_CAPTURE: usize = NUM_LINKS + 3;
-
-/// Marker colours besides the links' (`urdf::SEGMENT_COLOURS`).
+/// Marker colours besides the links'.
 pub const COM_COLOUR: [f64; 4] = [1.0, 0.0, 0.0, 1.0];
 pub const PIVOT_COLOUR: [f64; 4] = [1.0, 0.85, 0.1, 1.0];
 pub const LEG_COLOUR: [f64; 4] = [0.9, 0.9, 0.9, 0.9];
 pub const CAPTURE_COLOUR: [f64; 4] = [0.85, 0.2, 0.85, 1.0];
+/// A link whose visual has no material.
+pub const LINK_COLOUR: [f64; 4] = [0.2, 0.4, 0.9, 1.0];
 
-/// A marker's points (at most MARKER_POINTS).
-fn set_points(m: &mut Marker, pts: &[V3<f64>]) {
-    let n = pts.len().min(MARKER_POINTS);
-    for (slot, p) in m.points.items.iter_mut().zip(&pts[..n]) {
-        *slot = point(p);
-    }
-    m.points.len = n;
+/// How one link is drawn.
+#[derive(Clone, Debug, PartialEq)]
+enum Line {
+    /// The two ends of its visual's long axis, in the link frame.
+    Visual { link: usize, ends: [V3<f64>; 2] },
+    /// From its parent link's origin to its own.
+    Joint { parent: usize, child: usize },
 }
 
-/// Everything in the markers that does not change from one JointState to the next.
-pub fn init_markers(markers: &mut MarkerArray<NUM_MARKERS>, header: &OutHeader, model: &Model) {
-    let g = &model.description.geometry;
-    let size = g.thigh_length.max(g.shank_length);
-    let ns_links = FrameId::new("links");
-    let ns_pendulum = FrameId::new("pendulum");
-    let m = &mut markers.markers.0;
-    for (k, mk) in m.iter_mut().enumerate() {
-        mk.header = header.clone();
-        mk.action = marker::ADD;
-        mk.pose = Pose::default();
-        if k < NUM_LINKS {
-            let segment = if k == 0 { 0 } else { 1 + (k - 1) % 3 };
-            mk.ns = ns_links.clone();
-            mk.id = k as i32;
+/// What the markers draw, and their size.
+#[derive(Clone, Debug, Default)]
+pub struct Drawing {
+    lines: Vec<(Line, [f64; 4], i32)>,
+    /// The longest line at rest: the scale of every marker.
+    size: f64,
+}
+
+/// The marker slots after the links' lines.
+const COM: usize = 0;
+const PIVOT: usize = 1;
+const LEG: usize = 2;
+const CAPTURE: usize = 3;
+
+impl Drawing {
+    /// The lines of the `published` links, from the URDF's visuals and materials; `rest`
+    /// holds the link poses at the zero configuration.
+    pub fn new(urdf: &str, robot: &Robot, published: &[usize], rest: &Data) -> Result<Drawing, String> {
+        let doc = urdf_rs::read_from_string(urdf).map_err(|e| format!("the URDF's visuals: {e}"))?;
+        let named: std::collections::HashMap<&str, [f64; 4]> =
+            doc.materials.iter().filter_map(|m| Some((m.name.as_str(), m.color.as_ref()?.rgba.0))).collect();
+        let mut lines = Vec::new();
+        let mut size: f64 = 0.0;
+        let mut joint_ids = 0;
+        for (k, &l) in published.iter().enumerate() {
+            let name = &robot.links[l].name;
+            let visual = doc.links.iter().find(|u| u.name == *name).and_then(|u| u.visual.first());
+            let colour = visual
+                .and_then(|v| v.material.as_ref())
+                .and_then(|m| m.color.as_ref().map(|c| c.rgba.0).or_else(|| named.get(m.name.as_str()).copied()))
+                .unwrap_or(LINK_COLOUR);
+            let line = match visual.and_then(long_axis) {
+                Some(ends) => {
+                    size = size.max((ends[0] - ends[1]).norm());
+                    (Line::Visual { link: l, ends }, colour, k as i32)
+                }
+                None => {
+                    let Some(parent) = robot.links[l].parent_link.as_deref().and_then(|p| robot.link_index(p)) else {
+                        continue;
+                    };
+                    size = size.max((rest.link_pose[l].translation - rest.link_pose[parent].translation).norm());
+                    joint_ids += 1;
+                    (Line::Joint { parent, child: l }, colour, joint_ids - 1)
+                }
+            };
+            lines.push(line);
+        }
+        if !(size > 0.0) {
+            // Nothing to measure (a single link): from the mass, 1 kg a 0.7 m robot.
+            size = 0.7 * robot.total_mass.max(1e-3).cbrt();
+        }
+        Ok(Drawing { lines, size })
+    }
+
+    /// Every marker, with all that does not change from one sample to the next.
+    pub fn markers(&self, header: &OutHeader, feet: bool) -> Vec<Marker> {
+        let size = self.size;
+        let n = self.lines.len();
+        let mut m = vec![Marker::default(); n + 4];
+        for mk in m.iter_mut() {
+            mk.header = header.clone();
+            mk.action = marker::ADD;
+        }
+        let (links, joints) = (FrameId::new("links"), FrameId::new("joints"));
+        for (mk, (line, colour, id)) in m.iter_mut().zip(&self.lines) {
+            mk.ns = if matches!(line, Line::Visual { .. }) { links.clone() } else { joints.clone() };
+            mk.id = *id;
             mk.kind = marker::LINE_STRIP;
             mk.scale = Vector3 { x: 0.04 * size, y: 0.0, z: 0.0 };
-            mk.color = ColorRgba::from_rgba(SEGMENT_COLOURS[segment].1);
+            mk.color = ColorRgba::from_rgba(*colour);
+        }
+        let com = &mut m[n + COM];
+        com.ns = FrameId::new("com");
+        com.kind = marker::SPHERE;
+        com.scale = Vector3 { x: 0.15 * size, y: 0.15 * size, z: 0.15 * size };
+        com.color = ColorRgba::from_rgba(COM_COLOUR);
+        let pendulum = FrameId::new("pendulum");
+        let pivot = &mut m[n + PIVOT];
+        pivot.ns = pendulum.clone();
+        pivot.kind = marker::CUBE;
+        pivot.scale = Vector3 { x: 0.08 * size, y: 0.08 * size, z: 0.08 * size };
+        pivot.color = ColorRgba::from_rgba(PIVOT_COLOUR);
+        let leg = &mut m[n + LEG];
+        leg.ns = pendulum;
+        leg.id = 1;
+        leg.kind = marker::LINE_STRIP;
+        leg.scale = Vector3 { x: 0.015 * size, y: 0.0, z: 0.0 };
+        leg.color = ColorRgba::from_rgba(LEG_COLOUR);
+        let capture = &mut m[n + CAPTURE];
+        capture.ns = FrameId::new("capture_point");
+        capture.kind = marker::CYLINDER;
+        capture.action = marker::DELETE;
+        capture.scale = Vector3 { x: 0.15 * size, y: 0.15 * size, z: 0.01 * size };
+        capture.color = ColorRgba::from_rgba(CAPTURE_COLOUR);
+        if !feet {
+            for k in [PIVOT, LEG] {
+                m[n + k].action = marker::DELETE;
+            }
+        }
+        m
+    }
+
+    /// The points of one sample, in the root frame: `feet` = the pivot and the capture
+    /// point (hidden when unknown), for a robot with feet.
+    pub fn update(&self, m: &mut [Marker], stamp: Time, data: &Data, com: &V3<f64>, feet: Option<(V3<f64>, Option<V3<f64>>)>) {
+        for mk in m.iter_mut() {
+            mk.header.stamp = stamp;
+        }
+        for (mk, (line, _, _)) in m.iter_mut().zip(&self.lines) {
+            match line {
+                Line::Visual { link, ends } => {
+                    let pose = &data.link_pose[*link];
+                    set_line(mk, &pose.act(&ends[0]), &pose.act(&ends[1]));
+                }
+                Line::Joint { parent, child } => {
+                    set_line(mk, &data.link_pose[*parent].translation, &data.link_pose[*child].translation)
+                }
+            }
+        }
+        let n = self.lines.len();
+        m[n + COM].pose.position = point(com);
+        if let Some((pivot, capture)) = feet {
+            m[n + PIVOT].pose.position = point(&pivot);
+            set_line(&mut m[n + LEG], &pivot, com);
+            let c = &mut m[n + CAPTURE];
+            match capture {
+                Some(x) => {
+                    c.action = marker::ADD;
+                    c.pose.position = point(&x);
+                }
+                None => c.action = marker::DELETE,
+            }
         }
     }
-    let com = &mut m[MARKER_COM];
-    com.ns = FrameId::new("com");
-    com.kind = marker::SPHERE;
-    com.scale = Vector3 { x: 0.15 * size, y: 0.15 * size, z: 0.15 * size };
-    com.color = ColorRgba::from_rgba(COM_COLOUR);
-    let pivot = &mut m[MARKER_PIVOT];
-    pivot.ns = ns_pendulum.clone();
-    pivot.kind = marker::CUBE;
-    pivot.scale = Vector3 { x: 0.08 * size, y: 0.08 * size, z: 0.08 * size };
-    pivot.color = ColorRgba::from_rgba(PIVOT_COLOUR);
-    let leg = &mut m[MARKER_LEG];
-    leg.ns = ns_pendulum;
-    leg.id = 1;
-    leg.kind = marker::LINE_STRIP;
-    leg.scale = Vector3 { x: 0.015 * size, y: 0.0, z: 0.0 };
-    leg.color = ColorRgba::from_rgba(LEG_COLOUR);
-    let capture = &mut m[MARKER_CAPTURE];
-    capture.ns = FrameId::new("capture_point");
-    capture.kind = marker::CYLINDER;
-    capture.action = marker::DELETE;
-    capture.scale = Vector3 { x: 0.15 * size, y: 0.15 * size, z: 0.01 * size };
-    capture.color = ColorRgba::from_rgba(CAPTURE_COLOUR);
 }
 
+/// The ends of a box's longest edge or a cylinder's axis, in the link frame: first the end
+/// nearer the link's origin (where its joint is), on a tie the one along +axis.
+fn long_axis(v: &urdf_rs::Visual) -> Option<[V3<f64>; 2]> {
+    let (axis, length) = match &v.geometry {
+        urdf_rs::Geometry::Box { size } => {
+            let s = size.0;
+            let k = (0..3).fold(0, |k, i| if s[i] > s[k] { i } else { k });
+            (V3::ith(k, 1.0), s[k])
+        }
+        urdf_rs::Geometry::Cylinder { length, .. } | urdf_rs::Geometry::Capsule { length, .. } => (V3::z(), *length),
+        _ => return None,
+    };
+    if !(length > 0.0 && length.is_finite()) {
+        return None;
+    }
+    let origin = Transform::from_xyz_rpy(v.origin.xyz.0, v.origin.rpy.0);
+    let half = origin.rotation * axis * (0.5 * length);
+    let (a, b) = (origin.translation + half, origin.translation - half);
+    Some(if b.norm() < a.norm() - 1e-12 * length { [b, a] } else { [a, b] })
+}
 
-/// The points and positions of one sample; the capture point is hidden when unknown.
-pub fn update_markers(
-    markers: &mut MarkerArray<NUM_MARKERS>,
-    stamp: Time,
-    kin: &Kinematics,
-    com: &V3<f64>,
-    pivot: &V3<f64>,
-    capture: Option<V3<f64>>,
-) {
-    let m = &mut markers.markers.0;
-    for mk in m.iter_mut() {
-        mk.header.stamp = stamp;
-    }
-    let p = &kin.points;
-    set_points(&mut m[0], &[p[0][0], p[1][0]]);
-    for side in 0..2 {
-        for seg in 0..3 {
-            set_points(&mut m[1 + 3 * side + seg], &[p[side][seg], p[side][seg + 1]]);
-        }
-    }
-    m[MARKER_COM].pose.position = point(com);
-    m[MARKER_PIVOT].pose.position = point(pivot);
-    set_points(&mut m[MARKER_LEG], &[*pivot, *com]);
-    let c = &mut m[MARKER_CAPTURE];
-    match capture {
-        Some(x) => {
-            c.action = marker::ADD;
-            c.pose.position = point(&x);
-        }
-        None => c.action = marker::DELETE,
-    }
+fn set_line(m: &mut Marker, a: &V3<f64>, b: &V3<f64>) {
+    m.points.items[0] = point(a);
+    m.points.items[1] = point(b);
+    m.points.len = 2;
 }

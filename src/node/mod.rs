@@ -7,36 +7,35 @@
 //! transient-local) and the URDF on `robot_description` (once, transient-local). Offers the services
 //! `~/pendulum_forces` and `~/joint_torques`, and the usual parameter services.
 //!
-//! This file wires the parts to ros2-client; the DDS-free work is in `settings`, `input`,
-//! `outputs`, `markers` and `services`, the plumbing both programs share in [`crate::app`].
-//! The inputs are handled on RustDDS's event-loop thread ([`hot`]); services, parameters,
-//! /clock, signals and the watchdog run on the main thread's executor.
+//! Every robot (a URDF, the thesis robot, a YAML description) runs through the one engine
+//! ([`engine`]): what the parameters select is a rigid-body tree ([`settings`]). This file
+//! wires the parts to ros2-client; the DDS-free work is in `settings`, `input`, `engine`,
+//! `markers`, `services` and `startup`, the plumbing both programs share in
+//! [`crate::app`]. The inputs are handled on RustDDS's event-loop thread ([`hot`]);
+//! services, parameters, /clock, signals and the watchdog run on the main thread's executor.
 
-pub mod any;
+pub mod engine;
 pub mod gravity;
 pub mod hot;
 pub mod input;
 pub mod markers;
-pub mod outputs;
 pub mod publishers;
 pub mod services;
 pub mod settings;
+pub mod startup;
 
 use crate::app::{self, Program, Spin, Start, STOPPED};
 use crate::clock::Clock;
 use crate::endpoints::{best_effort_subscription, send, service_qos, suppressed};
-use crate::logging::{LogSink, Logger};
+use crate::logging::Logger;
 use crate::msgs::*;
 use crate::throttle::Throttle;
+use engine::Core;
 use futures::{FutureExt, StreamExt};
-use any::{AnyCore, AnySettings};
 use hot::{lock, Hot};
-use input::Rejected;
-use outputs::{Core, NUM_FIXED};
-use publishers::{AnyPublishers, Names, Publishers};
-use ros2_client::{Name, ServiceMapping, ServiceTypeName, Subscription};
-use settings::{NodeParams, Settings};
-use ros2_client::Publisher;
+use publishers::{Names, Publishers};
+use ros2_client::{Message, Name, Publisher, Server, ServiceMapping, ServiceTypeName, Subscription};
+use settings::{NodeParams, RobotSettings};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -69,7 +68,7 @@ services     ~/pendulum_forces      biped_dynamics_interfaces/srv/PendulumForces
 parameters   robot_description (URDF text), config_file ('' | FILE.urdf | FILE.yaml),
              left_foot_frame, right_foot_frame (URDF links), left_foot_contact, right_foot_contact
              ([x, y, z] in the foot frame), link_names (read-only),
-             axis_convention ('' | thesis | chained), stance_side (auto),
+             axis_convention ('' | chained; thesis is the CLI's), stance_side (auto),
              pivot (foot_centre | ankle | toe), base_frame (pelvis), frame_prefix (''),
              publish_tf (true), publish_robot_description (true), publish_markers (true),
              use_sim_time (false; true: /tf_static stamped with /clock),
@@ -84,382 +83,189 @@ pub fn main(argv: &[String]) -> i32 {
     app::main(&PROGRAM, argv, plan, serve)
 }
 
-/// The robot the parameters select: the chain model (thesis or YAML), or a URDF.
-pub enum Chosen {
-    Chain(Settings),
-    Urdf(AnySettings),
-}
-
-fn plan(start: &Start) -> Result<((NodeParams, Chosen), Vec<String>), String> {
+fn plan(start: &Start) -> Result<((NodeParams, RobotSettings), Vec<String>), String> {
     let (params, mut warnings) = NodeParams::from_values(&start.values)?;
-    let chosen = match settings::urdf_source(&params)? {
-        Some((urdf, source)) => {
-            if !params.config_file.trim().is_empty() && !params.robot_description.trim().is_empty() {
-                warnings.push(format!(
-                    "both config_file and robot_description are set: the robot is config_file's ({source})"
-                ));
-            }
-            if params.base_frame != NodeParams::default().base_frame {
-                warnings.push(format!(
-                    "base_frame '{}' is ignored for a URDF robot: its frames are its link names",
-                    params.base_frame
-                ));
-            }
-            Chosen::Urdf(AnySettings::from_params(&params, urdf, source)?)
-        }
-        None => Chosen::Chain(Settings::from_params(&params)?),
-    };
-    Ok(((params, chosen), warnings))
-}
-
-/// The node's work for the robot it runs: the chain model's or the general engine's.
-pub enum Engine {
-    Chain(Core, Publishers),
-    Urdf(AnyCore, AnyPublishers),
-}
-
-impl Engine {
-    /// One JointState through the engine, its outputs published; true when it had no
-    /// velocities and a stamp not after the previous one.
-    fn joint_state(
-        &mut self,
-        js: &JointState,
-        n: &Names,
-        th: &mut Throttle<1>,
-        log: &dyn LogSink,
-    ) -> Result<bool, Rejected> {
-        match self {
-            Engine::Chain(core, p) => {
-                let out = core.process(js)?;
-                p.publish(out, n, th, log);
-                Ok(out.stamp_not_increasing)
-            }
-            Engine::Urdf(core, p) => {
-                let out = core.process(js)?;
-                p.publish(out, n, th, log);
-                Ok(out.stamp_not_increasing)
-            }
-        }
-    }
-
-    fn imu(&mut self, m: &Imu) -> Result<(), String> {
-        match self {
-            Engine::Chain(core, _) => core.imu(m),
-            Engine::Urdf(core, _) => core.imu(m),
-        }
-    }
-
-    /// The IMU's frame and the footprint frame, for the startup line.
-    fn imu_line(&self) -> Option<String> {
-        let (s, link) = match self {
-            Engine::Chain(core, _) => core.settings().imu.as_ref().map(|(s, l)| (s, l.name().to_string()))?,
-            Engine::Urdf(core, _) => core.settings.imu.as_ref().map(|(s, l)| (s, core.robot().links[*l].name.clone()))?,
-        };
-        Some(format!(
-            "use_imu: base orientation from sensor_msgs/Imu on {{imu}} (IMU fixed to '{link}'); com, com_velocity, pivot, \
-             pendulum and capture point in the gravity-aligned frame '{}' (REP-120: z up, {}, origin between the feet on \
-             the floor), published on TF as a child of the root; JointStates wait for the first Imu",
-            s.footprint_frame,
-            match s.heading {
-                biped_model::footprint::Heading::Base => "x along the base's heading",
-                biped_model::footprint::Heading::World => "x along the IMU world's east (footprint_heading world)",
-            }
-        ))
-    }
-
-    /// Which outputs have a subscriber, after a change of the graph.
-    fn refresh(&mut self, node: &ros2_client::Node) {
-        match self {
-            Engine::Chain(core, p) => core.heard = p.refresh(node),
-            Engine::Urdf(core, p) => core.heard = p.refresh(node),
-        }
-    }
-
-    fn pendulum_forces(&self, req: &PendulumForcesRequest) -> PendulumForcesResponse {
-        match self {
-            Engine::Chain(core, _) => core.pendulum_forces(req),
-            Engine::Urdf(core, _) => core.pendulum_forces(req),
-        }
-    }
-
-    fn joint_torques(&mut self, req: &JointTorquesRequest) -> JointTorquesResponse {
-        match self {
-            Engine::Chain(core, _) => core.joint_torques(req),
-            Engine::Urdf(core, _) => core.joint_torques(req),
-        }
-    }
+    let (robot, more) = settings::choose(&params)?;
+    warnings.extend(more);
+    Ok(((params, robot), warnings))
 }
 
 /// The transient-local outputs, written from the async side only and never under the
 /// engine's lock: a reliable write may wait for acknowledgements, which the event-loop
 /// thread handles, and that thread may be waiting for the lock.
 struct Latched {
-    tf_static: StaticTf,
+    tf_static: Option<Publisher<TfList>>,
     /// Kept alive: a late subscriber gets the URDF from this writer's history.
     _robot_description: Option<Publisher<StringMsg>>,
 }
 
-enum StaticTf {
-    Chain(Option<Publisher<TfMessage<NUM_FIXED>>>),
-    Urdf(Option<Publisher<TfList>>),
-}
-
 impl Latched {
-    /// Takes the latched publishers out of the engine, sending the URDF once.
-    fn take(engine: &mut Engine, topic: &str, th: &mut Throttle<1>, log: &Logger) -> Latched {
-        let (text, description, tf_static) = match engine {
-            Engine::Chain(core, p) => {
-                (core.robot_description(), p.robot_description.take(), StaticTf::Chain(p.tf_static.take()))
-            }
-            Engine::Urdf(core, p) => {
-                (core.robot_description(), p.robot_description.take(), StaticTf::Urdf(p.tf_static.take()))
-            }
-        };
+    /// Takes the latched publishers out of the engine's, sending the URDF once.
+    fn take(core: &Core, p: &mut Publishers, topic: &str, th: &mut Throttle<1>, log: &Logger) -> Latched {
+        let description = p.robot_description.take();
         if let Some(pb) = &description {
-            send(pb, StringMsg { data: text }, topic, th, log);
+            send(pb, StringMsg { data: core.robot_description() }, topic, th, log);
         }
-        Latched { tf_static, _robot_description: description }
+        Latched { tf_static: p.tf_static.take(), _robot_description: description }
     }
 
     fn send_static(&self, hot: &Mutex<Hot>, stamp: Time, topic: &str, th: &mut Throttle<1>, log: &Logger) {
-        match &self.tf_static {
-            StaticTf::Chain(Some(pb)) => {
-                let m = match &mut lock(hot).engine {
-                    Engine::Chain(core, _) => Some(core.static_transforms(stamp)),
-                    Engine::Urdf(..) => None,
-                };
-                if let Some(m) = m {
-                    send(pb, m, topic, th, log);
-                }
-            }
-            StaticTf::Urdf(Some(pb)) => {
-                let m = match &lock(hot).engine {
-                    Engine::Urdf(core, _) => Some(core.static_transforms(stamp)),
-                    Engine::Chain(..) => None,
-                };
-                if let Some(m) = m {
-                    send(pb, m, topic, th, log);
-                }
-            }
-            StaticTf::Chain(None) | StaticTf::Urdf(None) => {}
+        if let Some(pb) = &self.tf_static {
+            let m = lock(hot).core.static_transforms(stamp);
+            send(pb, m, topic, th, log);
         }
     }
 }
 
-fn serve(
-    start: Start,
-    (params, chosen): (NodeParams, Chosen),
-    signals: async_signal::Signals,
-    log: &mut Logger,
-) -> Result<(), String> {
-    let n = Names::resolve(&start.resolver)?;
-    let Names {
-        joint_states: t_joint_states,
-        link_poses: t_link_poses,
-        com: t_com,
-        com_velocity: t_com_velocity,
-        pivot: t_pivot,
-        coordinates: t_coordinates,
-        rates: t_rates,
-        capture_point: t_capture,
-        markers: t_markers,
-        robot_description: t_description,
-        tf: t_tf,
-        tf_static: t_tf_static,
-        pendulum_forces: s_pendulum,
-        joint_torques: s_torques,
-        imu: t_imu,
-    } = &n;
-    let resolver = &start.resolver;
-    let (publish_tf, publish_markers, publish_description) = match &chosen {
-        Chosen::Chain(s) => (s.publish_tf, s.publish_markers, s.publish_robot_description),
-        Chosen::Urdf(s) => (s.publish_tf, s.publish_markers, s.publish_robot_description),
-    };
-    // Read-only: the robot's links in link_poses order, for clients to name the poses.
-    let mut declared = params.declared();
-    declared.push((
-        "link_names",
-        crate::params::ParameterValue::StringArray(match &chosen {
-            Chosen::Chain(_) => biped_model::Link::ALL.iter().map(|l| l.name().to_string()).collect(),
-            Chosen::Urdf(s) => s.link_names(),
-        }),
-    ));
+/// One service: its server and the engine's answer, with its refusals logged (throttled).
+struct Service<Req: Message, Resp: Message> {
+    name: String,
+    server: Server<Req, Resp>,
+    answer: fn(&mut Core, &Req) -> Resp,
+    /// The message of a refusal (`success: false`), None for a success.
+    refusal: fn(&Resp) -> Option<&str>,
+}
 
-    let clock = Clock::new(params.use_sim_time);
-    input::refuse_oversize_samples(log.stderr_name(), THROTTLE_PERIOD);
-    let (context, mut node, joined) = app::join(log, &start, declared)?;
-    let (domain, range, participant) = (joined.domain, joined.range, joined.participant);
+impl<Req: Message, Resp: Message> Service<Req, Resp> {
+    fn create(
+        node: &mut ros2_client::Node,
+        name: &str,
+        ty: &str,
+        answer: fn(&mut Core, &Req) -> Resp,
+        refusal: fn(&Resp) -> Option<&str>,
+    ) -> Result<Self, String> {
+        let parsed = Name::parse(name).map_err(|e| format!("service name '{name}': {e}"))?;
+        // Mapped as rmw_fastrtps does (Enhanced).
+        let server = node
+            .create_server::<Req, Resp>(
+                ServiceMapping::Enhanced,
+                &parsed,
+                &ServiceTypeName::new("biped_dynamics_interfaces", ty),
+                service_qos(),
+                service_qos(),
+            )
+            .map_err(|e| format!("service '{name}': {e}"))?;
+        Ok(Service { name: name.to_string(), server, answer, refusal })
+    }
 
-    // Input: a best-effort reader matches both reliable and best-effort writers.
-    let js_sub: Subscription<Refilled> =
-        best_effort_subscription(&mut node, &t_joint_states, "sensor_msgs", "JointState", 10)?;
-
-    let mut engine = match chosen {
-        Chosen::Chain(settings) => {
-            let core = Core::new(settings)?;
-            let p = Publishers::create(&mut node, &n, core.settings())?;
-            Engine::Chain(core, p)
-        }
-        Chosen::Urdf(settings) => {
-            let core = AnyCore::new(settings);
-            let p = AnyPublishers::create(&mut node, &n, &core.settings)?;
-            Engine::Urdf(core, p)
-        }
-    };
-
-    // Services, mapped as rmw_fastrtps does (Enhanced).
-    let service_name = |s: &str| Name::parse(s).map_err(|e| format!("service name '{s}': {e}"));
-    let pf_server = node
-        .create_server::<PendulumForcesRequest, PendulumForcesResponse>(
-            ServiceMapping::Enhanced,
-            &service_name(&s_pendulum)?,
-            &ServiceTypeName::new("biped_dynamics_interfaces", "PendulumForces"),
-            service_qos(),
-            service_qos(),
-        )
-        .map_err(|e| format!("service '{s_pendulum}': {e}"))?;
-    let jt_server = node
-        .create_server::<JointTorquesRequest, JointTorquesResponse>(
-            ServiceMapping::Enhanced,
-            &service_name(&s_torques)?,
-            &ServiceTypeName::new("biped_dynamics_interfaces", "JointTorques"),
-            service_qos(),
-            service_qos(),
-        )
-        .map_err(|e| format!("service '{s_torques}': {e}"))?;
-
-    let imu_sub = match engine.imu_line() {
-        Some(_) => {
-            // Sensor data: a best-effort reader matches both kinds of IMU drivers.
-            Some(best_effort_subscription::<Refilled>(&mut node, &t_imu, "sensor_msgs", "Imu", 5)?)
-        }
-        None => None,
-    };
-    let clock_sub = app::clock_input(&mut node, &clock)?;
-    let spin = Spin::start(&mut node, PROGRAM.name)?;
-
-    let outputs_off = |what: &str| -> String {
-        let m = if publish_markers { format!("on {t_markers}") } else { "off (publish_markers false)".into() };
-        let d = if publish_description {
-            format!("on {t_description}")
-        } else {
-            "off (publish_robot_description false)".into()
-        };
-        let tf = if publish_tf { format!("on {t_tf} and {t_tf_static}") } else { "off (publish_tf false)".into() };
-        format!(
-            "subscribes {t_joint_states}; publishes {t_link_poses}, {t_com}, {t_com_velocity}, {what}markers {m}, \
-             URDF {d}; TF {tf}"
-        )
-    };
-    match &engine {
-        Engine::Chain(core, _) => {
-            let m = core.model();
-            let convention = m.convention.name();
-            log.info(&format!(
-                "started {} on ROS domain {domain} (discovery {range}): robot '{}' from {}, {} joints [{}], \
-                 {} links, total mass {} kg, gravity {} m/s^2, axis convention '{convention}', stance {}, pivot {}",
-                resolver.node_fqn(),
-                m.description.name,
-                core.settings().model_source,
-                m.joint_names().len(),
-                m.joint_names().join(", "),
-                biped_model::NUM_LINKS,
-                m.total_mass,
-                m.gravity,
-                params.stance_side,
-                params.pivot,
-            ));
-            log.info(&format!(
-                "{} (frames '{}', root '{}'); services {s_pendulum}, {s_torques}",
-                outputs_off(&format!("{t_pivot}, {t_coordinates}, {t_rates}, {t_capture}, ")),
-                params.frame_prefix,
-                core.base_frame_id().as_str(),
-            ));
-            if convention == "thesis" {
-                log.warn(&format!(
-                    "axis_convention 'thesis': TF, link poses and markers follow the thesis's axes, but the URDF ({}) \
-                     and so robot_state_publisher and RViz's RobotModel fed by it follow 'chained' (the two differ at \
-                     the ankles when hip roll and knee are both bent)",
-                    if publish_description { t_description.as_str() } else { "`biped urdf`" }
-                ));
+    /// Answers one request (or says why it could not be read).
+    async fn handle(
+        &self,
+        request: ros2_client::ReadResult<(ros2_client::RmwRequestId, Req)>,
+        hot: &Mutex<Hot>,
+        throttles: &mut Throttles,
+        slot: usize,
+        log: &Logger,
+    ) {
+        match request {
+            Ok((id, req)) => {
+                let resp = (self.answer)(&mut lock(hot).core, &req);
+                if let Some(why) = (self.refusal)(&resp) {
+                    if let Some(n) = throttles.refused.check(slot, Instant::now()) {
+                        log.warn(&format!("{}: {why}{}", self.name, suppressed(n)));
+                    }
+                }
+                if let Err(e) = self.server.async_send_response(id, resp).await {
+                    log.warn(&format!("{}: could not send the response: {e}", self.name));
+                }
+            }
+            Err(e) => {
+                if let Some(n) = throttles.unread.check(slot, Instant::now()) {
+                    log.warn(&format!("{}: could not read a request: {e}{}", self.name, suppressed(n)));
+                }
             }
         }
-        Engine::Urdf(core, _) => {
-            let r = core.robot();
-            let s = &core.settings;
-            let pendulum = match &s.feet {
-                Some(f) => format!(
-                    "pendulum on feet '{}' and '{}' (contacts {:?} and {:?}), stance {}",
-                    r.links[f.links[0]].name,
-                    r.links[f.links[1]].name,
-                    f.contacts[0].as_slice(),
-                    f.contacts[1].as_slice(),
-                    params.stance_side
-                ),
-                None => format!("pendulum and capture point off: {}", s.no_feet),
-            };
-            log.info(&format!(
-                "started {} on ROS domain {domain} (discovery {range}): robot '{}' from {} (URDF), {} joints, {} links \
-                 (root '{}', {} fixed joints), total mass {} kg, gravity {} m/s^2; {pendulum}",
-                resolver.node_fqn(),
-                r.name,
-                s.source,
-                r.nq(),
-                r.links.len(),
-                r.root_link(),
-                r.fixed_joints.len(),
-                r.total_mass,
-                r.gravity,
-            ));
-            let pendulum_topics = if core.has_feet() {
-                format!("{t_pivot}, {t_coordinates}, {t_rates}, {t_capture}, ")
-            } else {
-                String::new()
-            };
-            log.info(&format!(
-                "{} (frames '{}' + link names, root '{}'); services {s_pendulum}, {s_torques}",
-                outputs_off(&pendulum_topics),
-                params.frame_prefix,
-                core.root_frame().as_str(),
-            ));
-        }
     }
+}
 
-    if let Some(line) = engine.imu_line() {
-        log.info(&line.replace("{imu}", t_imu));
+/// One slot per service.
+struct Throttles {
+    refused: Throttle<2>,
+    unread: Throttle<2>,
+}
+
+/// Everything the node holds on the graph, created at start-up. Dropped in this order:
+/// the engine and the outputs before the node, the node before its participant.
+struct Wiring {
+    hot: Arc<Mutex<Hot>>,
+    latched: Latched,
+    pendulum_forces: Service<PendulumForcesRequest, PendulumForcesResponse>,
+    joint_torques: Service<JointTorquesRequest, JointTorquesResponse>,
+    clock: Clock,
+    clock_sub: Option<Subscription<ClockMsg>>,
+    spin: Spin,
+    node: ros2_client::Node,
+    joined: app::Joined,
+    _context: ros2_client::Context,
+}
+
+impl Wiring {
+    /// The node on the graph, its URDF sent; the inputs for the event-loop hook.
+    fn create(start: &Start, params: &NodeParams, robot: RobotSettings, n: &Names, log: &mut Logger) -> Result<(Wiring, hot::Inputs), String> {
+        // Read-only: the robot's links in link_poses order, for clients to name the poses.
+        let mut declared = params.declared();
+        declared.push(("link_names", crate::params::ParameterValue::StringArray(robot.link_names())));
+        let clock = Clock::new(params.use_sim_time);
+        input::refuse_oversize_samples(log.stderr_name(), THROTTLE_PERIOD);
+        let (context, mut node, joined) = app::join(log, start, declared)?;
+        // Input: a best-effort reader matches both reliable and best-effort writers.
+        let joint_states: Subscription<Refilled> =
+            best_effort_subscription(&mut node, &n.joint_states, "sensor_msgs", "JointState", 10)?;
+        // Sensor data: a best-effort reader matches both kinds of IMU drivers.
+        let imu = match robot.imu {
+            Some(_) => Some(best_effort_subscription::<Refilled>(&mut node, &n.imu, "sensor_msgs", "Imu", 5)?),
+            None => None,
+        };
+        let core = Core::new(robot)?;
+        let mut publishers = Publishers::create(&mut node, n, core.settings())?;
+        let refused_pf = |r: &PendulumForcesResponse| (!r.success).then_some(r.message.as_str());
+        let refused_jt = |r: &JointTorquesResponse| (!r.success).then_some(r.message.as_str());
+        let pendulum_forces = Service::create(&mut node, &n.pendulum_forces, "PendulumForces", |c, r| c.pendulum_forces(r), refused_pf)?;
+        let joint_torques = Service::create(&mut node, &n.joint_torques, "JointTorques", |c, r| c.joint_torques(r), refused_jt)?;
+        let clock_sub = app::clock_input(&mut node, &clock)?;
+        let spin = Spin::start(&mut node, PROGRAM.name)?;
+        let latched = Latched::take(&core, &mut publishers, &n.robot_description, &mut Throttle::new(THROTTLE_PERIOD), log);
+        let mut hot = Hot::new(core, publishers, n.clone());
+        hot.refresh(&node);
+        let inputs = hot::Inputs { joint_states, buffer: Default::default(), imu, imu_buffer: Default::default() };
+        let hot = Arc::new(Mutex::new(hot));
+        Ok((Wiring { hot, latched, pendulum_forces, joint_torques, clock, clock_sub, spin, node, joined, _context: context }, inputs))
+    }
+}
+
+fn serve(start: Start, (params, robot): (NodeParams, RobotSettings), signals: async_signal::Signals, log: &mut Logger) -> Result<(), String> {
+    let n = Names::resolve(&start.resolver)?;
+    let (w, inputs) = Wiring::create(&start, &params, robot, &n, log)?;
+    for line in startup::lines(&start.resolver.node_fqn(), w.joined.domain, &w.joined.range, &lock(&w.hot).core, &params, &n) {
+        log.info(&line);
     }
     let mut publish_throttle = Throttle::<1>::new(THROTTLE_PERIOD);
-    let latched = Latched::take(&mut engine, &t_description, &mut publish_throttle, log);
-    engine.refresh(&node);
-    let hot = Arc::new(Mutex::new(Hot::new(engine, n.clone())));
     // With use_sim_time the fixed frames wait for the first /clock: stamped at zero they
     // would be older than any simulated lookup.
-    if clock.is_simulated() {
+    if w.clock.is_simulated() {
         log.info("use_sim_time: stamping with /clock; /tf_static is published when the first /clock arrives");
     } else {
-        latched.send_static(&hot, clock.now(), &t_tf_static, &mut publish_throttle, log);
+        w.latched.send_static(&w.hot, w.clock.now(), &n.tf_static, &mut publish_throttle, log);
     }
 
     // From here on JointStates and Imus are handled on RustDDS's event-loop thread (node::hot).
     let (queued_log, hook_log) = hot::log_queue();
     {
-        let hot = Arc::clone(&hot);
-        let inputs = hot::Inputs { joint_states: js_sub, buffer: Default::default(), imu: imu_sub, imu_buffer: Default::default() };
-        participant.set_user_traffic_hook(Some(Box::new(move || hot::on_traffic(&hot, &inputs, &queued_log))));
+        let hot = Arc::clone(&w.hot);
+        w.joined.participant.set_user_traffic_hook(Some(Box::new(move || hot::on_traffic(&hot, &inputs, &queued_log))));
     }
 
     let log_ref: &Logger = log;
     let mut dds_died = false;
     let main_loop = async {
-        let mut read_throttle = Throttle::<2>::new(THROTTLE_PERIOD);
-        let mut service_throttle = Throttle::<2>::new(THROTTLE_PERIOD);
-        let pf_stream = pf_server.receive_request_stream();
-        let jt_stream = jt_server.receive_request_stream();
-        let clock_stream = app::stream_of(&clock_sub);
+        let mut throttles = Throttles { refused: Throttle::new(THROTTLE_PERIOD), unread: Throttle::new(THROTTLE_PERIOD) };
+        let pf_stream = w.pendulum_forces.server.receive_request_stream();
+        let jt_stream = w.joint_torques.server.receive_request_stream();
+        let clock_stream = app::stream_of(&w.clock_sub);
         // Subscriber counts change only on graph events; the spinner updates them before
         // it sends the event. The channel drops events when full, so the watchdog's tick
         // refreshes too.
-        let graph = futures::stream::iter(node.status_receiver()).flatten().fuse();
+        let graph = futures::stream::iter(w.node.status_receiver()).flatten().fuse();
         let mut hook_log = hook_log.fuse();
         let mut signals = signals.fuse();
         let mut watchdog = StreamExt::fuse(smol::Timer::interval(WATCHDOG_PERIOD));
@@ -467,46 +273,12 @@ fn serve(
         loop {
             futures::select! {
                 line = hook_log.select_next_some() => log_ref.log(line.0, &line.1),
-                _ = graph.select_next_some() => lock(&hot).engine.refresh(&node),
-                request = pf_stream.select_next_some() => match request {
-                    Ok((id, req)) => {
-                        let resp = lock(&hot).engine.pendulum_forces(&req);
-                        if !resp.success {
-                            if let Some(n) = service_throttle.check(0, Instant::now()) {
-                                log_ref.warn(&format!("{s_pendulum}: {}{}", resp.message, suppressed(n)));
-                            }
-                        }
-                        if let Err(e) = pf_server.async_send_response(id, resp).await {
-                            log_ref.warn(&format!("{s_pendulum}: could not send the response: {e}"));
-                        }
-                    }
-                    Err(e) => {
-                        if let Some(n) = read_throttle.check(0, Instant::now()) {
-                            log_ref.warn(&format!("{s_pendulum}: could not read a request: {e}{}", suppressed(n)));
-                        }
-                    }
-                },
-                request = jt_stream.select_next_some() => match request {
-                    Ok((id, req)) => {
-                        let resp = lock(&hot).engine.joint_torques(&req);
-                        if !resp.success {
-                            if let Some(n) = service_throttle.check(1, Instant::now()) {
-                                log_ref.warn(&format!("{s_torques}: {}{}", resp.message, suppressed(n)));
-                            }
-                        }
-                        if let Err(e) = jt_server.async_send_response(id, resp).await {
-                            log_ref.warn(&format!("{s_torques}: could not send the response: {e}"));
-                        }
-                    }
-                    Err(e) => {
-                        if let Some(n) = read_throttle.check(1, Instant::now()) {
-                            log_ref.warn(&format!("{s_torques}: could not read a request: {e}{}", suppressed(n)));
-                        }
-                    }
-                },
+                _ = graph.select_next_some() => lock(&w.hot).refresh(&w.node),
+                request = pf_stream.select_next_some() => w.pendulum_forces.handle(request, &w.hot, &mut throttles, 0, log_ref).await,
+                request = jt_stream.select_next_some() => w.joint_torques.handle(request, &w.hot, &mut throttles, 1, log_ref).await,
                 m = clock_stream.select_next_some() => if let Ok((m, _)) = m {
-                    if clock.set(m.clock) {
-                        latched.send_static(&hot, clock.now(), &t_tf_static, &mut publish_throttle, log_ref);
+                    if w.clock.set(m.clock) {
+                        w.latched.send_static(&w.hot, w.clock.now(), &n.tf_static, &mut publish_throttle, log_ref);
                     }
                 },
                 signal = signals.select_next_some() => {
@@ -523,22 +295,85 @@ fn serve(
                         dds_died = true;
                         break;
                     }
-                    lock(&hot).engine.refresh(&node);
+                    lock(&w.hot).refresh(&w.node);
                 }
             }
         }
     };
-    spin.run_until(&node, main_loop.fuse());
+    w.spin.run_until(&w.node, main_loop.fuse());
     // The hook owns the input readers and a handle on the engine; removing it waits
     // for a running call, and drops them here, before the node and the participant.
-    participant.set_user_traffic_hook(None);
-    drop((hot, latched, pf_server, jt_server, clock_sub));
-    drop(node);
-    drop(participant);
-    drop(context);
+    w.joined.participant.set_user_traffic_hook(None);
+    drop(w);
     if dds_died {
         return Err(format!("{STOPPED}: RustDDS's threads died (see the error above); restart the node"));
     }
     Ok(())
 }
 
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::names::Resolver;
+
+    /// The node's interface as `Names` resolves it in the root namespace, relative as a
+    /// user writes it: topics, `/tf`, `~/service`.
+    fn interface() -> Vec<String> {
+        let n = Names::resolve(&Resolver::new("/", PROGRAM.name, vec![])).unwrap();
+        let service = |s: &str| format!("~/{}", s.rsplit('/').next().unwrap());
+        let topic = |s: &str| if s.starts_with("/tf") { s.to_string() } else { s.trim_start_matches('/').to_string() };
+        let mut v: Vec<String> = [
+            &n.joint_states, &n.imu, &n.link_poses, &n.com, &n.com_velocity, &n.pivot, &n.coordinates, &n.rates,
+            &n.capture_point, &n.markers, &n.robot_description, &n.tf, &n.tf_static,
+        ]
+        .iter()
+        .map(|s| topic(s))
+        .collect();
+        v.extend([service(&n.pendulum_forces), service(&n.joint_torques)]);
+        v
+    }
+
+    /// The usage text (`--help`) and the user documentation (README.md, docs/) name the
+    /// same topics, services and parameters as the code.
+    #[test]
+    fn usage_and_docs_name_the_same_interface() {
+        let root = env!("CARGO_MANIFEST_DIR");
+        let mut docs = std::fs::read_to_string(format!("{root}/README.md")).unwrap();
+        for entry in std::fs::read_dir(format!("{root}/docs")).unwrap() {
+            docs += &std::fs::read_to_string(entry.unwrap().path()).unwrap();
+        }
+        // The usage's topic columns: the first word after a section label, or on a
+        // continuation line; "/tf, /tf_static" holds two.
+        let mut listed = Vec::new();
+        let mut section = "";
+        for line in USAGE.lines() {
+            let label = &line[..line.len().min(13)];
+            if !label.trim().is_empty() {
+                section = label.trim();
+            }
+            if ["subscribes", "publishes", "services"].contains(&section) && line.len() > 13 {
+                let column = line[13..].split("  ").next().unwrap().trim();
+                listed.extend(column.split(", ").map(str::to_string));
+            }
+        }
+        let mut want = interface();
+        want.sort();
+        listed.sort();
+        assert_eq!(listed, want, "the usage's topics and services");
+        for name in interface() {
+            assert!(docs.contains(&format!("`{name}`")), "the docs do not name `{name}`");
+        }
+        let parameters = &USAGE[USAGE.find("\nparameters").unwrap()..USAGE.find("\nenvironment").unwrap()];
+        for p in settings::PARAMETER_NAMES {
+            assert!(parameters.contains(p), "the usage does not name parameter {p}");
+            assert!(docs.contains(&format!("`{p}`")), "the docs do not name parameter `{p}`");
+        }
+        // and the usage names no parameter the node does not have
+        let words = parameters
+            .split(|c: char| !(c.is_ascii_lowercase() || c == '_'))
+            .filter(|w| w.contains('_') && !w.starts_with('_') && !w.ends_with('_'));
+        for w in words {
+            assert!(settings::PARAMETER_NAMES.contains(&w) || ["foot_centre", "base_footprint", "tf_static"].contains(&w), "the usage names '{w}'");
+        }
+    }
+}

@@ -4,16 +4,13 @@
 //! `Node`: whether anyone listens is cached in each [`Output`] and refreshed by the async
 //! side on graph events (`refresh`), instead of nine lookups per message.
 
-use super::markers::NUM_MARKERS;
-use super::any::{AnyOutputs, AnySettings};
-use super::outputs::{Outputs, NUM_FIXED};
-use super::settings::Settings;
+use super::engine::{Heard, Outputs};
+use super::settings::RobotSettings;
 use crate::endpoints::{latched, publisher, reliable_volatile, send};
 use crate::logging::LogSink;
 use crate::msgs::*;
 use crate::names::Resolver;
 use crate::throttle::Throttle;
-use biped_model::NUM_LINKS;
 use ros2_client::{Node, Publisher};
 
 /// Every name the node uses, after namespace expansion and remapping.
@@ -59,22 +56,6 @@ impl Names {
     }
 }
 
-/// Which of the outputs that cost most to fill anyone listens to: the engine fills only
-/// those (with only `com` heard, the frame tree's relative poses were a tenth of the
-/// node's instructions per message). All true until the first refresh.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Heard {
-    pub link_poses: bool,
-    pub markers: bool,
-    pub tf: bool,
-}
-
-impl Default for Heard {
-    fn default() -> Self {
-        Heard { link_poses: true, markers: true, tf: true }
-    }
-}
-
 /// A per-JointState output, written only while a subscriber is matched: the outputs are
 /// volatile, so a message nobody has matched is lost anyway, and serialising the nine
 /// outputs of every JointState is most of the node's CPU (tests/bench/README.md).
@@ -100,115 +81,6 @@ impl<M: serde::Serialize> Output<M> {
     }
 }
 
-fn output<M: serde::Serialize>(
-    node: &mut Node,
-    topic: &str,
-    package: &str,
-    ty: &str,
-    qos: ros2_client::QosProfile,
-) -> Result<Output<M>, String> {
-    Ok(Output::new(publisher(node, topic, package, ty, qos)?))
-}
-
-fn optional_output<M: serde::Serialize>(
-    on: bool,
-    node: &mut Node,
-    topic: &str,
-    package: &str,
-    ty: &str,
-    qos: ros2_client::QosProfile,
-) -> Result<Option<Output<M>>, String> {
-    Ok(optional(on, node, topic, package, ty, qos)?.map(Output::new))
-}
-
-/// Refreshes the outputs the engines fill only when heard (both robots have the three)
-/// and says which are.
-fn refresh_drawn<A: serde::Serialize, B: serde::Serialize, C: serde::Serialize>(
-    node: &Node,
-    link_poses: &mut Output<A>,
-    markers: &mut Option<Output<B>>,
-    tf: &mut Option<Output<C>>,
-) -> Heard {
-    link_poses.refresh(node);
-    markers.iter_mut().for_each(|o| o.refresh(node));
-    tf.iter_mut().for_each(|o| o.refresh(node));
-    Heard {
-        link_poses: link_poses.heard,
-        markers: markers.as_ref().is_some_and(|o| o.heard),
-        tf: tf.as_ref().is_some_and(|o| o.heard),
-    }
-}
-
-/// The per-JointState outputs, and the two published once (taken out by the node: they
-/// are written from the async side, never under the engine's lock).
-pub struct Publishers {
-    link_poses: Output<PoseArray<NUM_LINKS>>,
-    com: Output<PointStamped>,
-    com_velocity: Output<Vector3Stamped>,
-    pivot: Output<PointStamped>,
-    coordinates: Output<Vector3Stamped>,
-    rates: Output<Vector3Stamped>,
-    capture_point: Output<PointStamped>,
-    markers: Option<Output<MarkerArray<NUM_MARKERS>>>,
-    tf: Option<Output<TfList>>,
-    /// One message holding every static transform, as tf2_ros's StaticTransformBroadcaster.
-    pub tf_static: Option<Publisher<TfMessage<NUM_FIXED>>>,
-    pub robot_description: Option<Publisher<StringMsg>>,
-}
-
-impl Publishers {
-    pub fn create(node: &mut Node, n: &Names, s: &Settings) -> Result<Publishers, String> {
-        let q = || reliable_volatile(10);
-        Ok(Publishers {
-            link_poses: output(node, &n.link_poses, "geometry_msgs", "PoseArray", q())?,
-            com: output(node, &n.com, "geometry_msgs", "PointStamped", q())?,
-            com_velocity: output(node, &n.com_velocity, "geometry_msgs", "Vector3Stamped", q())?,
-            pivot: output(node, &n.pivot, "geometry_msgs", "PointStamped", q())?,
-            coordinates: output(node, &n.coordinates, "geometry_msgs", "Vector3Stamped", q())?,
-            rates: output(node, &n.rates, "geometry_msgs", "Vector3Stamped", q())?,
-            capture_point: output(node, &n.capture_point, "geometry_msgs", "PointStamped", q())?,
-            markers: optional_output(s.publish_markers, node, &n.markers, "visualization_msgs", "MarkerArray", q())?,
-            // tf2_ros's TransformBroadcaster keeps 100.
-            tf: optional_output(s.publish_tf, node, &n.tf, "tf2_msgs", "TFMessage", reliable_volatile(100))?,
-            tf_static: optional(s.publish_tf, node, &n.tf_static, "tf2_msgs", "TFMessage", latched())?,
-            robot_description: optional(s.publish_robot_description, node, &n.robot_description, "std_msgs", "String", latched())?,
-        })
-    }
-
-    /// Re-reads every output's subscriber count; says which of the costly ones are heard.
-    pub fn refresh(&mut self, node: &Node) -> Heard {
-        for o in [&mut self.com, &mut self.pivot, &mut self.capture_point] {
-            o.refresh(node);
-        }
-        for o in [&mut self.com_velocity, &mut self.coordinates, &mut self.rates] {
-            o.refresh(node);
-        }
-        refresh_drawn(node, &mut self.link_poses, &mut self.markers, &mut self.tf)
-    }
-
-    pub fn publish(&self, out: &Outputs, n: &Names, th: &mut Throttle<1>, log: &dyn LogSink) {
-        self.link_poses.send(|| out.link_poses.clone(), &n.link_poses, th, log);
-        self.com.send(|| out.com.clone(), &n.com, th, log);
-        if out.has_com_velocity {
-            self.com_velocity.send(|| out.com_velocity.clone(), &n.com_velocity, th, log);
-        }
-        self.pivot.send(|| out.pivot.clone(), &n.pivot, th, log);
-        self.coordinates.send(|| out.coordinates.clone(), &n.coordinates, th, log);
-        if out.has_rates {
-            self.rates.send(|| out.rates.clone(), &n.rates, th, log);
-        }
-        if out.has_capture_point {
-            self.capture_point.send(|| out.capture_point.clone(), &n.capture_point, th, log);
-        }
-        if let Some(p) = &self.markers {
-            p.send(|| out.markers.clone(), &n.markers, th, log);
-        }
-        if let Some(p) = &self.tf {
-            p.send(|| out.tf.clone(), &n.tf, th, log);
-        }
-    }
-}
-
 /// A publisher that a setting (or the robot) may switch off.
 fn optional<M: serde::Serialize>(
     on: bool,
@@ -225,8 +97,10 @@ fn optional<M: serde::Serialize>(
     }
 }
 
-/// The publishers of a URDF robot: sized by the robot; the pendulum's only with feet.
-pub struct AnyPublishers {
+/// The per-JointState outputs (the pendulum's only for a robot with feet), and the two
+/// published once, taken out by the node: they are written from the async side, never
+/// under the engine's lock.
+pub struct Publishers {
     link_poses: Output<PoseList>,
     com: Output<PointStamped>,
     com_velocity: Output<Vector3Stamped>,
@@ -236,30 +110,32 @@ pub struct AnyPublishers {
     capture_point: Option<Output<PointStamped>>,
     markers: Option<Output<MarkerList>>,
     tf: Option<Output<TfList>>,
+    /// One message holding every static transform, as tf2_ros's StaticTransformBroadcaster.
     pub tf_static: Option<Publisher<TfList>>,
     pub robot_description: Option<Publisher<StringMsg>>,
 }
 
-impl AnyPublishers {
-    pub fn create(node: &mut Node, n: &Names, s: &AnySettings) -> Result<AnyPublishers, String> {
+impl Publishers {
+    pub fn create(node: &mut Node, n: &Names, s: &RobotSettings) -> Result<Publishers, String> {
         let q = || reliable_volatile(10);
         let feet = s.feet.is_some();
-        Ok(AnyPublishers {
-            link_poses: output(node, &n.link_poses, "geometry_msgs", "PoseArray", q())?,
-            com: output(node, &n.com, "geometry_msgs", "PointStamped", q())?,
-            com_velocity: output(node, &n.com_velocity, "geometry_msgs", "Vector3Stamped", q())?,
-            pivot: optional_output(feet, node, &n.pivot, "geometry_msgs", "PointStamped", q())?,
-            coordinates: optional_output(feet, node, &n.coordinates, "geometry_msgs", "Vector3Stamped", q())?,
-            rates: optional_output(feet, node, &n.rates, "geometry_msgs", "Vector3Stamped", q())?,
-            capture_point: optional_output(feet, node, &n.capture_point, "geometry_msgs", "PointStamped", q())?,
-            markers: optional_output(s.publish_markers, node, &n.markers, "visualization_msgs", "MarkerArray", q())?,
-            tf: optional_output(s.publish_tf, node, &n.tf, "tf2_msgs", "TFMessage", reliable_volatile(100))?,
+        Ok(Publishers {
+            link_poses: Output::new(publisher(node, &n.link_poses, "geometry_msgs", "PoseArray", q())?),
+            com: Output::new(publisher(node, &n.com, "geometry_msgs", "PointStamped", q())?),
+            com_velocity: Output::new(publisher(node, &n.com_velocity, "geometry_msgs", "Vector3Stamped", q())?),
+            pivot: optional(feet, node, &n.pivot, "geometry_msgs", "PointStamped", q())?.map(Output::new),
+            coordinates: optional(feet, node, &n.coordinates, "geometry_msgs", "Vector3Stamped", q())?.map(Output::new),
+            rates: optional(feet, node, &n.rates, "geometry_msgs", "Vector3Stamped", q())?.map(Output::new),
+            capture_point: optional(feet, node, &n.capture_point, "geometry_msgs", "PointStamped", q())?.map(Output::new),
+            markers: optional(s.publish_markers, node, &n.markers, "visualization_msgs", "MarkerArray", q())?.map(Output::new),
+            // tf2_ros's TransformBroadcaster keeps 100.
+            tf: optional(s.publish_tf, node, &n.tf, "tf2_msgs", "TFMessage", reliable_volatile(100))?.map(Output::new),
             tf_static: optional(s.publish_tf, node, &n.tf_static, "tf2_msgs", "TFMessage", latched())?,
             robot_description: optional(s.publish_robot_description, node, &n.robot_description, "std_msgs", "String", latched())?,
         })
     }
 
-    /// As `Publishers::refresh`.
+    /// Re-reads every output's subscriber count; says which of the costly ones are heard.
     pub fn refresh(&mut self, node: &Node) -> Heard {
         for o in [Some(&mut self.com), self.pivot.as_mut(), self.capture_point.as_mut()].into_iter().flatten() {
             o.refresh(node);
@@ -267,10 +143,17 @@ impl AnyPublishers {
         for o in [Some(&mut self.com_velocity), self.coordinates.as_mut(), self.rates.as_mut()].into_iter().flatten() {
             o.refresh(node);
         }
-        refresh_drawn(node, &mut self.link_poses, &mut self.markers, &mut self.tf)
+        self.link_poses.refresh(node);
+        self.markers.iter_mut().for_each(|o| o.refresh(node));
+        self.tf.iter_mut().for_each(|o| o.refresh(node));
+        Heard {
+            link_poses: self.link_poses.heard,
+            markers: self.markers.as_ref().is_some_and(|o| o.heard),
+            tf: self.tf.as_ref().is_some_and(|o| o.heard),
+        }
     }
 
-    pub fn publish(&self, out: &AnyOutputs, n: &Names, th: &mut Throttle<1>, log: &dyn LogSink) {
+    pub fn publish(&self, out: &Outputs, n: &Names, th: &mut Throttle<1>, log: &dyn LogSink) {
         self.link_poses.send(|| out.link_poses.clone(), &n.link_poses, th, log);
         self.com.send(|| out.com.clone(), &n.com, th, log);
         if out.has_com_velocity {

@@ -1,11 +1,11 @@
 //! The two services' answers, from a request and the node's latest state.
 
+use super::engine::Core;
 use super::gravity::base_state;
-use super::outputs::Core;
+use super::input::{read_joints, some_names};
 use crate::msgs::*;
+use biped_model::inverse_dynamics::{rnea, rnea_floating};
 use biped_model::pendulum::{checked_generalized_forces, PendulumCoords};
-use biped_model::rnea::{inverse_dynamics, inverse_dynamics_floating};
-use biped_model::{JointVector, NUM_JOINTS};
 
 fn fail_pendulum(message: String, q: [f64; 5], qd: [f64; 5]) -> PendulumForcesResponse {
     PendulumForcesResponse { q_used: q, q_dot_used: qd, success: false, message, ..Default::default() }
@@ -15,9 +15,6 @@ fn fail_torques(message: String) -> JointTorquesResponse {
     JointTorquesResponse { success: false, message, ..Default::default() }
 }
 
-/// PendulumForces for any robot. `current`: None before the first good JointState, else
-/// the pendulum's coordinates and rates if known; `no_pendulum`: why the robot has none
-/// (then only explicit coordinates are served).
 /// The `message` of a successful JointTorques response.
 pub fn torques_message(floating: bool, from_imu: bool) -> String {
     match (floating, from_imu) {
@@ -27,6 +24,9 @@ pub fn torques_message(floating: bool, from_imu: bool) -> String {
     }
 }
 
+/// PendulumForces for any robot. `current`: None before the first good JointState, else
+/// the pendulum's coordinates and rates if known; `no_pendulum`: why the robot has none
+/// (then only explicit coordinates are served).
 pub fn pendulum_forces_with(
     req: &PendulumForcesRequest,
     current: Option<(Option<PendulumCoords>, Option<PendulumCoords>)>,
@@ -79,90 +79,80 @@ pub fn pendulum_forces_with(
 }
 
 impl Core {
-    /// PendulumForces: q, q̇ from the request or from the current state; q̈ from the
-    /// request; mass/gravity 0 = the robot's.
+    /// PendulumForces on this robot: q, q̇ from the request or from the current pendulum
+    /// state; q̈ from the request; mass/gravity 0 = the robot's.
     pub fn pendulum_forces(&self, req: &PendulumForcesRequest) -> PendulumForcesResponse {
-        let model = &self.settings.model;
-        let current = self.latest.as_ref().map(|s| (Some(s.coords), s.rates));
-        pendulum_forces_with(req, current, model.total_mass, model.gravity, None)
+        let current = self.latest.as_ref().map(|l| (l.coords, l.rates));
+        let s = &self.settings;
+        pendulum_forces_with(req, current, s.robot.total_mass, s.robot.gravity, s.pendulum.as_ref().err().map(String::as_str))
     }
 
-    /// JointTorques: inverse dynamics with the pelvis fixed or floating.
+    /// JointTorques with the robot's own joint names: root fixed, or floating with the
+    /// request's base state.
     pub fn joint_torques(&mut self, req: &JointTorquesRequest) -> JointTorquesResponse {
-        let model = &self.settings.model;
+        let robot = &self.settings.robot;
+        let n = robot.nq();
         let names: Vec<String>;
-        let (q, qd, qdd) = if req.use_current_state {
-            let Some(s) = &self.latest else {
+        let (mut q, mut qd, mut qdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        if req.use_current_state {
+            let Some(latest) = &self.latest else {
                 return fail_torques("use_current_state: no valid JointState has been received yet".into());
             };
-            let Some(qd) = s.qd else {
+            if !latest.have_qd {
                 return fail_torques(
-                    "use_current_state: the joint velocities are not known yet (the JointStates carry no \
-                     velocities, and estimating them needs two samples with increasing stamps)"
+                    "use_current_state: the joint velocities are not known yet (the JointStates carry no velocities, \
+                     and estimating them needs two samples with increasing stamps)"
                         .into(),
                 );
-            };
-            let qdd = if req.acceleration.is_empty() {
-                JointVector::ZERO
-            } else {
-                match JointVector::from_slice(&req.acceleration) {
-                    Ok(v) => v,
-                    Err(_) => {
-                        return fail_torques(format!(
-                            "rejected: with use_current_state, acceleration must be empty or hold {NUM_JOINTS} values \
-                             in the configured joint order ({}), got {}",
-                            model.joint_names().join(", "),
-                            req.acceleration.len()
-                        ))
-                    }
-                }
-            };
-            names = model.joint_names().to_vec();
-            (s.q, qd, qdd)
+            }
+            if !(req.acceleration.is_empty() || req.acceleration.len() == n) {
+                return fail_torques(format!(
+                    "rejected: with use_current_state, acceleration must be empty or hold {n} values in the robot's \
+                     joint order ({}), got {}",
+                    some_names(robot.joint_names(), n),
+                    req.acceleration.len()
+                ));
+            }
+            q.copy_from_slice(&self.q);
+            qd.copy_from_slice(&self.qd);
+            if !req.acceleration.is_empty() {
+                qdd.copy_from_slice(&req.acceleration);
+            }
+            names = robot.joint_names().map(str::to_string).collect();
         } else {
-            let by_name = |values: &[f64], what: &'static str, optional: bool| -> Result<JointVector, String> {
+            let seen = &mut self.seen;
+            let mut read = |values: &[f64], what: &str, optional: bool, out: &mut [f64]| -> Result<(), String> {
                 if optional && values.is_empty() {
-                    return Ok(JointVector::ZERO);
+                    return Ok(());
                 }
-                model.joint_vector_from_names(&req.name, values, what, false).map_err(|e| format!("rejected: {e}"))
+                if values.len() != req.name.len() {
+                    return Err(format!("rejected: {what}: expected {} values, got {}", req.name.len(), values.len()));
+                }
+                read_joints(robot, seen, &req.name, values, what, false, out).map_err(|e| format!("rejected: {}", e.message))
             };
-            let parsed = by_name(&req.position, "position", false)
-                .and_then(|q| Ok((q, by_name(&req.velocity, "velocity", true)?)))
-                .and_then(|(q, qd)| Ok((q, qd, by_name(&req.acceleration, "acceleration", true)?)));
-            match parsed {
-                Ok(v) => {
-                    names = req.name.clone();
-                    v
-                }
-                Err(m) => return fail_torques(m),
+            let parsed = read(&req.position, "position", false, &mut q)
+                .and_then(|_| read(&req.velocity, "velocity", true, &mut qd))
+                .and_then(|_| read(&req.acceleration, "acceleration", true, &mut qdd));
+            if let Err(m) = parsed {
+                return fail_torques(m);
             }
-        };
-        let (base, from_imu) = base_state(req, self.latest.as_ref().and_then(|s| s.attitude.as_ref()));
-        let result = if req.floating_base {
-            inverse_dynamics_floating(model, &mut self.ws, &base, &q, &qd, &qdd).map(|(t, w)| (t, Some(w)))
-        } else {
-            inverse_dynamics(model, &mut self.ws, &q, &qd, &qdd).map(|t| (t, None))
-        };
-        match result {
-            Ok((tau, wrench)) => {
-                // Every name is a configured joint here (checked above).
-                let effort = names.iter().map(|n| model.joint_index(n).map_or(f64::NAN, |i| tau[i])).collect();
-                let base_wrench = wrench
-                    .map(|w| Wrench {
-                        force: Vector3 { x: w[0], y: w[1], z: w[2] },
-                        torque: Vector3 { x: w[3], y: w[4], z: w[5] },
-                    })
-                    .unwrap_or_default();
-                JointTorquesResponse {
-                    name: names,
-                    effort,
-                    base_wrench,
-                    success: true,
-                    message: torques_message(req.floating_base, from_imu),
-                }
-            }
-            Err(e) => fail_torques(format!("rejected: {e}")),
+            names = req.name.clone();
         }
+        let data = &mut self.data;
+        let (base, from_imu) = base_state(req, self.latest.as_ref().and_then(|l| l.attitude.as_ref()));
+        let wrench = if req.floating_base {
+            match rnea_floating(robot, data, &base, &q, &qd, &qdd) {
+                Ok(w) => Wrench { force: Vector3 { x: w[0], y: w[1], z: w[2] }, torque: Vector3 { x: w[3], y: w[4], z: w[5] } },
+                Err(e) => return fail_torques(format!("rejected: {e}")),
+            }
+        } else {
+            if let Err(e) = rnea(robot, data, &q, &qd, &qdd) {
+                return fail_torques(format!("rejected: {e}"));
+            }
+            Wrench::default()
+        };
+        // Every name is a joint of the robot here (checked above).
+        let effort = names.iter().map(|n| robot.joint_index(n).map_or(f64::NAN, |i| data.tau[i])).collect();
+        JointTorquesResponse { name: names, effort, base_wrench: wrench, success: true, message: torques_message(req.floating_base, from_imu) }
     }
 }
-

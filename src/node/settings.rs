@@ -3,7 +3,11 @@
 use super::gravity::ImuSettings;
 use crate::params::{as_bool, as_string, load_robot, ParameterValue, UnknownParameters};
 use biped_model::pendulum::{Pivot, Stance};
-use biped_model::{Convention, Link, Model};
+use biped_model::urdf::urdf;
+use biped_model::urdf_import::robot_from_urdf;
+use biped_model::{Convention, Link, Robot};
+
+use nalgebra::Vector3;
 
 /// The node's parameters, typed. Defaults are those of the issue.
 #[derive(Clone, Debug, PartialEq)]
@@ -201,35 +205,125 @@ pub fn urdf_source(p: &NodeParams) -> Result<Option<(String, String)>, String> {
     Ok(None)
 }
 
-/// What the parameters select.
+/// The pendulum's feet: link indices and the contact point in each foot's frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Feet {
+    /// [left, right]
+    pub links: [usize; 2],
+    pub contacts: [Vector3<f64>; 2],
+}
+
+/// What the parameters select: one rigid-body tree, whatever the robot came from (the
+/// thesis robot and its YAML descriptions are trees of the general engine too).
 #[derive(Clone, Debug)]
-pub struct Settings {
-    pub model: Model,
-    /// "embedded thesis robot" or the file's path.
-    pub model_source: String,
+pub struct RobotSettings {
+    pub robot: Robot,
+    /// The URDF published on `robot_description`: a URDF robot's own text, unchanged, or
+    /// the thesis/YAML robot's (`biped urdf`, root link named `base_frame`).
+    pub urdf: String,
+    /// Where the robot comes from, for the start-up line.
+    pub source: String,
+    /// The links of `link_poses`, in message order (indices into `robot.links`).
+    pub published: Vec<usize>,
+    pub feet: Option<Feet>,
+    /// What the pendulum stands on (for the start-up line), or why there is none.
+    pub pendulum: Result<String, String>,
     pub stance: Stance,
-    pub pivot: Pivot,
-    pub base_frame: String,
     pub frame_prefix: String,
     pub publish_tf: bool,
     pub publish_robot_description: bool,
     pub publish_markers: bool,
-    /// With `use_imu`: the IMU's link (a Link of the model) and the footprint frame.
-    pub imu: Option<(ImuSettings, Link)>,
+    /// With `use_imu`: the IMU parameters and the index of the IMU's link.
+    pub imu: Option<(ImuSettings, usize)>,
 }
 
-impl Settings {
-    pub fn from_params(p: &NodeParams) -> Result<Settings, String> {
-        let (model, model_source) = load_robot(&p.config_file)?;
-        let model = if p.axis_convention.trim().is_empty() {
-            model
-        } else {
-            let c = Convention::parse(p.axis_convention.trim()).map_err(|e| format!("parameter {e}"))?;
-            model.with_convention(c)
+/// NodeParams has checked the values: empty or three finite numbers.
+fn contact(v: &[f64]) -> Vector3<f64> {
+    if v.len() == 3 {
+        Vector3::new(v[0], v[1], v[2])
+    } else {
+        Vector3::zeros()
+    }
+}
+
+/// Up to a dozen of the robot's link names, for messages.
+pub fn link_list(robot: &Robot) -> String {
+    const SHOWN: usize = 12;
+    let mut s: Vec<&str> = robot.links.iter().take(SHOWN).map(|l| l.name.as_str()).collect();
+    if robot.links.len() > SHOWN {
+        s.push("...");
+    }
+    s.join(", ")
+}
+
+/// The robot the parameters select, and the warnings worth a line at start-up.
+pub fn choose(p: &NodeParams) -> Result<(RobotSettings, Vec<String>), String> {
+    let mut warnings = Vec::new();
+    let settings = match urdf_source(p)? {
+        Some((urdf, source)) => {
+            if !p.config_file.trim().is_empty() && !p.robot_description.trim().is_empty() {
+                warnings.push(format!(
+                    "both config_file and robot_description are set: the robot is config_file's ({source})"
+                ));
+            }
+            if p.base_frame != NodeParams::default().base_frame {
+                warnings.push(format!(
+                    "base_frame '{}' is ignored for a URDF robot: its frames are its link names",
+                    p.base_frame
+                ));
+            }
+            RobotSettings::from_urdf(p, urdf, source)?
+        }
+        None => RobotSettings::from_description(p)?,
+    };
+    Ok((settings, warnings))
+}
+
+impl RobotSettings {
+    /// A URDF robot: every link published, feet from `left_foot_frame`/`right_foot_frame`.
+    pub fn from_urdf(p: &NodeParams, urdf: String, source: String) -> Result<RobotSettings, String> {
+        let robot = robot_from_urdf(&urdf).map_err(|e| format!("robot from {source}: {e}"))?;
+        let (left, right) = (p.left_foot_frame.trim(), p.right_foot_frame.trim());
+        let (feet, pendulum) = match (left.is_empty(), right.is_empty()) {
+            (true, true) => (None, Err("no feet configured (set left_foot_frame and right_foot_frame to URDF links)".to_string())),
+            (false, false) => {
+                let find = |param: &str, name: &str| {
+                    robot.link_index(name).ok_or_else(|| {
+                        format!("parameter '{param}': the URDF has no link '{name}' (its links: {})", link_list(&robot))
+                    })
+                };
+                let links = [find("left_foot_frame", left)?, find("right_foot_frame", right)?];
+                if links[0] == links[1] {
+                    return Err(format!("parameters 'left_foot_frame' and 'right_foot_frame' both name '{left}'"));
+                }
+                let contacts = [contact(&p.left_foot_contact), contact(&p.right_foot_contact)];
+                let text = format!("contacts {:?} and {:?}", contacts[0].as_slice(), contacts[1].as_slice());
+                (Some(Feet { links, contacts }), Ok(text))
+            }
+            _ => return Err("parameters 'left_foot_frame' and 'right_foot_frame': give both feet, or neither".into()),
         };
-        let stance = Stance::parse(&p.stance_side).map_err(|e| format!("parameter {e}"))?;
+        let published = (0..robot.links.len()).collect();
+        RobotSettings::finish(p, robot, urdf, format!("{source} (URDF)"), published, feet, pendulum)
+    }
+
+    /// The thesis robot or a YAML description, `chained` convention: its frame tree, the
+    /// root named `base_frame`, its 7 links published, its feet's contact point from `pivot`.
+    pub fn from_description(p: &NodeParams) -> Result<RobotSettings, String> {
+        let (model, source) = load_robot(&p.config_file)?;
+        let convention = match p.axis_convention.trim() {
+            "" => model.convention,
+            c => Convention::parse(c).map_err(|e| format!("parameter {e}"))?,
+        };
+        if convention == Convention::Thesis {
+            let from = if p.axis_convention.trim().is_empty() { source.clone() } else { "parameter axis_convention".into() };
+            return Err(format!(
+                "axis convention 'thesis' (from {from}) is not served by the node: its ankle axis moves with hip roll \
+                 and knee, so it is no tree with fixed joint axes (and its TF would contradict its own URDF); use \
+                 'chained' here, and the CLI for the thesis's own axes: `biped fk --convention thesis`"
+            ));
+        }
         let pivot = Pivot::parse(&p.pivot).map_err(|e| format!("parameter {e}"))?;
-        // The chain model's pendulum knows its own feet and pivots only.
+        // The description's pendulum knows its own feet and pivots only.
         for (param, value, foot) in
             [("left_foot_frame", &p.left_foot_frame, "left_foot"), ("right_foot_frame", &p.right_foot_frame, "right_foot")]
         {
@@ -245,39 +339,107 @@ impl Settings {
                         robot's contact point is chosen by 'pivot' (foot_centre, ankle, toe)"
                 .into());
         }
+        let root = p.base_frame.trim();
+        let robot = renamed_root(model.robot.clone(), root)?;
+        let urdf = urdf(&model, "", root);
+        let link = |name: &str| robot.link_index(name).expect("the frame tree has every link of the description");
+        let published = Link::ALL.iter().map(|l| link(if *l == Link::Pelvis { root } else { l.name() })).collect();
+        // Each pivot is the origin of a frame of the foot: the sole's centre, the toe, the ankle.
+        let frame = match pivot {
+            Pivot::FootCentre => "sole",
+            Pivot::Toe => "toe",
+            Pivot::Ankle => "foot",
+        };
+        let links = [link(&format!("left_{frame}")), link(&format!("right_{frame}"))];
+        let feet = Feet { links, contacts: [Vector3::zeros(); 2] };
+        let pendulum = Ok(format!("pivot {}", p.pivot.trim()));
+        RobotSettings::finish(p, robot, urdf, source, published, Some(feet), pendulum)
+    }
+
+    fn finish(
+        p: &NodeParams,
+        robot: Robot,
+        urdf: String,
+        source: String,
+        published: Vec<usize>,
+        feet: Option<Feet>,
+        pendulum: Result<String, String>,
+    ) -> Result<RobotSettings, String> {
+        let stance = Stance::parse(&p.stance_side).map_err(|e| format!("parameter {e}"))?;
         let imu = match p.imu()? {
             None => None,
             Some(s) => {
-                let link = if s.imu_frame.is_empty() || s.imu_frame == p.base_frame {
-                    Link::Pelvis
+                let link = if s.imu_frame.is_empty() {
+                    robot.link_index(robot.root_link()).expect("the root is a link")
                 } else {
-                    *Link::ALL.iter().find(|l| l.name() == s.imu_frame).ok_or_else(|| {
-                        format!(
-                            "parameter 'imu_frame': the robot has no link '{}' (its links: {}; the root is also '{}')",
-                            s.imu_frame,
-                            Link::ALL.iter().map(|l| l.name()).collect::<Vec<_>>().join(", "),
-                            p.base_frame
-                        )
+                    robot.link_index(&s.imu_frame).ok_or_else(|| {
+                        format!("parameter 'imu_frame': the robot has no link '{}' (its links: {})", s.imu_frame, link_list(&robot))
                     })?
                 };
+                if feet.is_none() {
+                    return Err("parameter 'use_imu': the footprint frame stands on the feet; set left_foot_frame and \
+                                right_foot_frame too"
+                        .into());
+                }
                 Some((s, link))
             }
         };
-        Ok(Settings {
-            imu,
-            model,
-            model_source,
+        Ok(RobotSettings {
+            robot,
+            urdf,
+            source,
+            published,
+            feet,
+            pendulum,
             stance,
-            pivot,
-            base_frame: p.base_frame.clone(),
             frame_prefix: p.frame_prefix.clone(),
             publish_tf: p.publish_tf,
             publish_robot_description: p.publish_robot_description,
             publish_markers: p.publish_markers,
+            imu,
         })
+    }
+
+    /// The names of the links of `link_poses`, in message order.
+    pub fn link_names(&self) -> Vec<String> {
+        self.published.iter().map(|&l| self.robot.links[l].name.clone()).collect()
     }
 }
 
+/// The tree with its root link renamed (the thesis robot's `base_frame`).
+fn renamed_root(mut robot: Robot, root: &str) -> Result<Robot, String> {
+    let old = robot.root_link().to_string();
+    if root == old {
+        return Ok(robot);
+    }
+    if robot.link_index(root).is_some() {
+        return Err(format!(
+            "parameter 'base_frame': '{root}' is already the name of another link of the robot ({})",
+            link_list(&robot)
+        ));
+    }
+    let rename = |s: &mut String| {
+        if *s == old {
+            *s = root.to_string();
+        }
+    };
+    for l in robot.links.iter_mut() {
+        rename(&mut l.name);
+        if let Some(p) = l.parent_link.as_mut() {
+            rename(p);
+        }
+    }
+    for b in robot.bodies.iter_mut() {
+        rename(&mut b.name);
+    }
+    for j in robot.joints.iter_mut() {
+        rename(&mut j.parent_link);
+    }
+    for j in robot.fixed_joints.iter_mut() {
+        rename(&mut j.parent_link);
+    }
+    Ok(robot)
+}
 
 #[cfg(test)]
 mod tests {
@@ -336,23 +498,63 @@ mod tests {
         let e = urdf_source(&p("/nonexistent/r.URDF", "")).unwrap_err();
         assert!(e.contains("config_file") && e.contains("/nonexistent/r.URDF"), "{e}");
         // the thesis robot's feet are its own; contacts are chosen by `pivot`
-        let e = Settings::from_params(&NodeParams { left_foot_frame: "FL_FOOT".into(), ..Default::default() }).unwrap_err();
+        let e = RobotSettings::from_description(&NodeParams { left_foot_frame: "FL_FOOT".into(), ..Default::default() }).unwrap_err();
         assert!(e.contains("left_foot_frame") && e.contains("URDF"), "{e}");
         let same = NodeParams { left_foot_frame: "left_foot".into(), right_foot_frame: "right_foot".into(), ..Default::default() };
-        assert!(Settings::from_params(&same).is_ok());
-        let e = Settings::from_params(&NodeParams { right_foot_contact: vec![0.0; 3], ..Default::default() }).unwrap_err();
+        assert!(RobotSettings::from_description(&same).is_ok());
+        let e = RobotSettings::from_description(&NodeParams { right_foot_contact: vec![0.0; 3], ..Default::default() }).unwrap_err();
         assert!(e.contains("pivot"), "{e}");
     }
 
     #[test]
     fn settings_errors_are_clear() {
-        let bad = |p: NodeParams| Settings::from_params(&p).unwrap_err();
+        let bad = |p: NodeParams| RobotSettings::from_description(&p).unwrap_err();
         assert!(bad(NodeParams { axis_convention: "weird".into(), ..Default::default() }).contains("axis_convention"));
         assert!(bad(NodeParams { stance_side: "middle".into(), ..Default::default() }).contains("stance_side"));
         assert!(bad(NodeParams { pivot: "heel".into(), ..Default::default() }).contains("pivot"));
         let e = bad(NodeParams { config_file: "/nonexistent/robot.yaml".into(), ..Default::default() });
         assert!(e.contains("config_file") && e.contains("/nonexistent/robot.yaml"), "{e}");
-        let s = Settings::from_params(&NodeParams { axis_convention: "thesis".into(), ..Default::default() }).unwrap();
-        assert_eq!(s.model.convention, Convention::Thesis);
+        let e = bad(NodeParams { base_frame: "left_thigh".into(), ..Default::default() });
+        assert!(e.contains("base_frame") && e.contains("left_thigh"), "{e}");
+    }
+
+    /// The thesis convention is refused with one line that names the CLI, from the
+    /// parameter and from a description that asks for it.
+    #[test]
+    fn the_thesis_convention_is_the_clis() {
+        let e = RobotSettings::from_description(&NodeParams { axis_convention: "thesis".into(), ..Default::default() })
+            .unwrap_err();
+        assert!(e.contains("parameter axis_convention") && e.contains("`biped fk --convention thesis`") && !e.contains('\n'), "{e}");
+        let dir = std::env::temp_dir().join(format!("biped_thesis_convention_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("robot.yaml");
+        let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/config/small_biped.yaml")).unwrap();
+        std::fs::write(&file, text.replace("axis_convention: chained", "axis_convention: thesis")).unwrap();
+        let p = NodeParams { config_file: file.to_str().unwrap().into(), ..Default::default() };
+        let e = RobotSettings::from_description(&p).unwrap_err();
+        assert!(e.contains("robot.yaml") && e.contains("biped fk --convention thesis"), "{e}");
+        // chained, named or not, is served
+        let p = NodeParams { axis_convention: "chained".into(), ..p };
+        assert!(RobotSettings::from_description(&p).is_ok());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// The thesis robot as a tree: the root named base_frame, its 7 links published in
+    /// the thesis's order, the feet's frames chosen by `pivot`.
+    #[test]
+    fn the_thesis_robot_is_a_tree() {
+        let p = NodeParams { base_frame: "base_link".into(), pivot: "toe".into(), ..Default::default() };
+        let s = RobotSettings::from_description(&p).unwrap();
+        assert_eq!(s.link_names(), ["base_link", "right_thigh", "right_shank", "right_foot", "left_thigh", "left_shank", "left_foot"]);
+        let names: Vec<&str> = s.robot.joint_names().collect();
+        assert_eq!(names, biped_model::Model::thesis().joint_names());
+        let feet = s.feet.as_ref().unwrap();
+        assert_eq!([s.robot.links[feet.links[0]].name.as_str(), s.robot.links[feet.links[1]].name.as_str()], ["left_toe", "right_toe"]);
+        assert!(s.robot.joints.iter().filter(|j| j.parent_link == "base_link").count() == 2);
+        assert!(s.urdf.contains("<link name=\"base_link\">") && !s.urdf.contains("\"pelvis\">"));
+        for (pivot, frame) in [("foot_centre", "sole"), ("ankle", "foot")] {
+            let s = RobotSettings::from_description(&NodeParams { pivot: pivot.into(), ..Default::default() }).unwrap();
+            assert_eq!(s.robot.links[s.feet.unwrap().links[1]].name, format!("right_{frame}"));
+        }
     }
 }

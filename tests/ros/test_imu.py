@@ -254,6 +254,36 @@ def test_joint_states_wait_for_the_imu_and_bad_imus_are_named(start_node, probe,
     assert node.running()
 
 
+def test_imu_quaternions_far_from_unit_are_refused_each_reason_on_its_own_throttle(start_node, probe, executor):
+    """A pitch of 0.3 rad scaled to a denormal 3e-323 is refused by name (not normalised
+    into a rotation), and the refusal of an Imu without orientation is still reported
+    while the first warning's throttle (2 s) runs: each reason has its own."""
+    from sensor_msgs.msg import Imu
+
+    node = start_node("-p", "use_imu:=true")
+    imu_pub = probe.create_publisher(Imu, "/imu", 5)
+    tiny = imu_message(ref.rodrigues(np.array([0.0, 1.0, 0.0]), 0.3))
+    for f in ("x", "y", "z", "w"):
+        setattr(tiny.orientation, f, getattr(tiny.orientation, f) * 1e-323)
+    none = imu_message(PELVIS)
+    none.orientation_covariance[0] = -1.0
+    lines = ("dropped an Imu on /imu: orientation: the quaternion", "dropped an Imu on /imu: it carries no orientation")
+
+    def send():
+        imu_pub.publish(tiny)
+        imu_pub.publish(none)
+
+    assert spin_until(executor, lambda: all(t in node.log() for t in lines), TIMEOUT, every=send), node.log()
+    log = node.log().splitlines()
+    (first,) = [ln for ln in log if lines[0] in ln][:1]
+    (second,) = [ln for ln in log if lines[1] in ln][:1]
+    assert "not 1" in first and "0.01" in first, first
+    # [WARN] [sec.nsec] [name]: both within one throttle period
+    at = lambda ln: float(ln.split("] [", 2)[1])  # noqa: E731
+    assert abs(at(second) - at(first)) < 2.0, (first, second)
+    assert node.running()
+
+
 @pytest.mark.parametrize("params, message", [
     (["use_imu:=true", "footprint_heading:=north"], "footprint_heading"),
     (["use_imu:=true", "imu_frame:=head"], "imu_frame"),

@@ -672,29 +672,50 @@ def test_params_file(start_node, probe, executor, tmp_path):
     expect_outputs(inbox, stamp, ROBOT, Q, QD, frame_prefix="file/", stance="left", pivot="ankle")
 
 
-def test_config_file_and_axis_convention(start_node, probe, executor):
+def test_config_file(start_node, probe, executor):
     from biped_dynamics_interfaces.srv import JointTorques
 
     path = REPO / "config" / "small_biped.yaml"
-    robot = ref.Robot.from_yaml(path, "thesis")
-    start_node("-p", f"config_file:={path}", "-p", "axis_convention:=thesis")
+    robot = ref.Robot.from_yaml(path, "chained")
+    start_node("-p", f"config_file:={path}", "-p", "axis_convention:=chained")
     inbox = Inbox()
     subscribe_outputs(probe, inbox)
     pub = js_publisher(probe)
     stamp = (6, 6)
     msg = joint_state(Q, QD, stamp, names=robot.joint_names)
     assert publish_until(executor, pub, msg, lambda: all(inbox.with_stamp(t, stamp) for t in OUTPUT_TOPICS[:-1]))
-    expect_outputs(inbox, stamp, robot, Q, QD, convention="thesis")
+    expect_outputs(inbox, stamp, robot, Q, QD)
     # the default robot's names are unknown to this one
     stamp2 = (6, 7)
     for _ in range(5):
         pub.publish(joint_state(Q, QD, stamp2))
         spin_until(executor, lambda: False, 0.05)
     assert not inbox.with_stamp("/com", stamp2)
-    # full-body dynamics needs the chained convention
+    # full-body dynamics of this robot, by its joint names
     client = probe.create_client(JointTorques, f"/{DEFAULT_NAME}/joint_torques")
-    resp = call(executor, client, JointTorques.Request(name=robot.joint_names, position=[0.0] * 8))
-    assert not resp.success and "chained" in resp.message, resp.message
+    resp = call(executor, client, JointTorques.Request(name=robot.joint_names, position=[float(x) for x in Q]))
+    assert resp.success, resp.message
+    close(resp.effort, ref.rnea(robot, Q, np.zeros(8), np.zeros(8)), atol=1e-8)
+
+
+@pytest.mark.parametrize("make_args", [
+    lambda tmp: ["-p", "axis_convention:=thesis"],
+    lambda tmp: ["-p", f"config_file:={thesis_yaml(tmp)}"],
+])
+def test_the_thesis_convention_is_the_clis(make_args, tmp_path):
+    """The thesis's own axes are no tree with fixed axes: the node refuses them with one
+    line that points to the CLI, whether the parameter or the description asks for them."""
+    code, out = run_node_to_exit(["--ros-args", *make_args(tmp_path)])
+    assert code == 2, out
+    errors = [line for line in out.splitlines() if line.startswith(("[FATAL]", "[ERROR]"))]
+    assert len(errors) == 1 and "`biped fk --convention thesis`" in errors[0], out
+
+
+def thesis_yaml(tmp_path):
+    path = tmp_path / "thesis_axes.yaml"
+    path.write_text((REPO / "config" / "small_biped.yaml").read_text()
+                    .replace("axis_convention: chained", "axis_convention: thesis"))
+    return path
 
 
 @pytest.mark.parametrize("args, env, needle", [

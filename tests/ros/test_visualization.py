@@ -419,17 +419,14 @@ def test_markers_and_description_can_be_switched_off(start_node, probe, executor
 # warnings a user meets
 # --------------------------------------------------------------------------------------
 
-def test_thesis_convention_warning_and_joint_names_matching_none(start_node, probe, executor):
+def test_joint_names_matching_none(start_node, probe, executor):
     from rcl_interfaces.msg import Log
 
     logs: list = []
     probe.create_subscription(Log, "/rosout", logs.append, latched_qos(100))
-    node = start_node("-p", "axis_convention:=thesis")
+    node = start_node()
     ours = lambda: [m for m in logs if m.name == DEFAULT_NAME]  # noqa: E731
-    assert spin_until(executor, lambda: any("chained" in m.msg and "URDF" in m.msg for m in ours()), TIMEOUT), \
-        [m.msg for m in ours()]
-    (warning,) = [line for line in node.log().splitlines() if "URDF" in line and line.startswith("[WARN]")]
-    assert "thesis" in warning and "robot_state_publisher" in warning
+    assert spin_until(executor, lambda: any("started" in m.msg for m in ours()), TIMEOUT), [m.msg for m in ours()]
 
     # a JointState of another robot: one throttled warning that says what to do
     from sensor_msgs.msg import JointState

@@ -1,0 +1,74 @@
+//! The start-up lines: what runs, on which robot, and where its outputs go.
+
+use super::engine::Core;
+use super::input::some_names;
+use super::publishers::Names;
+use super::settings::NodeParams;
+use biped_model::footprint::Heading;
+
+/// The lines logged once the node is on the graph, in order.
+pub fn lines(fqn: &str, domain: u16, range: &str, core: &Core, params: &NodeParams, n: &Names) -> Vec<String> {
+    let s = core.settings();
+    let r = &s.robot;
+    let pendulum = match (&s.feet, &s.pendulum) {
+        (Some(f), Ok(how)) => format!(
+            "pendulum on '{}' and '{}' ({how}), stance {}",
+            r.links[f.links[0]].name,
+            r.links[f.links[1]].name,
+            params.stance_side
+        ),
+        (_, Err(why)) => format!("pendulum and capture point off: {why}"),
+        (None, Ok(_)) => "pendulum and capture point off".into(),
+    };
+    let published = if s.published.len() == r.links.len() {
+        String::new()
+    } else {
+        format!(", {} in link_poses", s.published.len())
+    };
+    let mut lines = vec![format!(
+        "started {fqn} on ROS domain {domain} (discovery {range}): robot '{}' from {}, {} joints, {} links (root '{}', {} fixed \
+         joints{published}), total mass {} kg, gravity {} m/s^2; joints [{}]; {pendulum}",
+        r.name,
+        s.source,
+        r.nq(),
+        r.links.len(),
+        r.root_link(),
+        r.fixed_joints.len(),
+        r.total_mass,
+        r.gravity,
+        some_names(r.joint_names(), r.nq()),
+    )];
+    let pendulum_topics =
+        if core.has_feet() { format!("{}, {}, {}, {}, ", n.pivot, n.coordinates, n.rates, n.capture_point) } else { String::new() };
+    let markers = if s.publish_markers { format!("on {}", n.markers) } else { "off (publish_markers false)".into() };
+    let description =
+        if s.publish_robot_description { format!("on {}", n.robot_description) } else { "off (publish_robot_description false)".into() };
+    let tf = if s.publish_tf { format!("on {} and {}", n.tf, n.tf_static) } else { "off (publish_tf false)".into() };
+    lines.push(format!(
+        "subscribes {}; publishes {}, {}, {}, {pendulum_topics}markers {markers}, URDF {description}; TF {tf} (frames \
+         '{}' + link names, root '{}'); services {}, {}",
+        n.joint_states,
+        n.link_poses,
+        n.com,
+        n.com_velocity,
+        params.frame_prefix,
+        core.root_frame().as_str(),
+        n.pendulum_forces,
+        n.joint_torques,
+    ));
+    if let Some((imu, link)) = &s.imu {
+        lines.push(format!(
+            "use_imu: base orientation from sensor_msgs/Imu on {} (IMU fixed to '{}'); com, com_velocity, pivot, \
+             pendulum and capture point in the gravity-aligned frame '{}' (REP-120: z up, {}, origin between the feet on \
+             the floor), published on TF as a child of the root; JointStates wait for the first Imu",
+            n.imu,
+            r.links[*link].name,
+            imu.footprint_frame,
+            match imu.heading {
+                Heading::Base => "x along the base's heading",
+                Heading::World => "x along the IMU world's east (footprint_heading world)",
+            }
+        ));
+    }
+    lines
+}
