@@ -1,7 +1,7 @@
 //! ROS 2 message and service types, laid out exactly as rosidl generates them (field
 //! order and types are the CDR wire format). Incoming messages own their data; outgoing
-//! ones use fixed-size arrays and shared frame names so that filling and publishing them
-//! does not allocate.
+//! ones use shared sequences, bounded arrays and shared frame names so that filling and
+//! publishing them does not allocate.
 
 pub use ros2_client::builtin_interfaces::{Duration, Time};
 use ros2_client::Message;
@@ -767,8 +767,7 @@ mod tests {
             mesh_use_embedded_materials: true,
         };
         assert_eq!(cdr(&m), cdr(&g));
-        let mut array = MarkerArray::<2>::default();
-        array.markers.0[1] = m.clone();
+        let array = MarkerList { markers: SharedSeq::new(vec![Marker::default(), m.clone()]) };
         assert_eq!(cdr(&array), cdr(&vec![Marker::default(), m]));
     }
 
@@ -839,7 +838,7 @@ mod tests {
 
         let stream: Vec<Vec<u8>> = (10..60).map(|s| cdr(&js(&eight, s, "base", true, true))).collect();
         refill(&buf, &stream[0]).unwrap();
-        let n = crate::node::outputs::tests::counting::allocations(|| {
+        let n = crate::node::engine::tests::counting::allocations(|| {
             for b in &stream {
                 refill(&buf, b).unwrap();
             }
@@ -878,7 +877,7 @@ mod tests {
         assert!(read(&good[..good.len() - 8]).is_err());
         let stream: Vec<Vec<u8>> = (5..30).map(|k| cdr(&imu(k as f64, "imu_link"))).collect();
         read(&stream[0]).unwrap();
-        let n = crate::node::outputs::tests::counting::allocations(|| stream.iter().for_each(|b| read(b).unwrap()));
+        let n = crate::node::engine::tests::counting::allocations(|| stream.iter().for_each(|b| read(b).unwrap()));
         assert_eq!(n, 0);
         assert_eq!(*buf.borrow(), imu(29.0, "imu_link"));
     }

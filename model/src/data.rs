@@ -3,7 +3,7 @@
 
 use crate::robot::Robot;
 use crate::transform::Transform;
-use nalgebra::{DMatrix, DVector, Matrix3, Matrix3xX, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3xX, Vector3};
 
 // Where they were first defined; the robot's bodies carry them too.
 pub use crate::spatial::{Force, Motion, SpatialInertia};

@@ -506,7 +506,7 @@ pub(crate) mod tests {
         let model = Model::thesis();
         let out = c.process(&joint_state(&Q, Some(&QD), 12, 345)).unwrap().clone();
         let mut kin = Kinematics::new();
-        forward_kinematics(&model, &mut kin, &JointVector(Q));
+        chain_fk(&model, &mut kin, &JointVector(Q));
         assert_eq!(out.com.point, point(&kin.com));
         assert_eq!(out.com.header.stamp, Time::new(12, 345));
         assert_eq!(out.com.header.frame_id.as_str(), "pelvis");
@@ -519,7 +519,7 @@ pub(crate) mod tests {
         assert_eq!(out.coordinates.vector, Vector3 { x: pend.coords.alpha, y: pend.coords.phi, z: pend.coords.l });
         assert!(out.has_rates && out.has_com_velocity);
         let qd = JointVector(QD);
-        assert_eq!(out.com_velocity.vector, vector(&com_velocity(&model, &kin, &qd)));
+        assert_eq!(out.com_velocity.vector, vector(&chain_com_velocity(&model, &kin, &qd)));
         let r = robot_pendulum_rates(&model, &kin, &pend, &qd);
         assert_eq!(out.rates.vector, Vector3 { x: r.alpha, y: r.phi, z: r.l });
         // TF: parent → child of each movable frame
@@ -899,14 +899,14 @@ pub(crate) mod tests {
         let mut c = core();
         let model = Model::thesis();
         let mut kin = Kinematics::new();
-        forward_kinematics(&model, &mut kin, &JointVector(Q));
+        chain_fk(&model, &mut kin, &JointVector(Q));
         // without velocities the first sample has no CoM velocity, so no capture point
         let out = c.process(&joint_state(&Q, None, 4, 0)).unwrap().clone();
         assert!(!out.has_capture_point);
         assert_eq!(out.markers.markers.as_slice()[10].action, marker::DELETE);
 
         let out = c.process(&joint_state(&Q, Some(&QD), 5, 6)).unwrap().clone();
-        let m = &out.markers.markers.as_slice();
+        let m = out.markers.markers.as_slice();
         let ids: Vec<(&str, i32)> = m.iter().map(|mk| (mk.ns.as_str(), mk.id)).collect();
         assert_eq!(
             ids,
@@ -944,7 +944,7 @@ pub(crate) mod tests {
         assert_eq!(m[9].points.as_slice(), [out.pivot.point, out.com.point]);
         // ξ = c + ċ/ω, ω = √(g/h), on the pivot's plane
         assert!(out.has_capture_point);
-        let v = com_velocity(&model, &kin, &JointVector(QD));
+        let v = chain_com_velocity(&model, &kin, &JointVector(QD));
         let h = kin.com.z - out.pivot.point.z;
         let w = (model.gravity / h).sqrt();
         let xi = out.capture_point.point;
@@ -1282,8 +1282,8 @@ pub(crate) mod tests {
         let p = NodeParams { left_foot_frame: "FL_FOOT".into(), right_foot_frame: "FR_FOOT".into(), ..Default::default() };
         let (mut all, mut some) = (core_for("bolt.urdf", p.clone()), core_for("bolt.urdf", p));
         some.heard = Heard { link_poses: false, markers: false, tf: false };
-        let first = urdf_urdf_joint_state(&cases[0]["q"], Some(&cases[0]["qd"]), 1);
-        let second = urdf_urdf_joint_state(&cases[1]["q"], Some(&cases[1]["qd"]), 2);
+        let first = urdf_joint_state(&cases[0]["q"], Some(&cases[0]["qd"]), 1);
+        let second = urdf_joint_state(&cases[1]["q"], Some(&cases[1]["qd"]), 2);
         all.process(&first).unwrap();
         let old = some.process(&first).unwrap().clone();
         let want = all.process(&second).unwrap().clone();
@@ -1295,7 +1295,7 @@ pub(crate) mod tests {
                                             o.coordinates, o.rates, o.capture_point);
         assert_eq!(rest(&got), rest(&want));
         some.heard = Heard::default();
-        let third = urdf_urdf_joint_state(&cases[2]["q"], Some(&cases[2]["qd"]), 3);
+        let third = urdf_joint_state(&cases[2]["q"], Some(&cases[2]["qd"]), 3);
         assert_eq!(dbg(all.process(&third).unwrap()), dbg(some.process(&third).unwrap()));
     }
 

@@ -53,7 +53,7 @@ usage: biped_dynamics_node [--ros-args [-r FROM:=TO] [-p NAME:=VALUE] [--params-
 
 subscribes   joint_states           sensor_msgs/JointState (mapped by joint name)
              imu                    sensor_msgs/Imu (only with use_imu: the base orientation, ENU)
-publishes    link_poses             geometry_msgs/PoseArray (every link, in the order of parameter link_names)
+publishes    link_poses             geometry_msgs/PoseArray (the links of parameter link_names, in its order)
              com                    geometry_msgs/PointStamped
              com_velocity           geometry_msgs/Vector3Stamped
              pendulum/pivot         geometry_msgs/PointStamped
@@ -118,7 +118,7 @@ impl Latched {
 }
 
 /// One service: its server and the engine's answer, with its refusals logged (throttled).
-struct Service<Req: Message, Resp: Message> {
+struct Service<Req: Message + Clone + 'static, Resp: Message + 'static> {
     name: String,
     server: Server<Req, Resp>,
     answer: fn(&mut Core, &Req) -> Resp,
@@ -126,7 +126,7 @@ struct Service<Req: Message, Resp: Message> {
     refusal: fn(&Resp) -> Option<&str>,
 }
 
-impl<Req: Message, Resp: Message> Service<Req, Resp> {
+impl<Req: Message + Clone + 'static, Resp: Message + 'static> Service<Req, Resp> {
     fn create(
         node: &mut ros2_client::Node,
         name: &str,
@@ -218,10 +218,16 @@ impl Wiring {
         };
         let core = Core::new(robot)?;
         let mut publishers = Publishers::create(&mut node, n, core.settings())?;
-        let refused_pf = |r: &PendulumForcesResponse| (!r.success).then_some(r.message.as_str());
-        let refused_jt = |r: &JointTorquesResponse| (!r.success).then_some(r.message.as_str());
-        let pendulum_forces = Service::create(&mut node, &n.pendulum_forces, "PendulumForces", |c, r| c.pendulum_forces(r), refused_pf)?;
-        let joint_torques = Service::create(&mut node, &n.joint_torques, "JointTorques", |c, r| c.joint_torques(r), refused_jt)?;
+        fn forces_refused(r: &PendulumForcesResponse) -> Option<&str> {
+            (!r.success).then_some(r.message.as_str())
+        }
+        fn torques_refused(r: &JointTorquesResponse) -> Option<&str> {
+            (!r.success).then_some(r.message.as_str())
+        }
+        let pendulum_forces =
+            Service::create(&mut node, &n.pendulum_forces, "PendulumForces", |c, r| c.pendulum_forces(r), forces_refused)?;
+        let joint_torques =
+            Service::create(&mut node, &n.joint_torques, "JointTorques", |c, r| c.joint_torques(r), torques_refused)?;
         let clock_sub = app::clock_input(&mut node, &clock)?;
         let spin = Spin::start(&mut node, PROGRAM.name)?;
         let latched = Latched::take(&core, &mut publishers, &n.robot_description, &mut Throttle::new(THROTTLE_PERIOD), log);
