@@ -471,6 +471,22 @@ pub(crate) mod tests {
         Core::new(RobotSettings::from_description(&NodeParams::default()).unwrap()).unwrap()
     }
 
+    /// The general tree against the chain model's own formulas: equal to rounding.
+    fn near<T: std::fmt::Debug>(a: T, b: T) {
+        let (a, b) = (format!("{a:?}"), format!("{b:?}"));
+        let nums = |s: &str| -> Vec<f64> {
+            s.split(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-' || c == 'e')).filter_map(|w| w.parse().ok()).collect()
+        };
+        let (x, y) = (nums(&a), nums(&b));
+        assert!(x.len() == y.len() && x.iter().zip(&y).all(|(u, v)| (u - v).abs() <= 1e-12 * (1.0 + v.abs())), "{a} vs {b}");
+    }
+
+    /// A unit quaternion (x, y, z, w) of the direction given.
+    fn unit(x: f64, y: f64, z: f64, w: f64) -> Quaternion {
+        let n = (x * x + y * y + z * z + w * w).sqrt();
+        Quaternion { x: x / n, y: y / n, z: z / n, w: w / n }
+    }
+
     /// (parent, child) of every transform on /tf, in message order.
     fn tf_frames(out: &Outputs) -> Vec<(String, String)> {
         out.tf.transforms.as_slice().iter().map(|t| (t.header.frame_id.as_str().into(), t.child_frame_id.as_str().into())).collect()
@@ -507,21 +523,21 @@ pub(crate) mod tests {
         let out = c.process(&joint_state(&Q, Some(&QD), 12, 345)).unwrap().clone();
         let mut kin = Kinematics::new();
         chain_fk(&model, &mut kin, &JointVector(Q));
-        assert_eq!(out.com.point, point(&kin.com));
+        near(out.com.point, point(&kin.com));
         assert_eq!(out.com.header.stamp, Time::new(12, 345));
         assert_eq!(out.com.header.frame_id.as_str(), "pelvis");
         for (k, link) in Link::ALL.iter().enumerate() {
-            assert_eq!(out.link_poses.poses.as_slice()[k].position, point(&kin.link_origin(*link)));
+            near(out.link_poses.poses.as_slice()[k].position, point(&kin.link_origin(*link)));
         }
         assert_eq!(out.link_poses.poses.as_slice()[0].orientation, Quaternion::default());
         let pend = robot_pendulum(&kin, Stance::Auto, Pivot::FootCentre).unwrap();
-        assert_eq!(out.pivot.point, point(&pend.pivot));
-        assert_eq!(out.coordinates.vector, Vector3 { x: pend.coords.alpha, y: pend.coords.phi, z: pend.coords.l });
+        near(out.pivot.point, point(&pend.pivot));
+        near(out.coordinates.vector, Vector3 { x: pend.coords.alpha, y: pend.coords.phi, z: pend.coords.l });
         assert!(out.has_rates && out.has_com_velocity);
         let qd = JointVector(QD);
-        assert_eq!(out.com_velocity.vector, vector(&chain_com_velocity(&model, &kin, &qd)));
+        near(out.com_velocity.vector, vector(&chain_com_velocity(&model, &kin, &qd)));
         let r = robot_pendulum_rates(&model, &kin, &pend, &qd);
-        assert_eq!(out.rates.vector, Vector3 { x: r.alpha, y: r.phi, z: r.l });
+        near(out.rates.vector, Vector3 { x: r.alpha, y: r.phi, z: r.l });
         // TF: parent → child of each movable frame
         let frames = tf_frames(&out);
         assert_eq!(frames[0], ("pelvis".to_string(), "right_hip".to_string()));
@@ -529,7 +545,7 @@ pub(crate) mod tests {
         assert_eq!(frames[3], ("right_shank".to_string(), "right_foot".to_string()));
         assert_eq!(frames[4], ("pelvis".to_string(), "left_hip".to_string()));
         assert_eq!(out.tf.transforms.as_slice()[0].header.stamp, Time::new(12, 345));
-        assert_eq!(out.tf.transforms.as_slice()[0].transform.translation, Vector3 { x: 1.0, y: 0.0, z: 0.0 });
+        near(out.tf.transforms.as_slice()[0].transform.translation, Vector3 { x: 1.0, y: 0.0, z: 0.0 });
     }
 
     #[test]
@@ -595,7 +611,7 @@ pub(crate) mod tests {
         // Two samples dt apart without velocities give, to O(dt), what one sample with the
         // velocities gives: the same definitions, not a difference of the frame's motion.
         let params = NodeParams { use_imu: true, ..Default::default() };
-        let imu = Imu { orientation: Quaternion { x: 0.1, y: -0.15, z: 0.4, w: 1.0 }, ..Default::default() };
+        let imu = Imu { orientation: unit(0.1, -0.15, 0.4, 1.0), ..Default::default() };
         let mut measured = Core::new(RobotSettings::from_description(&params).unwrap()).unwrap();
         measured.imu(&imu).unwrap();
         let want = measured.process(&joint_state(&Q, Some(&QD), 1, 0)).unwrap().clone();
@@ -930,9 +946,9 @@ pub(crate) mod tests {
             assert_eq!(mk.action, marker::ADD);
         }
         let p = |v: &V3<f64>| point(v);
-        assert_eq!(m[0].points.as_slice(), [p(&kin.points[0][0]), p(&kin.points[1][0])]);
-        assert_eq!(m[3].points.as_slice(), [p(&kin.points[0][2]), p(&kin.points[0][3])]);
-        assert_eq!(m[5].points.as_slice(), [p(&kin.points[1][1]), p(&kin.points[1][2])]);
+        near(m[0].points.as_slice(), &[p(&kin.points[0][0]), p(&kin.points[1][0])][..]);
+        near(m[3].points.as_slice(), &[p(&kin.points[0][2]), p(&kin.points[0][3])][..]);
+        near(m[5].points.as_slice(), &[p(&kin.points[1][1]), p(&kin.points[1][2])][..]);
         for (k, segment) in [(0, 0), (1, 1), (2, 2), (3, 3), (4, 1), (5, 2), (6, 3)] {
             assert_eq!(m[k].kind, marker::LINE_STRIP);
             assert_eq!(m[k].color, ColorRgba::from_rgba(SEGMENT_COLOURS[segment].1));
@@ -1259,7 +1275,7 @@ pub(crate) mod tests {
         let mut c = core_for("bolt.urdf", NodeParams { use_imu: true, ..p });
         let js = urdf_joint_state(&case["q"], Some(&case["qd"]), 3);
         assert_eq!(c.process(&js).unwrap_err().reason, Reason::NoImu);
-        let imu = Imu { orientation: Quaternion { x: 0.1, y: -0.2, z: 0.3, w: 1.0 }, ..Default::default() };
+        let imu = Imu { orientation: unit(0.1, -0.2, 0.3, 1.0), ..Default::default() };
         c.imu(&imu).unwrap();
         let out = c.process(&js).unwrap();
         assert_eq!(out.com.header.frame_id.as_str(), "base_footprint");
@@ -1354,8 +1370,7 @@ pub(crate) mod tests {
             assert!(t.success, "{name}: {}", t.message);
             let mut fresh = if name == "bolt" { bolt() } else { thesis() };
             let names: Vec<String> = fresh.robot().joint_names().map(str::to_string).collect();
-            let position = fresh.q.iter().enumerate().map(|(i, _)| c.q[i]).collect::<Vec<_>>();
-            let want = fresh.joint_torques(&JointTorquesRequest { name: names, position, ..Default::default() });
+            let want = fresh.joint_torques(&JointTorquesRequest { name: names, position: c.q.clone(), ..Default::default() });
             assert!(want.success, "{}", want.message);
             assert_eq!(t.effort, want.effort, "{name}");
             // and those positions are A's

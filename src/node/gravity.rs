@@ -104,9 +104,13 @@ impl Gravity {
             return Err(ImuRefused::new(
                 ImuReason::NotUnit,
                 format!(
-                    "orientation: the quaternion ({}, {}, {}, {}) has norm {norm:e}, not 1: an Imu orientation is a unit \
+                    "orientation: the quaternion ({:e}, {:e}, {:e}, {:e}) has norm {}, not 1: an Imu orientation is a unit \
                      quaternion (accepted within |x²+y²+z²+w² − 1| < {UNIT_TOLERANCE}, tf2's tolerance)",
-                    o.x, o.y, o.z, o.w
+                    o.x,
+                    o.y,
+                    o.z,
+                    o.w,
+                    if (1e-3..1e3).contains(&norm) { format!("{norm}") } else { format!("{norm:e}") }
                 ),
             ));
         }

@@ -551,7 +551,7 @@ mod tests {
         let feet = s.feet.as_ref().unwrap();
         assert_eq!([s.robot.links[feet.links[0]].name.as_str(), s.robot.links[feet.links[1]].name.as_str()], ["left_toe", "right_toe"]);
         assert!(s.robot.joints.iter().filter(|j| j.parent_link == "base_link").count() == 2);
-        assert!(s.urdf.contains("<link name=\"base_link\">") && !s.urdf.contains("\"pelvis\">"));
+        assert!(s.urdf.contains("<link name=\"base_link\">") && !s.urdf.contains("<link name=\"pelvis\">"));
         for (pivot, frame) in [("foot_centre", "sole"), ("ankle", "foot")] {
             let s = RobotSettings::from_description(&NodeParams { pivot: pivot.into(), ..Default::default() }).unwrap();
             assert_eq!(s.robot.links[s.feet.unwrap().links[1]].name, format!("right_{frame}"));
