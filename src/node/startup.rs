@@ -12,7 +12,7 @@ pub fn lines(fqn: &str, domain: u16, range: &str, core: &Core, params: &NodePara
     let r = &s.robot;
     let pendulum = match (&s.feet, &s.pendulum) {
         (Some(f), Ok(how)) => format!(
-            "pendulum on '{}' and '{}' ({how}), stance {}",
+            "pendulum on feet '{}' and '{}' ({how}), stance {}",
             r.links[f.links[0]].name,
             r.links[f.links[1]].name,
             params.stance_side
