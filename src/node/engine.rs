@@ -109,7 +109,8 @@ pub struct Core {
 impl Core {
     pub fn new(settings: RobotSettings) -> Result<Core, String> {
         let robot = &settings.robot;
-        let n = robot.nq();
+        // Full joint vectors (mimic joints included): what JointStates name.
+        let n = robot.njoints();
         let prefix = &settings.frame_prefix;
         let frame = |i: usize| FrameId::new(&format!("{prefix}{}", robot.links[i].name));
         let link = |name: &str| robot.link_index(name).expect("the engine names only its own links");

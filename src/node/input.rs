@@ -113,8 +113,9 @@ pub fn short_name(name: &str) -> String {
     }
 }
 
-/// Reads `values` by `names` into `out` (joint order): every joint of the robot named
-/// once; other names ignored when `ignore_unknown`, else refused. `seen` is scratch.
+/// Reads `values` by `names` into `out` (joint order, mimic joints included): every
+/// independent joint of the robot named once, a mimic joint not named following its
+/// joint; other names ignored when `ignore_unknown`, else refused. `seen` is scratch.
 pub fn read_joints(
     robot: &Robot,
     seen: &mut [bool],
@@ -140,7 +141,7 @@ pub fn read_joints(
             }
             return fail(
                 Reason::MissingJoint,
-                format!("unknown joint name '{}' (this robot's joints: {})", short_name(name), some_names(robot.joint_names(), robot.nq())),
+                format!("unknown joint name '{}' (this robot's joints: {})", short_name(name), some_names(robot.joint_names(), robot.njoints())),
             );
         };
         next = i + 1;
@@ -152,19 +153,27 @@ pub fn read_joints(
         }
         seen[i] = true;
         out[i] = v;
-        known += 1;
+        if robot.mimic.dof_of(i).is_some() {
+            known += 1;
+        }
     }
-    if known < robot.nq() {
-        let mut missing = robot.joints.iter().zip(seen.iter()).filter(|(_, s)| !**s).map(|(j, _)| j.name.as_str());
-        let count = robot.nq() - known;
+    if known < robot.nv() {
+        let mut missing = robot
+            .joints
+            .iter()
+            .enumerate()
+            .zip(seen.iter())
+            .filter(|((j, _), s)| !**s && robot.mimic.dof_of(*j).is_some())
+            .map(|((_, joint), _)| joint.name.as_str());
+        let count = robot.nv() - known;
         if known == 0 && !names.is_empty() {
             return fail(
                 Reason::NoKnownJoint,
                 format!(
                     "none of the {} configured joints ({}) is in this JointState (names: {}): is this the robot '{}'? \
                      set config_file or robot_description to a description whose `joints` are your robot's names",
-                    robot.nq(),
-                    some_names(robot.joint_names(), robot.nq()),
+                    robot.nv(),
+                    some_names(robot.dof_names(), robot.nv()),
                     some_names(names.iter().map(String::as_str), names.len()),
                     robot.name
                 ),
@@ -173,9 +182,12 @@ pub fn read_joints(
         let message = if count == 1 {
             format!("{what}: joint '{}' is missing", missing.next().unwrap_or_default())
         } else {
-            format!("{what}: {count} of the robot's {} joints are missing ({})", robot.nq(), some_names(missing, count))
+            format!("{what}: {count} of the robot's {} joints are missing ({})", robot.nv(), some_names(missing, count))
         };
         return fail(Reason::MissingJoint, message);
     }
+    // A mimic joint not named follows its joint (as robot_state_publisher: a named one
+    // keeps its own value).
+    robot.mimic.complete(out, seen, what == "position");
     Ok(())
 }

@@ -242,8 +242,12 @@ impl Wiring {
 fn serve(start: Start, (params, robot): (NodeParams, RobotSettings), signals: async_signal::Signals, log: &mut Logger) -> Result<(), String> {
     let n = Names::resolve(&start.resolver)?;
     let (w, inputs) = Wiring::create(&start, &params, robot, &n, log)?;
-    for line in startup::lines(&start.resolver.node_fqn(), w.joined.domain, &w.joined.range, &lock(&w.hot).core, &params, &n) {
+    let (lines, warnings) = startup::lines(&start.resolver.node_fqn(), w.joined.domain, &w.joined.range, &lock(&w.hot).core, &params, &n);
+    for line in lines {
         log.info(&line);
+    }
+    for line in warnings {
+        log.warn(&line);
     }
     let mut publish_throttle = Throttle::<1>::new(THROTTLE_PERIOD);
     // With use_sim_time the fixed frames wait for the first /clock: stamped at zero they

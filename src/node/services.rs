@@ -91,7 +91,8 @@ impl Core {
     /// request's base state.
     pub fn joint_torques(&mut self, req: &JointTorquesRequest) -> JointTorquesResponse {
         let robot = &self.settings.robot;
-        let n = robot.nq();
+        let n = robot.njoints();
+        let nv = robot.nv();
         let names: Vec<String>;
         let (mut q, mut qd, mut qdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         if req.use_current_state {
@@ -105,20 +106,21 @@ impl Core {
                         .into(),
                 );
             }
-            if !(req.acceleration.is_empty() || req.acceleration.len() == n) {
+            if !(req.acceleration.is_empty() || req.acceleration.len() == nv) {
                 return fail_torques(format!(
-                    "rejected: with use_current_state, acceleration must be empty or hold {n} values in the robot's \
+                    "rejected: with use_current_state, acceleration must be empty or hold {nv} values in the robot's \
                      joint order ({}), got {}",
-                    some_names(robot.joint_names(), n),
+                    some_names(robot.dof_names(), nv),
                     req.acceleration.len()
                 ));
             }
             q.copy_from_slice(&self.q);
             qd.copy_from_slice(&self.qd);
             if !req.acceleration.is_empty() {
-                qdd.copy_from_slice(&req.acceleration);
+                // The independent joints' accelerations; mimic joints follow.
+                robot.mimic.expand_motion(&req.acceleration, &mut qdd);
             }
-            names = robot.joint_names().map(str::to_string).collect();
+            names = robot.dof_names().map(str::to_string).collect();
         } else {
             let seen = &mut self.seen;
             let mut read = |values: &[f64], what: &str, optional: bool, out: &mut [f64]| -> Result<(), String> {
@@ -151,8 +153,9 @@ impl Core {
             }
             Wrench::default()
         };
-        // Every name is a joint of the robot here (checked above).
-        let effort = names.iter().map(|n| robot.joint_index(n).map_or(f64::NAN, |i| data.tau[i])).collect();
+        // Generalized forces of the independent joints; a mimic joint has none of its own
+        // (its effort is in its primary's): NaN.
+        let effort = names.iter().map(|n| robot.dof_index(n).map_or(f64::NAN, |d| data.tau[d.0])).collect();
         JointTorquesResponse { name: names, effort, base_wrench: wrench, success: true, message: torques_message(req.floating_base, from_imu) }
     }
 }

@@ -6,8 +6,8 @@ use super::publishers::Names;
 use super::settings::NodeParams;
 use biped_model::footprint::Heading;
 
-/// The lines logged once the node is on the graph, in order.
-pub fn lines(fqn: &str, domain: u16, range: &str, core: &Core, params: &NodeParams, n: &Names) -> Vec<String> {
+/// The lines logged once the node is on the graph, in order: (info lines, warnings).
+pub fn lines(fqn: &str, domain: u16, range: &str, core: &Core, params: &NodeParams, n: &Names) -> (Vec<String>, Vec<String>) {
     let s = core.settings();
     let r = &s.robot;
     let pendulum = match (&s.feet, &s.pendulum) {
@@ -30,14 +30,21 @@ pub fn lines(fqn: &str, domain: u16, range: &str, core: &Core, params: &NodePara
          joints{published}), total mass {} kg, gravity {} m/s^2; joints [{}]; {pendulum}",
         r.name,
         s.source,
-        r.nq(),
+        r.njoints(),
         r.links.len(),
         r.root_link(),
         r.fixed_joints.len(),
         r.total_mass,
         r.gravity,
-        some_names(r.joint_names(), r.nq()),
+        some_names(r.joint_names(), r.njoints()),
     )];
+    // What the model kept but the user should know (an impossible inertia, a mimic tag
+    // naming no joint): once, at startup.
+    let mut warnings: Vec<String> = r.warnings.iter().map(|w| format!("robot '{}': {w}", r.name)).collect();
+    if !r.mimic.is_identity() {
+        let mimics: Vec<String> = r.mimic_joints().map(|(j, p, m, o)| format!("{j} = {m} * {p} + {o}")).collect();
+        lines.push(format!("mimic joints (follow their joint unless a JointState names them): {}", mimics.join(", ")));
+    }
     let pendulum_topics =
         if core.has_feet() { format!("{}, {}, {}, {}, ", n.pivot, n.coordinates, n.rates, n.capture_point) } else { String::new() };
     let markers = if s.publish_markers { format!("on {}", n.markers) } else { "off (publish_markers false)".into() };
@@ -70,5 +77,6 @@ pub fn lines(fqn: &str, domain: u16, range: &str, core: &Core, params: &NodePara
             }
         ));
     }
-    lines
+    warnings.retain(|w| !w.is_empty());
+    (lines, warnings)
 }
