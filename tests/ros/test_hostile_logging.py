@@ -46,11 +46,13 @@ def test_huge_names_in_log_lines_are_cut(ros_context, node_factory, executor, sp
     huge = "x" * 100_000
     msg = JointState(name=[huge], position=[0.0])
     deadline = time.monotonic() + 10.0
-    while "more bytes]" not in node.log() and time.monotonic() < deadline:
+    while "dropped a JointState" not in node.log() and time.monotonic() < deadline:
         pub.publish(msg)
         spin_until(executor, lambda: False, timeout=0.2)
     log = node.log()
-    assert "more bytes]" in log, log[-2000:]
+    # the name is quoted cut to a short prefix (a log line is cut at 2 KiB in any case)
+    (line,) = [ln for ln in log.splitlines() if "dropped a JointState" in ln][:1]
+    assert "x" * 64 + "..." in line and "x" * 65 not in line, line[:300]
     longest = max(len(line) for line in log.splitlines())
     assert longest < 4000, f"a log line of {longest} bytes"
     assert node.running()
