@@ -6,7 +6,7 @@
 use crate::data::{Data, Motion, SpatialInertia};
 use crate::error::Error;
 use crate::kinematics::{body_poses, check_input};
-use crate::mimic::with_full;
+use crate::data::with_full;
 use crate::robot::{JointType, Robot};
 use nalgebra::{DMatrix, Matrix3};
 

@@ -7,6 +7,7 @@ use nalgebra::{DMatrix, DVector, Matrix3xX, Vector3};
 
 // Where they were first defined; the robot's bodies carry them too.
 pub use crate::spatial::{Force, Motion, SpatialInertia};
+use crate::mimic::{FullCoordinates, MimicMap};
 
 #[derive(Clone, Debug)]
 pub struct Data {
@@ -40,7 +41,7 @@ pub struct Data {
     /// Per joint, its motion subspace in the root frame (about the root origin).
     pub(crate) subspace: Vec<Motion>,
     /// The full-coordinate inputs and outputs for a robot with mimic joints (empty
-    /// otherwise): see [`mimic::with_full`](crate::mimic::with_full).
+    /// otherwise): see [`with_full`].
     pub full: crate::mimic::FullCoordinates,
 }
 
@@ -55,7 +56,7 @@ impl Data {
             data.tau = DVector::zeros(nv);
             data.mass_matrix = DMatrix::zeros(nv, nv);
             data.mass_matrix_floating = DMatrix::zeros(nv + 6, nv + 6);
-            data.full = crate::mimic::FullCoordinates::new(robot);
+            data.full = crate::mimic::FullCoordinates::new(&robot.mimic);
         }
         data
     }
@@ -91,4 +92,52 @@ impl Data {
             && self.tau.len() == robot.nv()
             && self.full.q.len() == if robot.mimic.is_identity() { 0 } else { robot.njoints() }
     }
+}
+
+fn swap_outputs(full: &mut FullCoordinates, data: &mut Data) {
+    std::mem::swap(&mut full.tau, &mut data.tau);
+    std::mem::swap(&mut full.com_jacobian, &mut data.com_jacobian);
+    std::mem::swap(&mut full.com_jacobian_floating, &mut data.com_jacobian_floating);
+    std::mem::swap(&mut full.mass_matrix, &mut data.mass_matrix);
+    std::mem::swap(&mut full.mass_matrix_floating, &mut data.mass_matrix_floating);
+}
+
+
+/// Fills `out` (njoints) from a joint vector of nv values (expanded) or njoints values
+/// (taken as given: a mimic joint's own value, when one was named, is used).
+#[inline]
+fn fill(map: &MimicMap, values: &[f64], out: &mut [f64], positions: bool) {
+    if values.len() == map.njoints() {
+        out.copy_from_slice(values);
+    } else if positions {
+        map.expand_positions(values, out);
+    } else {
+        map.expand_motion(values, out);
+    }
+}
+
+/// Runs `f` on the whole tree: with `q`, `v`, `a` in full coordinates (each nv values,
+/// expanded, or njoints, as given; an empty one stays empty) and `data`'s output buffers
+/// (τ, CoM Jacobians, mass matrices) swapped for full-size ones. Afterwards the full
+/// results are in `data.full` and `data`'s own buffers are untouched: fold what `f`
+/// computed. A robot without mimic joints runs `f` on the inputs directly.
+///
+/// The inputs must have been checked (length nv or njoints).
+#[inline]
+pub fn with_full<T>(robot: &Robot, data: &mut Data, q: &[f64], v: &[f64], a: &[f64], f: impl FnOnce(&mut Data, &[f64], &[f64], &[f64]) -> T) -> T {
+    let map = &robot.mimic;
+    if map.is_identity() {
+        return f(data, q, v, a);
+    }
+    let mut full = std::mem::take(&mut data.full);
+    let n = map.njoints();
+    let len = |x: &[f64]| if x.is_empty() { 0 } else { n };
+    fill(map, q, &mut full.q[..len(q)], true);
+    fill(map, v, &mut full.v[..len(v)], false);
+    fill(map, a, &mut full.a[..len(a)], false);
+    swap_outputs(&mut full, data);
+    let out = f(data, &full.q[..len(q)], &full.v[..len(v)], &full.a[..len(a)]);
+    swap_outputs(&mut full, data);
+    data.full = full;
+    out
 }

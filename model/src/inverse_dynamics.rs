@@ -11,7 +11,7 @@ use crate::centre_of_mass::{gravity_from_moments, subtree_moments};
 use crate::data::{Data, Force, Motion};
 use crate::error::Error;
 use crate::kinematics::{body_poses, check_input, joint_transform};
-use crate::mimic::with_full;
+use crate::data::with_full;
 use crate::robot::{JointType, Robot};
 use crate::so3;
 use crate::transform::{rotate, rotate_transposed};

@@ -5,7 +5,7 @@
 use crate::data::Data;
 use crate::error::Error;
 use crate::robot::{Joint, JointType, Robot};
-use crate::mimic::with_full;
+use crate::data::with_full;
 use crate::so3;
 use crate::transform::Transform;
 use nalgebra::Vector3;

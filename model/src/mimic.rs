@@ -27,8 +27,6 @@
 //! assert_eq!(q_full, [0.03, 0.03]);
 //! ```
 
-use crate::data::Data;
-use crate::robot::Robot;
 use nalgebra::{DMatrix, DVector, Dim, Dyn, Matrix, Matrix3xX, RawStorage, RawStorageMut};
 
 /// The index of an independent coordinate: an entry of `data.tau`, a column of a
@@ -218,7 +216,7 @@ impl MimicMap {
 }
 
 /// The full-coordinate copies of the inputs and outputs of the algorithms, for a robot
-/// with mimic joints (empty otherwise). The algorithms swap these into [`Data`] while they
+/// with mimic joints (empty otherwise). The algorithms swap these into `Data` while they
 /// run on the whole tree, then fold the results into `Data`'s own (independent) buffers.
 #[derive(Clone, Debug, Default)]
 pub struct FullCoordinates {
@@ -233,11 +231,11 @@ pub struct FullCoordinates {
 }
 
 impl FullCoordinates {
-    pub fn new(robot: &Robot) -> FullCoordinates {
-        if robot.mimic.is_identity() {
+    pub fn new(map: &MimicMap) -> FullCoordinates {
+        if map.is_identity() {
             return FullCoordinates::default();
         }
-        let n = robot.njoints();
+        let n = map.njoints();
         FullCoordinates {
             q: vec![0.0; n],
             v: vec![0.0; n],
@@ -249,54 +247,8 @@ impl FullCoordinates {
             mass_matrix_floating: DMatrix::zeros(n + 6, n + 6),
         }
     }
-
-    fn swap_outputs(&mut self, data: &mut Data) {
-        std::mem::swap(&mut self.tau, &mut data.tau);
-        std::mem::swap(&mut self.com_jacobian, &mut data.com_jacobian);
-        std::mem::swap(&mut self.com_jacobian_floating, &mut data.com_jacobian_floating);
-        std::mem::swap(&mut self.mass_matrix, &mut data.mass_matrix);
-        std::mem::swap(&mut self.mass_matrix_floating, &mut data.mass_matrix_floating);
-    }
 }
 
-/// Fills `out` (njoints) from a joint vector of nv values (expanded) or njoints values
-/// (taken as given: a mimic joint's own value, when one was named, is used).
-#[inline]
-fn fill(map: &MimicMap, values: &[f64], out: &mut [f64], positions: bool) {
-    if values.len() == map.njoints() {
-        out.copy_from_slice(values);
-    } else if positions {
-        map.expand_positions(values, out);
-    } else {
-        map.expand_motion(values, out);
-    }
-}
-
-/// Runs `f` on the whole tree: with `q`, `v`, `a` in full coordinates (each nv values,
-/// expanded, or njoints, as given; an empty one stays empty) and `data`'s output buffers
-/// (τ, CoM Jacobians, mass matrices) swapped for full-size ones. Afterwards the full
-/// results are in `data.full` and `data`'s own buffers are untouched: fold what `f`
-/// computed. A robot without mimic joints runs `f` on the inputs directly.
-///
-/// The inputs must have been checked (length nv or njoints).
-#[inline]
-pub fn with_full<T>(robot: &Robot, data: &mut Data, q: &[f64], v: &[f64], a: &[f64], f: impl FnOnce(&mut Data, &[f64], &[f64], &[f64]) -> T) -> T {
-    let map = &robot.mimic;
-    if map.is_identity() {
-        return f(data, q, v, a);
-    }
-    let mut full = std::mem::take(&mut data.full);
-    let n = map.njoints();
-    let len = |x: &[f64]| if x.is_empty() { 0 } else { n };
-    fill(map, q, &mut full.q[..len(q)], true);
-    fill(map, v, &mut full.v[..len(v)], false);
-    fill(map, a, &mut full.a[..len(a)], false);
-    full.swap_outputs(data);
-    let out = f(data, &full.q[..len(q)], &full.v[..len(v)], &full.a[..len(a)]);
-    full.swap_outputs(data);
-    data.full = full;
-    out
-}
 
 #[cfg(test)]
 mod tests {
