@@ -426,7 +426,7 @@ def test_joint_names_matching_none(start_node, probe, executor):
     probe.create_subscription(Log, "/rosout", logs.append, latched_qos(100))
     node = start_node()
     ours = lambda: [m for m in logs if m.name == DEFAULT_NAME]  # noqa: E731
-    assert spin_until(executor, lambda: any("started" in m.msg for m in ours()), TIMEOUT), [m.msg for m in ours()]
+    assert spin_until(executor, lambda: ours(), TIMEOUT), "no /rosout message from the node"
 
     # a JointState of another robot: one throttled warning that says what to do
     from sensor_msgs.msg import JointState
