@@ -19,12 +19,20 @@ pub struct Force {
 }
 
 impl Motion {
+    pub fn to_array(&self) -> [f64; 6] {
+        [self.linear.x, self.linear.y, self.linear.z, self.angular.x, self.angular.y, self.angular.z]
+    }
+
     pub fn from_array(v: &[f64; 6]) -> Motion {
         Motion { linear: Vector3::new(v[0], v[1], v[2]), angular: Vector3::new(v[3], v[4], v[5]) }
     }
 }
 
 impl Force {
+    pub fn from_array(v: &[f64; 6]) -> Force {
+        Force { linear: Vector3::new(v[0], v[1], v[2]), angular: Vector3::new(v[3], v[4], v[5]) }
+    }
+
     pub fn to_array(&self) -> [f64; 6] {
         [self.linear.x, self.linear.y, self.linear.z, self.angular.x, self.angular.y, self.angular.z]
     }
