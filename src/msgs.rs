@@ -1,7 +1,7 @@
 //! ROS 2 message and service types, laid out exactly as rosidl generates them (field
 //! order and types are the CDR wire format). Incoming messages own their data; outgoing
-//! ones use fixed-size arrays and shared frame names so that filling and publishing them
-//! does not allocate.
+//! ones use shared sequences, bounded arrays and shared frame names so that filling and
+//! publishing them does not allocate.
 
 pub use ros2_client::builtin_interfaces::{Duration, Time};
 use ros2_client::Message;
@@ -378,13 +378,6 @@ pub fn vector(v: &nalgebra::Vector3<f64>) -> Vector3 {
     Vector3 { x: v.x, y: v.y, z: v.z }
 }
 
-/// geometry_msgs/PoseArray with one pose per link.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
-pub struct PoseArray<const N: usize> {
-    pub header: OutHeader,
-    pub poses: InlineSeq<Pose, N>,
-}
-
 /// geometry_msgs/PointStamped
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct PointStamped {
@@ -405,18 +398,6 @@ pub struct TransformStamped {
     pub header: OutHeader,
     pub child_frame_id: FrameId,
     pub transform: Transform,
-}
-
-/// tf2_msgs/TFMessage with a fixed number of transforms.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct TfMessage<const N: usize> {
-    pub transforms: InlineSeq<TransformStamped, N>,
-}
-
-impl<const N: usize> Default for TfMessage<N> {
-    fn default() -> Self {
-        TfMessage { transforms: InlineSeq(std::array::from_fn(|_| TransformStamped::default())) }
-    }
 }
 
 /// A CDR sequence of a length known only at startup (any robot's links and joints).
@@ -632,18 +613,6 @@ pub mod marker {
     pub const DELETE: i32 = 2;
 }
 
-/// visualization_msgs/MarkerArray with a fixed number of markers.
-#[derive(Clone, Debug, Serialize)]
-pub struct MarkerArray<const N: usize> {
-    pub markers: InlineSeq<Marker, N>,
-}
-
-impl<const N: usize> Default for MarkerArray<N> {
-    fn default() -> Self {
-        MarkerArray { markers: InlineSeq(std::array::from_fn(|_| Marker::default())) }
-    }
-}
-
 /// biped_dynamics_interfaces/srv/PendulumForces request (msg/srv/PendulumForces.srv).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct PendulumForcesRequest {
@@ -798,8 +767,7 @@ mod tests {
             mesh_use_embedded_materials: true,
         };
         assert_eq!(cdr(&m), cdr(&g));
-        let mut array = MarkerArray::<2>::default();
-        array.markers.0[1] = m.clone();
+        let array = MarkerList { markers: SharedSeq::new(vec![Marker::default(), m.clone()]) };
         assert_eq!(cdr(&array), cdr(&vec![Marker::default(), m]));
     }
 
@@ -870,7 +838,7 @@ mod tests {
 
         let stream: Vec<Vec<u8>> = (10..60).map(|s| cdr(&js(&eight, s, "base", true, true))).collect();
         refill(&buf, &stream[0]).unwrap();
-        let n = crate::node::outputs::tests::counting::allocations(|| {
+        let n = crate::node::engine::tests::counting::allocations(|| {
             for b in &stream {
                 refill(&buf, b).unwrap();
             }
@@ -909,7 +877,7 @@ mod tests {
         assert!(read(&good[..good.len() - 8]).is_err());
         let stream: Vec<Vec<u8>> = (5..30).map(|k| cdr(&imu(k as f64, "imu_link"))).collect();
         read(&stream[0]).unwrap();
-        let n = crate::node::outputs::tests::counting::allocations(|| stream.iter().for_each(|b| read(b).unwrap()));
+        let n = crate::node::engine::tests::counting::allocations(|| stream.iter().for_each(|b| read(b).unwrap()));
         assert_eq!(n, 0);
         assert_eq!(*buf.borrow(), imu(29.0, "imu_link"));
     }

@@ -12,7 +12,7 @@ use crate::data::{Data, Force, Motion};
 use crate::error::Error;
 use crate::inverse_dynamics::{forward_pass, BaseState};
 use crate::kinematics::check_input;
-use crate::mimic::with_full;
+use crate::data::with_full;
 use crate::robot::Robot;
 use crate::transform::rotate;
 use nalgebra::{Matrix3, Vector3};

@@ -5,80 +5,16 @@ use crate::robot::Robot;
 use crate::transform::Transform;
 use nalgebra::{DMatrix, DVector, Matrix3, Matrix3xX, Matrix6xX, Vector3};
 
-/// A spatial motion (velocity or acceleration) in some body's frame: the velocity of the
-/// point at the frame origin and the angular velocity, linear part first (Pinocchio's order).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Motion {
-    pub linear: Vector3<f64>,
-    pub angular: Vector3<f64>,
-}
-
-/// A spatial force (wrench): force and moment about the frame origin.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Force {
-    pub linear: Vector3<f64>,
-    pub angular: Vector3<f64>,
-}
-
-impl Motion {
-    pub fn to_array(&self) -> [f64; 6] {
-        [self.linear.x, self.linear.y, self.linear.z, self.angular.x, self.angular.y, self.angular.z]
-    }
-
-    pub fn from_array(v: &[f64; 6]) -> Motion {
-        Motion { linear: Vector3::new(v[0], v[1], v[2]), angular: Vector3::new(v[3], v[4], v[5]) }
-    }
-}
-
-impl Force {
-    pub fn from_array(v: &[f64; 6]) -> Force {
-        Force { linear: Vector3::new(v[0], v[1], v[2]), angular: Vector3::new(v[3], v[4], v[5]) }
-    }
-
-    pub fn to_array(&self) -> [f64; 6] {
-        [self.linear.x, self.linear.y, self.linear.z, self.angular.x, self.angular.y, self.angular.z]
-    }
-}
-
-/// A spatial inertia about the origin of the frame it is expressed in: mass, first moment
-/// m c, and rotational inertia about the origin. Composites add entry by entry.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SpatialInertia {
-    pub mass: f64,
-    pub first_moment: Vector3<f64>,
-    pub rotational: Matrix3<f64>,
-}
-
-impl Default for SpatialInertia {
-    fn default() -> Self {
-        SpatialInertia { mass: 0.0, first_moment: Vector3::zeros(), rotational: Matrix3::zeros() }
-    }
-}
-
-impl SpatialInertia {
-    /// I · v (RBDA eq 2.62, linear part first): the momentum of a body moving with v.
-    #[inline(always)]
-    pub fn apply(&self, v: &Motion) -> Force {
-        Force {
-            linear: v.linear * self.mass + v.angular.cross(&self.first_moment),
-            angular: self.rotational * v.angular + self.first_moment.cross(&v.linear),
-        }
-    }
-
-    #[inline(always)]
-    pub fn add(&mut self, other: &SpatialInertia) {
-        self.mass += other.mass;
-        self.first_moment += other.first_moment;
-        self.rotational += other.rotational;
-    }
-}
+// Where they were first defined; the robot's bodies carry them too.
+pub use crate::spatial::{Force, Motion, SpatialInertia};
+use crate::mimic::{FullCoordinates, MimicMap};
 
 #[derive(Clone, Debug)]
 pub struct Data {
     /// Per body, its pose in the root frame (body 0: the root, the identity).
     pub body_pose: Vec<Transform>,
     /// Per link (the robot's link order), its pose in the root frame; filled by
-    /// [`update_link_poses`](crate::kinematics::update_link_poses).
+    /// `kinematics::update_link_poses`.
     pub link_pose: Vec<Transform>,
     /// Whole-body centre of mass in the root frame, every body's mass included.
     pub com: Vector3<f64>,
@@ -137,7 +73,7 @@ pub struct Data {
     /// Per joint, its motion subspace in the root frame (about the root origin).
     pub(crate) subspace: Vec<Motion>,
     /// The full-coordinate inputs and outputs for a robot with mimic joints (empty
-    /// otherwise): see [`mimic::with_full`](crate::mimic::with_full).
+    /// otherwise): see [`with_full`].
     pub full: crate::mimic::FullCoordinates,
 }
 
@@ -156,7 +92,7 @@ impl Data {
             data.centroidal_map_floating = Matrix6xX::zeros(nv + 6);
             data.frame_jacobian = Matrix6xX::zeros(nv);
             data.frame_jacobian_floating = Matrix6xX::zeros(nv + 6);
-            data.full = crate::mimic::FullCoordinates::new(robot);
+            data.full = crate::mimic::FullCoordinates::new(&robot.mimic);
         }
         data
     }
@@ -205,4 +141,52 @@ impl Data {
             && self.tau.len() == robot.nv()
             && self.full.q.len() == if robot.mimic.is_identity() { 0 } else { robot.njoints() }
     }
+}
+
+fn swap_outputs(full: &mut FullCoordinates, data: &mut Data) {
+    std::mem::swap(&mut full.tau, &mut data.tau);
+    std::mem::swap(&mut full.com_jacobian, &mut data.com_jacobian);
+    std::mem::swap(&mut full.com_jacobian_floating, &mut data.com_jacobian_floating);
+    std::mem::swap(&mut full.mass_matrix, &mut data.mass_matrix);
+    std::mem::swap(&mut full.mass_matrix_floating, &mut data.mass_matrix_floating);
+}
+
+
+/// Fills `out` (njoints) from a joint vector of nv values (expanded) or njoints values
+/// (taken as given: a mimic joint's own value, when one was named, is used).
+#[inline]
+fn fill(map: &MimicMap, values: &[f64], out: &mut [f64], positions: bool) {
+    if values.len() == map.njoints() {
+        out.copy_from_slice(values);
+    } else if positions {
+        map.expand_positions(values, out);
+    } else {
+        map.expand_motion(values, out);
+    }
+}
+
+/// Runs `f` on the whole tree: with `q`, `v`, `a` in full coordinates (each nv values,
+/// expanded, or njoints, as given; an empty one stays empty) and `data`'s output buffers
+/// (τ, CoM Jacobians, mass matrices) swapped for full-size ones. Afterwards the full
+/// results are in `data.full` and `data`'s own buffers are untouched: fold what `f`
+/// computed. A robot without mimic joints runs `f` on the inputs directly.
+///
+/// The inputs must have been checked (length nv or njoints).
+#[inline]
+pub fn with_full<T>(robot: &Robot, data: &mut Data, q: &[f64], v: &[f64], a: &[f64], f: impl FnOnce(&mut Data, &[f64], &[f64], &[f64]) -> T) -> T {
+    let map = &robot.mimic;
+    if map.is_identity() {
+        return f(data, q, v, a);
+    }
+    let mut full = std::mem::take(&mut data.full);
+    let n = map.njoints();
+    let len = |x: &[f64]| if x.is_empty() { 0 } else { n };
+    fill(map, q, &mut full.q[..len(q)], true);
+    fill(map, v, &mut full.v[..len(v)], false);
+    fill(map, a, &mut full.a[..len(a)], false);
+    swap_outputs(&mut full, data);
+    let out = f(data, &full.q[..len(q)], &full.v[..len(v)], &full.a[..len(a)]);
+    swap_outputs(&mut full, data);
+    data.full = full;
+    out
 }

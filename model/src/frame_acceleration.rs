@@ -12,7 +12,7 @@ use crate::error::Error;
 use crate::frame_jacobian::{check_frame, fill_support, FrameId, Reference};
 use crate::inverse_dynamics::BaseState;
 use crate::kinematics::{check_input, joint_transform};
-use crate::mimic::with_full;
+use crate::data::with_full;
 use crate::robot::{JointType, Robot};
 use crate::transform::Transform;
 use nalgebra::Vector3;

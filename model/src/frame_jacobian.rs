@@ -10,7 +10,7 @@
 use crate::data::Data;
 use crate::error::Error;
 use crate::kinematics::{check_input, child_pose, joint_transform};
-use crate::mimic::with_full;
+use crate::data::with_full;
 use crate::robot::{JointType, Robot};
 use crate::transform::Transform;
 use nalgebra::{Matrix6xX, Vector3};
