@@ -45,7 +45,7 @@ pub fn main<P>(
     serve: impl FnOnce(Start, P, async_signal::Signals, &mut Logger) -> Result<(), String>,
 ) -> i32 {
     let fatal = |msg: &str, code: i32| {
-        crate::logging::write_stderr(&format_line(LogLevel::Fatal, program.name, &crate::logging::clip(msg)));
+        crate::logging::write_stderr(&format_line(LogLevel::Fatal, program.name, msg));
         code
     };
     let cl = match args::parse(argv) {
@@ -133,11 +133,13 @@ pub struct Joined {
     pub range: String,
     /// The participant under the context, for its event-loop hook (node::hot).
     pub participant: ros2_client::dds::rustdds::DomainParticipant,
+    /// The parameter services, for [`Spin::start`] to serve.
+    pub parameters: crate::param_services::ParamServices,
 }
 
 /// The ROS context on the domain and discovery range the environment asks for
 /// (ros2-client's `Context::new()` reads neither), and a node on it whose parameters
-/// (`declared`) are listed by the parameter services but read-only once running.
+/// (`declared`) are listed by the parameter services (crate::param_services) and read-only.
 pub fn join(
     log: &mut Logger,
     start: &Start,
@@ -167,7 +169,9 @@ pub fn join(
     let running_v = Arc::clone(&running);
     let mut options = ros2_client::NodeOptions::new()
         .enable_rosout(start.cl.rosout)
-        .start_parameter_services(true)
+        // Served by crate::param_services, which refuses every set (ros2-client's own
+        // accept use_sim_time whatever the validator says).
+        .start_parameter_services(false)
         .parameter_validator(Box::new(move |name, _value| {
             if running_v.load(Ordering::SeqCst) {
                 Err(format!("parameter '{name}' is read-only while the node runs: restart the node to change it"))
@@ -175,16 +179,21 @@ pub fn join(
                 Ok(())
             }
         }));
-    for (name, value) in declared {
-        options = options.declare_parameter(name, value);
+    for (name, value) in &declared {
+        options = options.declare_parameter(name, value.clone());
     }
-    let node =
+    let mut node =
         context.new_node(start.node_name.clone(), options).map_err(|e| format!("cannot create the node: {e}"))?;
     running.store(true, Ordering::SeqCst);
+    let mut frozen: Vec<(&str, ParameterValue)> = declared;
+    if !frozen.iter().any(|(n, _)| *n == "use_sim_time") {
+        frozen.push(("use_sim_time", ParameterValue::Boolean(false)));
+    }
+    let parameters = crate::param_services::ParamServices::new(&mut node, crate::param_services::Frozen::new(frozen))?;
     if start.cl.rosout {
         log.attach_rosout(node.logging_handle());
     }
-    Ok((context, node, Joined { domain, range, participant }))
+    Ok((context, node, Joined { domain, range, participant, parameters }))
 }
 
 /// With `use_sim_time`, a reader of /clock (rosgraph_msgs/Clock, best effort, last one
@@ -231,7 +240,7 @@ pub struct Spin {
 }
 
 impl Spin {
-    pub fn start(node: &mut Node, program: &str) -> Result<Spin, String> {
+    pub fn start(node: &mut Node, program: &str, parameters: crate::param_services::ParamServices) -> Result<Spin, String> {
         let executor = smol::Executor::new();
         let spinner = node.spinner().map_err(|e| format!("cannot start the node's spinner: {e}"))?;
         let name = program.to_string();
@@ -242,6 +251,7 @@ impl Spin {
                 }
             })
             .detach();
+        executor.spawn(parameters.serve()).detach();
         Ok(Spin { executor })
     }
 

@@ -200,8 +200,9 @@ impl CommandLine {
             .unwrap_or_else(|| default.to_string())
     }
 
-    /// The node's namespace (absolute, no trailing slash unless it is "/"). `node_name` is
-    /// the name after `__node` rules: rcl matches `name:__ns:=` against that one.
+    /// The node's namespace, made absolute as rcl does (a trailing slash is kept, for the
+    /// name check to refuse as rcl does). `node_name` is the name after `__node` rules:
+    /// rcl matches `name:__ns:=` against that one.
     pub fn namespace(&self, node_name: &str) -> String {
         let ns = self
             .namespace_rules
@@ -209,11 +210,11 @@ impl CommandLine {
             .rfind(|(node, _)| node.as_deref().is_none_or(|n| n == node_name))
             .map(|(_, n)| n.clone())
             .unwrap_or_else(|| "/".to_string());
-        let mut ns = if ns.starts_with('/') { ns } else { format!("/{ns}") };
-        while ns.len() > 1 && ns.ends_with('/') {
-            ns.pop();
+        if ns.starts_with('/') {
+            ns
+        } else {
+            format!("/{ns}")
         }
-        ns
     }
 
     /// The remapping rules that apply to the node now called `node_name` (after `__node`
@@ -286,8 +287,12 @@ mod tests {
 
     #[test]
     fn relative_namespace_is_made_absolute() {
-        let cl = parse(&argv("--ros-args -r __ns:=robot1/")).unwrap();
+        let cl = parse(&argv("--ros-args -r __ns:=robot1")).unwrap();
         assert_eq!(cl.namespace("n"), "/robot1");
+        // rcl refuses a trailing slash: kept here for names::node_name to refuse
+        let cl = parse(&argv("--ros-args -r __ns:=robot1/")).unwrap();
+        assert_eq!(cl.namespace("n"), "/robot1/");
+        assert!(crate::names::node_name(&cl.namespace("n"), "n").unwrap_err().contains("must not end with '/'"));
     }
 
     #[test]

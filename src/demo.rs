@@ -251,7 +251,7 @@ fn serve(
     };
 
     let clock_sub = app::clock_input(&mut node, &clock)?;
-    let spin = Spin::start(&mut node, PROGRAM.name)?;
+    let spin = Spin::start(&mut node, PROGRAM.name, joined.parameters)?;
 
     let g = &params.gait;
     log.info(&format!(

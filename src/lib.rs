@@ -18,5 +18,6 @@ pub mod logging;
 pub mod msgs;
 pub mod names;
 pub mod node;
+pub mod param_services;
 pub mod params;
 pub mod throttle;

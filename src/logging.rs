@@ -8,10 +8,27 @@ use std::time::{SystemTime, UNIX_EPOCH};
 /// is cut there, with a marker saying how much was left out.
 pub const MAX_LOG_MESSAGE_BYTES: usize = 2048;
 
-/// `msg` cut to [`MAX_LOG_MESSAGE_BYTES`] on a character boundary, marked.
-pub fn clip(msg: &str) -> std::borrow::Cow<'_, str> {
+/// `msg` as one printable line, the form every log line takes at the sink: each control
+/// character (C0, DEL, C1: a newline that would forge a second line, an escape sequence
+/// that would rewrite the terminal) written as its Rust escape (`\n`, `\t`, `\u{1b}`),
+/// then cut to [`MAX_LOG_MESSAGE_BYTES`] on a character boundary, marked.
+pub fn printable(msg: &str) -> std::borrow::Cow<'_, str> {
+    use std::fmt::Write;
+    let msg = if msg.chars().any(char::is_control) {
+        let mut out = String::with_capacity(msg.len() + 16);
+        for c in msg.chars() {
+            if c.is_control() {
+                let _ = write!(out, "{}", c.escape_default());
+            } else {
+                out.push(c);
+            }
+        }
+        std::borrow::Cow::Owned(out)
+    } else {
+        std::borrow::Cow::Borrowed(msg)
+    };
     if msg.len() <= MAX_LOG_MESSAGE_BYTES {
-        return std::borrow::Cow::Borrowed(msg);
+        return msg;
     }
     let mut end = MAX_LOG_MESSAGE_BYTES;
     while !msg.is_char_boundary(end) {
@@ -67,9 +84,9 @@ impl Logger {
         if level < self.level {
             return;
         }
-        let msg = clip(msg);
+        let msg = printable(msg);
         if self.stderr {
-            write_stderr(&format_line(level, &self.name, &msg));
+            write_stderr(&line(level, &self.name, &msg));
         }
         if let Some(h) = &self.rosout {
             // rcl stamps /rosout with the system clock even with use_sim_time.
@@ -104,7 +121,7 @@ impl log::Log for LibraryLog {
                 log::Level::Info => LogLevel::Info,
                 log::Level::Debug | log::Level::Trace => LogLevel::Debug,
             };
-            write_stderr(&format_line(level, record.target(), &clip(&record.args().to_string())));
+            write_stderr(&format_line(level, record.target(), &record.args().to_string()));
         }
     }
     fn flush(&self) {}
@@ -146,10 +163,16 @@ pub fn label(level: LogLevel) -> &'static str {
     }
 }
 
-/// `[LEVEL] [seconds.nanoseconds] [logger]: message`, as rcutils prints it.
+/// `[LEVEL] [seconds.nanoseconds] [logger]: message`, as rcutils prints it, logger name
+/// and message made [`printable`].
 pub fn format_line(level: LogLevel, name: &str, msg: &str) -> String {
+    line(level, name, &printable(msg))
+}
+
+/// As [`format_line`], for a message already made printable.
+fn line(level: LogLevel, name: &str, msg: &str) -> String {
     let now = SystemTime::now().duration_since(UNIX_EPOCH).unwrap_or_default();
-    format!("[{}] [{}.{:09}] [{}]: {}", label(level), now.as_secs(), now.subsec_nanos(), name, msg)
+    format!("[{}] [{}.{:09}] [{}]: {}", label(level), now.as_secs(), now.subsec_nanos(), printable(name), msg)
 }
 
 /// The logger name of a node: "/robot1/dyn" → "robot1.dyn".
@@ -176,16 +199,29 @@ mod tests {
 }
 
 #[cfg(test)]
-mod clip_tests {
+mod printable_tests {
     use super::*;
 
     #[test]
     fn long_messages_are_cut_on_a_character_boundary_with_a_marker() {
-        assert_eq!(clip("short"), "short");
+        assert_eq!(printable("short"), "short");
         let long = "é".repeat(MAX_LOG_MESSAGE_BYTES); // two bytes each
-        let cut = clip(&long);
+        let cut = printable(&long);
         assert!(cut.len() < MAX_LOG_MESSAGE_BYTES + 40, "{}", cut.len());
         assert!(cut.ends_with(&format!("… [{} more bytes]", long.len() - MAX_LOG_MESSAGE_BYTES)), "{}", &cut[cut.len() - 40..]);
         assert!(long.starts_with(cut.split('…').next().unwrap()));
+    }
+
+    #[test]
+    fn control_characters_are_escaped_in_message_and_logger_name() {
+        let forged = "link 'a\n[ERROR] [0.0] [x]: forged\tz\u{1b}[2J\u{7f}\u{85}'";
+        assert_eq!(printable(forged), "link 'a\\n[ERROR] [0.0] [x]: forged\\tz\\u{1b}[2J\\u{7f}\\u{85}'");
+        let l = format_line(LogLevel::Error, "dyn\r", forged);
+        assert!(!l.chars().any(char::is_control), "{l:?}");
+        assert!(l.contains("[dyn\\r]: link 'a\\n[ERROR]"), "{l}");
+        // escaping happens before the cut: the marker counts escaped bytes, no escape is split
+        let many = "\n".repeat(MAX_LOG_MESSAGE_BYTES);
+        let cut = printable(&many);
+        assert!(cut.starts_with("\\n\\n") && cut.ends_with(&format!("… [{} more bytes]", MAX_LOG_MESSAGE_BYTES)), "{}", &cut[cut.len() - 30..]);
     }
 }

@@ -85,6 +85,28 @@ fn fill(robot: &Robot, composite: &[SpatialInertia], subspace: &[Motion], mm: &m
     }
 }
 
+/// The dense matrices are sized at workspace creation, or not at all for a robot whose
+/// matrices would exceed the limit: refused here by name rather than aborted there.
+fn check_dense(robot: &Robot, data: &Data) -> Result<(), Error> {
+    if data.has_mass_matrices() {
+        return Ok(());
+    }
+    let n = robot.nq() as u128 + 6;
+    let bytes = n * n * 8;
+    let limit = crate::data::MAX_MASS_MATRIX_BYTES;
+    Err(Error::Domain(if bytes > limit as u128 {
+        format!(
+            "robot '{}' has {} joints: its mass matrix ({n} × {n}, {} MiB) is larger than the {} MiB a workspace holds",
+            robot.name,
+            robot.nq(),
+            bytes >> 20,
+            limit >> 20
+        )
+    } else {
+        "this workspace was made without mass matrices (Data::without_mass_matrices): use Data::new".to_string()
+    }))
+}
+
 fn check_diagonal(what: &str, m: &DMatrix<f64>) -> Result<(), Error> {
     for i in 0..m.nrows() {
         crate::error::check_overflow(what, &[m[(i, i)]])?;
@@ -95,6 +117,7 @@ fn check_diagonal(what: &str, m: &DMatrix<f64>) -> Result<(), Error> {
 /// M(q) (nq × nq) for the fixed root, into `data.mass_matrix`.
 pub fn crba(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), Error> {
     check_input(robot, data, "q", q)?;
+    check_dense(robot, data)?;
     composites(robot, data, q);
     let Data { composite, subspace, mass_matrix, .. } = data;
     fill(robot, composite, subspace, mass_matrix, 0);
@@ -107,6 +130,7 @@ pub fn crba(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), Error> {
 /// not depend on the root's pose.
 pub fn crba_floating(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), Error> {
     check_input(robot, data, "q", q)?;
+    check_dense(robot, data)?;
     composites(robot, data, q);
     let Data { composite, subspace, mass_matrix_floating: mm, .. } = data;
     fill(robot, composite, subspace, mm, 6);

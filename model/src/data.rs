@@ -98,13 +98,42 @@ pub struct Data {
     pub(crate) subspace: Vec<Motion>,
 }
 
+/// The largest dense mass matrix a workspace holds: 256 MiB, a (6 + nq)² matrix of f64
+/// up to about 5 800 joints. Above it [`Data::new`] leaves the mass matrices empty and
+/// [`crba`](crate::crba::crba) refuses by name, instead of the allocation aborting the
+/// process (10⁵ joints would take 80 GB per matrix).
+pub const MAX_MASS_MATRIX_BYTES: usize = 1 << 28;
+
 impl Data {
+    /// The whole workspace, mass matrices included when they fit
+    /// [`MAX_MASS_MATRIX_BYTES`].
+    ///
+    /// ```
+    /// use biped_model::{urdf_import::robot_from_urdf, Data};
+    /// let robot = robot_from_urdf("<robot name='r'><link name='a'/><link name='b'><inertial><mass value='1'/>\
+    ///     <inertia ixx='1' ixy='0' ixz='0' iyy='1' iyz='0' izz='1'/></inertial></link>\
+    ///     <joint name='j' type='continuous'><parent link='a'/><child link='b'/></joint></robot>").unwrap();
+    /// assert_eq!(Data::new(&robot).mass_matrix.shape(), (1, 1));
+    /// assert_eq!(Data::without_mass_matrices(&robot).mass_matrix.shape(), (0, 0));
+    /// ```
     pub fn new(robot: &Robot) -> Data {
         Data::with_sizes(robot.nq(), robot.bodies.len(), robot.links.len())
     }
 
+    /// Everything but the two dense mass matrices: memory linear in the robot's size, for
+    /// programs that never call [`crba`](crate::crba) (kinematics, CoM, RNEA).
+    pub fn without_mass_matrices(robot: &Robot) -> Data {
+        Data::sized(robot.nq(), robot.bodies.len(), robot.links.len(), false)
+    }
+
     /// A workspace for any robot of `n` joints, `nb` bodies and `nl` links.
     pub fn with_sizes(n: usize, nb: usize, nl: usize) -> Data {
+        let bytes = (n + 6).saturating_mul(n + 6).saturating_mul(std::mem::size_of::<f64>());
+        Data::sized(n, nb, nl, bytes <= MAX_MASS_MATRIX_BYTES)
+    }
+
+    fn sized(n: usize, nb: usize, nl: usize, dense: bool) -> Data {
+        let (m, mf) = if dense { (n, n + 6) } else { (0, 0) };
         Data {
             body_pose: vec![Transform::IDENTITY; nb],
             link_pose: vec![Transform::IDENTITY; nl],
@@ -113,8 +142,8 @@ impl Data {
             com_jacobian_floating: Matrix3xX::zeros(n + 6),
             tau: DVector::zeros(n),
             base_wrench: [0.0; 6],
-            mass_matrix: DMatrix::zeros(n, n),
-            mass_matrix_floating: DMatrix::zeros(n + 6, n + 6),
+            mass_matrix: DMatrix::zeros(m, m),
+            mass_matrix_floating: DMatrix::zeros(mf, mf),
             joint_transform: vec![Transform::IDENTITY; n],
             velocity: vec![Motion::default(); nb],
             acceleration: vec![Motion::default(); nb],
@@ -123,6 +152,11 @@ impl Data {
             composite: vec![SpatialInertia::default(); nb],
             subspace: vec![Motion::default(); n],
         }
+    }
+
+    /// Whether the mass matrices are there (see [`MAX_MASS_MATRIX_BYTES`]).
+    pub fn has_mass_matrices(&self) -> bool {
+        self.mass_matrix.nrows() == self.tau.len() && self.mass_matrix_floating.nrows() == self.tau.len() + 6
     }
 
     /// True when this workspace was sized for `robot`.

@@ -43,18 +43,10 @@ pub const MAX_NESTING: usize = 64;
 pub const MAX_YAML_FLOW_OPENINGS: usize = 4096;
 
 /// serde_yaml quotes the offending value whole (a URDF given as YAML is one 16 MiB
-/// string): one line of at most about 300 characters, cut with a marker.
+/// string; /etc/passwd is one string too): one line, each quoted value cut to a short
+/// token (see [`crate::error::short_quotes`]).
 fn shortened(message: &str) -> String {
-    const MAX: usize = 300;
-    let line = message.split_whitespace().collect::<Vec<_>>().join(" ");
-    if line.len() <= MAX {
-        return line;
-    }
-    let mut cut = MAX;
-    while !line.is_char_boundary(cut) {
-        cut -= 1;
-    }
-    format!("{}… [{} more bytes]", &line[..cut], line.len() - cut)
+    crate::error::short_quotes(message)
 }
 
 fn too_deep(format: &str, line: usize) -> Error {
@@ -446,8 +438,22 @@ impl RobotDescription {
 
     pub fn from_yaml(text: &str) -> Result<RobotDescription, Error> {
         check_yaml_nesting(text)?;
-        let d: RobotDescription =
-            serde_yaml::from_str(text).map_err(|e| Error::Config(format!("robot description: {}", shortened(&e.to_string()))))?;
+        let d: RobotDescription = serde_yaml::from_str(text).map_err(|e| {
+            // A file that is no mapping at all (a text file, a URDF) is said to be so:
+            // serde would quote its first value as the culprit.
+            let kind = match serde_yaml::from_str::<serde_yaml::Value>(text) {
+                Ok(serde_yaml::Value::Mapping(_)) | Err(_) => None,
+                Ok(serde_yaml::Value::Null) => Some("empty"),
+                Ok(serde_yaml::Value::Sequence(_)) => Some("a YAML sequence"),
+                Ok(_) => Some("a single YAML scalar (plain text?)"),
+            };
+            match kind {
+                Some(kind) => Error::Config(format!(
+                    "robot description: the file is {kind}, not a mapping of description keys (name, geometry, masses, ...)"
+                )),
+                None => Error::Config(format!("robot description: {}", shortened(&e.to_string()))),
+            }
+        })?;
         d.validate()?;
         Ok(d)
     }
@@ -538,8 +544,7 @@ impl RobotDescription {
         if let Some(axes) = &self.joint_axes {
             for j in LegJoint::ALL {
                 let a = axes.get(j);
-                let norm = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
-                if !(norm.is_finite() && norm > 1e-9) {
+                if !a.iter().all(|v| v.is_finite()) || crate::so3::unit_direction(&nalgebra::Vector3::from(a)).is_none() {
                     return Err(Error::InvalidValue {
                         key: format!("joint_axes.{}", j.name()),
                         value: format!("{a:?}"),

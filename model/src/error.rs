@@ -30,9 +30,9 @@ impl fmt::Display for Error {
             Error::NonFinite { what, index, value } => {
                 write!(f, "{what}[{index}] is not a finite number (got {value})")
             }
-            Error::UnknownJoint(n) => write!(f, "unknown joint name '{n}'"),
-            Error::MissingJoint(n) => write!(f, "joint '{n}' is missing"),
-            Error::DuplicateJoint(n) => write!(f, "joint '{n}' is given more than once"),
+            Error::UnknownJoint(n) => write!(f, "unknown joint name {}", quoted(n)),
+            Error::MissingJoint(n) => write!(f, "joint {} is missing", quoted(n)),
+            Error::DuplicateJoint(n) => write!(f, "joint {} is given more than once", quoted(n)),
             Error::Domain(m) => write!(f, "{m}"),
             Error::NeedsChainedConvention => write!(
                 f,
@@ -44,6 +44,85 @@ impl fmt::Display for Error {
 }
 
 impl std::error::Error for Error {}
+
+/// Characters of a name shown in a message: enough to recognise any real name, while a
+/// hostile one (a 1 MB joint name in a request) is not echoed back whole.
+pub const QUOTED_NAME_CHARS: usize = 64;
+
+/// `'name'`, cut to [`QUOTED_NAME_CHARS`] characters with the length left out said.
+///
+/// ```
+/// use biped_model::error::quoted;
+/// assert_eq!(quoted("knee"), "'knee'");
+/// assert_eq!(quoted(&"x".repeat(1000)), format!("'{}…' (1000 bytes)", "x".repeat(64)));
+/// ```
+pub fn quoted(name: &str) -> String {
+    match name.char_indices().nth(QUOTED_NAME_CHARS) {
+        None => format!("'{name}'"),
+        Some((end, _)) => format!("'{}…' ({} bytes)", &name[..end], name.len()),
+    }
+}
+
+/// Characters of a quoted value kept by [`short_quotes`].
+pub const QUOTED_TOKEN_CHARS: usize = 16;
+
+/// A parser's message as one short line that does not repeat the input: whitespace runs
+/// made one space, every "double-quoted" or `backquoted` value cut to
+/// [`QUOTED_TOKEN_CHARS`] characters (serde and XML parsers quote the offending value
+/// whole, which can be a whole file), and the line to 300 bytes, each cut marked.
+///
+/// ```
+/// use biped_model::error::short_quotes;
+/// let e = "invalid type: string \"root:x:0:0:root:/root:/bin/bash daemon:x:1\", expected f64";
+/// assert_eq!(short_quotes(e), "invalid type: string \"root:x:0:0:root:…\", expected f64");
+/// ```
+pub fn short_quotes(message: &str) -> String {
+    const MAX: usize = 300;
+    let line = message.split_whitespace().collect::<Vec<_>>().join(" ");
+    let mut out = String::with_capacity(line.len().min(MAX + 32));
+    let mut chars = line.chars();
+    while let Some(c) = chars.next() {
+        out.push(c);
+        if c != '"' && c != '`' {
+            continue;
+        }
+        let (mut kept, mut escaped, mut cut) = (0, false, false);
+        for d in chars.by_ref() {
+            if d == c && !escaped {
+                if cut {
+                    out.push('…');
+                }
+                out.push(d);
+                break;
+            }
+            escaped = !escaped && d == '\\';
+            if kept < QUOTED_TOKEN_CHARS {
+                out.push(d);
+                kept += 1;
+            } else {
+                cut = true;
+            }
+        }
+    }
+    if out.len() <= MAX {
+        return out;
+    }
+    let mut end = MAX;
+    while !out.is_char_boundary(end) {
+        end -= 1;
+    }
+    format!("{}… [{} more bytes]", &out[..end], out.len() - end)
+}
+
+/// Up to `shown` names, comma-separated, "..." after them when there are more.
+pub fn name_list<'a>(names: impl IntoIterator<Item = &'a str>, shown: usize) -> String {
+    let mut names = names.into_iter();
+    let mut v: Vec<&str> = names.by_ref().take(shown).collect();
+    if names.next().is_some() {
+        v.push("...");
+    }
+    v.join(", ")
+}
 
 /// Checks that every entry of `values` is finite, naming the first offender.
 pub fn check_finite(what: &str, values: &[f64]) -> Result<(), Error> {

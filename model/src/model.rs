@@ -76,9 +76,9 @@ impl Model {
         let axes_cfg = d.joint_axes.clone().unwrap_or_default();
         let axes = LegJoint::ALL.map(|j| {
             let a = Vector3::from(axes_cfg.get(j));
-            let n = a.norm();
             // Unit coordinate axes stay exact so the sparse products apply.
-            Axis::from_unit(if (n - 1.0).abs() < 1e-15 { a } else { a / n })
+            let u = if (a.norm() - 1.0).abs() < 1e-15 { a } else { crate::so3::unit_direction(&a).expect("validated") };
+            Axis::from_unit(u)
         });
         let m = &d.masses;
         let link_mass = [m.pelvis, m.thigh, m.shank, m.foot, m.thigh, m.shank, m.foot];

@@ -197,6 +197,10 @@ pub struct Robot {
     pub gravity: f64,
     /// Bodies whose placement on their body is the identity need no product in FK.
     pub(crate) link_placement_free: Vec<bool>,
+    /// Link and joint indices by name: a lookup per name of a 10⁵-link tree made
+    /// start-up quadratic.
+    link_by_name: std::collections::HashMap<String, usize>,
+    joint_by_name: std::collections::HashMap<String, usize>,
 }
 
 impl Robot {
@@ -210,7 +214,7 @@ impl Robot {
     }
 
     pub fn joint_index(&self, name: &str) -> Option<usize> {
-        self.joints.iter().position(|j| j.name == name)
+        self.joint_by_name.get(name).copied()
     }
 
     /// As [`Robot::joint_index`], trying `hint` first. JointStates mostly list the joints
@@ -224,7 +228,7 @@ impl Robot {
     }
 
     pub fn link_index(&self, name: &str) -> Option<usize> {
-        self.links.iter().position(|l| l.name == name)
+        self.link_by_name.get(name).copied()
     }
 
     pub fn joint_names(&self) -> impl Iterator<Item = &str> {
@@ -395,12 +399,12 @@ impl RobotBuilder {
                 ));
             }
             check_vector(&format!("{what} origin xyz"), spec.origin.translation.as_slice())?;
-            check_vector(&format!("{what} origin rpy"), spec.origin.rotation.as_slice())?;
+            check_vector(&format!("{what} origin rotation"), spec.origin.rotation.as_slice())?;
             if spec.kind.is_some() {
                 check_vector(&format!("{what} axis"), spec.axis.as_slice())?;
-                let n = spec.axis.norm();
-                if n == 0.0 || !n.is_finite() {
-                    return Err(invalid(what, "axis is zero (got [0, 0, 0])"));
+                if crate::so3::unit_direction(&spec.axis).is_none() {
+                    let a = spec.axis;
+                    return Err(invalid(what, &format!("axis is zero (got [{:?}, {:?}, {:?}])", a.x, a.y, a.z)));
                 }
             }
             if let Some(l) = &spec.limits {
@@ -485,8 +489,7 @@ impl RobotBuilder {
                     LinkFrame { name: name.clone(), body: b, placement, merged: true, mass: inertial.mass, parent_joint: Some(spec.name.clone()), parent_link: Some(spec.parent.clone()) }
                 }
                 Some(kind) => {
-                    let axis = spec.axis / spec.axis.norm();
-                    let axis = if spec.axis.norm() == 1.0 { spec.axis } else { axis };
+                    let axis = crate::so3::unit_direction(&spec.axis).expect("checked above");
                     joints.push(Joint {
                         name: spec.name.clone(),
                         kind,
@@ -557,7 +560,20 @@ impl RobotBuilder {
         // weight's torque here, and the algorithms check their outputs anyway.
         let links: Vec<LinkFrame> = link_frames.into_iter().map(|l| l.expect("every link was placed")).collect();
         let link_placement_free = links.iter().map(|l| l.placement.is_identity()).collect();
-        Ok(Robot { name: self.name.clone(), joints, bodies, links, fixed_joints, total_mass, gravity: STANDARD_GRAVITY, link_placement_free })
+        let link_by_name = links.iter().enumerate().map(|(i, l)| (l.name.clone(), i)).collect();
+        let joint_by_name = joints.iter().enumerate().map(|(i, j)| (j.name.clone(), i)).collect();
+        Ok(Robot {
+            name: self.name.clone(),
+            joints,
+            bodies,
+            links,
+            fixed_joints,
+            total_mass,
+            gravity: STANDARD_GRAVITY,
+            link_placement_free,
+            link_by_name,
+            joint_by_name,
+        })
     }
 }
 

@@ -3,6 +3,30 @@
 
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 
+/// The unit vector along `v`, or None when `v` is zero or not finite. Divided by its
+/// largest component first, so that neither squaring [1e200, 0, 0] (overflow) nor
+/// [5e-324, 0, 0] (underflow) loses the direction a description gives.
+///
+/// ```
+/// use biped_model::so3::unit_direction;
+/// use nalgebra::Vector3;
+/// assert_eq!(unit_direction(&Vector3::new(1e200, 0.0, 0.0)), Some(Vector3::x()));
+/// assert_eq!(unit_direction(&Vector3::new(0.0, 5e-324, 0.0)), Some(Vector3::y()));
+/// assert_eq!(unit_direction(&Vector3::zeros()), None);
+/// ```
+pub fn unit_direction(v: &Vector3<f64>) -> Option<Vector3<f64>> {
+    let scale = v.amax();
+    if !(scale > 0.0 && scale.is_finite()) {
+        return None;
+    }
+    if v.norm() == 1.0 {
+        // Unit axes as given stay bit-exact (the sparse products test for them).
+        return Some(*v);
+    }
+    let s = v / scale;
+    Some(s / s.norm())
+}
+
 /// The skew-symmetric matrix [u]× with [u]× v = u × v.
 #[inline]
 pub fn skew(u: &Vector3<f64>) -> Matrix3<f64> {

@@ -9,13 +9,13 @@ use nalgebra::{Matrix3, Vector3};
 /// The robot of a URDF document.
 pub fn robot_from_urdf(text: &str) -> Result<Robot, Error> {
     crate::description::check_xml_nesting(text)?;
-    let urdf = urdf_rs::read_from_string(text).map_err(|e| Error::Config(format!("not a valid URDF: {}", one_line(&e.to_string()))))?;
+    let urdf = urdf_rs::read_from_string(text).map_err(|e| Error::Config(format!("not a valid URDF: {}", crate::error::short_quotes(&e.to_string()))))?;
     let name = if urdf.name.is_empty() { "robot".to_string() } else { urdf.name.clone() };
     let mut b = RobotBuilder::new(&name);
     b.order = ChildOrder::JointName;
     for link in &urdf.links {
         let i = &link.inertial;
-        let t = Transform::from_xyz_rpy(i.origin.xyz.0, i.origin.rpy.0);
+        let t = origin(&format!("link '{}': inertial origin", link.name), &i.origin)?;
         let n = &i.inertia;
         let local = Matrix3::new(n.ixx, n.ixy, n.ixz, n.ixy, n.iyy, n.iyz, n.ixz, n.iyz, n.izz);
         // The inertial frame may be rotated: carry the tensor into the link frame.
@@ -53,7 +53,7 @@ pub fn robot_from_urdf(text: &str) -> Result<Robot, Error> {
             kind,
             parent: j.parent.link.clone(),
             child: j.child.link.clone(),
-            origin: Transform::from_xyz_rpy(j.origin.xyz.0, j.origin.rpy.0),
+            origin: origin(&format!("{what} origin"), &j.origin)?,
             axis: Vector3::from(j.axis.xyz.0),
             limits,
         });
@@ -66,6 +66,13 @@ pub fn robot_from_urdf_file(path: &std::path::Path) -> Result<Robot, Error> {
     robot_from_urdf(&text).map_err(|e| Error::Config(format!("{}: {e}", path.display())))
 }
 
-fn one_line(s: &str) -> String {
-    s.split_whitespace().collect::<Vec<_>>().join(" ")
+/// A URDF `<origin>` as a transform; a non-finite value is reported as the file gives it
+/// (three rpy angles), not as the rotation matrix they would make.
+fn origin(what: &str, pose: &urdf_rs::Pose) -> Result<Transform, Error> {
+    for (part, v) in [("xyz", pose.xyz.0), ("rpy", pose.rpy.0)] {
+        if !v.iter().all(|x| x.is_finite()) {
+            return Err(Error::Config(format!("{what} {part}: must be finite numbers (got {v:?})")));
+        }
+    }
+    Ok(Transform::from_xyz_rpy(pose.xyz.0, pose.rpy.0))
 }

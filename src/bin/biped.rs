@@ -205,7 +205,7 @@ fn transform_json(t: &biped_model::Transform) -> Value {
 /// Every link's pose, the CoM and the mass of any tree (root link frame).
 fn fk_tree(args: &Args, robot: &Robot) -> Result<Value, String> {
     let q = args.joint_values(robot, "q")?.ok_or("--q is required (NAME=VALUE,... or values in model order)")?;
-    let mut data = Data::new(robot);
+    let mut data = Data::without_mass_matrices(robot);
     kinematics::forward_kinematics(robot, &mut data, &q).map_err(|e| e.to_string())?;
     kinematics::update_link_poses(robot, &mut data);
     let mut links = Map::new();
@@ -295,7 +295,7 @@ fn torques(args: &Args) -> Result<Value, String> {
     let zeros = vec![0.0; robot.nq()];
     let qd = args.joint_values(&robot, "qd")?.unwrap_or_else(|| zeros.clone());
     let qdd = args.joint_values(&robot, "qdd")?.unwrap_or_else(|| zeros.clone());
-    let mut data = Data::new(&robot);
+    let mut data = Data::without_mass_matrices(&robot);
     let floating = args.flags.iter().any(|f| f == "floating");
     let base_given = ["base-pose", "base-velocity", "base-acceleration"].iter().find(|k| args.values.contains_key(**k));
     if let (false, Some(k)) = (floating, base_given) {
@@ -385,7 +385,8 @@ fn main() -> ExitCode {
             }
         }
         Err(e) => {
-            eprintln!("biped: error: {e}");
+            // One line whatever the input held (a link name with a newline).
+            eprintln!("biped: error: {}", biped_dynamics::logging::printable(&e));
             ExitCode::from(2)
         }
     }

@@ -225,7 +225,7 @@ impl AnyCore {
         out.tf.transforms = SharedSeq::new(tf);
         out.markers.markers = SharedSeq::new(init_markers(&base, robot, edges.len(), settings.feet.is_some()));
         AnyCore {
-            data: Data::new(robot),
+            data: Data::without_mass_matrices(robot),
             q: vec![0.0; n],
             qd: vec![0.0; n],
             q_previous: vec![0.0; n],
@@ -302,10 +302,10 @@ impl AnyCore {
             let Some(i) = robot.joint_index_from(name, next) else { continue };
             next = i + 1;
             if seen[i] {
-                return fail(Reason::DuplicateJoint, format!("joint '{name}' appears more than once"));
+                return fail(Reason::DuplicateJoint, format!("joint {} appears more than once", biped_model::error::quoted(name)));
             }
             if !v.is_finite() {
-                return fail(Reason::NonFinite, format!("{what} of '{name}' must be a finite number, got {v}"));
+                return fail(Reason::NonFinite, format!("{what} of {} must be a finite number, got {v}", biped_model::error::quoted(name)));
             }
             seen[i] = true;
             out[i] = v;
@@ -558,10 +558,11 @@ impl AnyCore {
         } else {
             for name in &req.name {
                 if robot.joint_index(name).is_none() {
-                    return fail(format!("rejected: unknown joint name '{name}' (this robot's joints: {})", {
-                        let v: Vec<&str> = robot.joint_names().collect();
-                        v.join(", ")
-                    }));
+                    return fail(format!(
+                        "rejected: unknown joint name {} (this robot's joints: {})",
+                        biped_model::error::quoted(name),
+                        biped_model::error::name_list(robot.joint_names(), 24)
+                    ));
                 }
             }
             let mut seen = vec![false; n];

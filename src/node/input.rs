@@ -12,6 +12,27 @@ use std::time::{Duration, Instant};
 /// count is bounded too: a name takes at least 8 octets, so at most 131 072 names.
 pub const MAX_SAMPLE_BYTES: u32 = 1 << 20;
 
+/// The size on the wire (CDR, encapsulation header included) of the smallest JointState
+/// that names every one of `names`: positions only, an empty frame_id. A robot whose
+/// smallest JointState is over [`MAX_SAMPLE_BYTES`] could never be served.
+pub fn smallest_joint_state_bytes<'a>(names: impl IntoIterator<Item = &'a str>) -> u64 {
+    // CDR aligns each primitive to its size, counted from after the 4-byte header.
+    fn align(at: u64, to: u64) -> u64 {
+        at.div_ceil(to) * to
+    }
+    let mut at = 8 + 4 + 1; // stamp, frame_id length and its NUL
+    at = align(at, 4) + 4; // name count
+    let mut n = 0u64;
+    for name in names {
+        at = align(at, 4) + 4 + name.len() as u64 + 1;
+        n += 1;
+    }
+    at = align(at, 4) + 4; // position count
+    at = align(at, 8) + 8 * n;
+    at += 4 + 4; // empty velocity and effort
+    4 + at
+}
+
 /// Installs the limit, with one warning line per period (on stderr: the refusal happens
 /// on RustDDS's receive thread, where the node's /rosout publisher is not).
 pub fn refuse_oversize_samples(stderr_name: Option<&str>, period: Duration) {
@@ -129,3 +150,22 @@ pub fn classify_joint_state(e: Error, model: &Model, names: &[String]) -> Reject
     classify(e)
 }
 
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::msgs::JointState;
+    use rustdds::no_key::SerializerAdapter;
+    use rustdds::CDRSerializerAdapter;
+
+    /// Against RustDDS's own serializer (plus the 4-byte encapsulation header).
+    #[test]
+    fn smallest_joint_state_is_what_the_serializer_writes() {
+        for names in [vec![], vec!["a".to_string()], vec!["hip".into(), "knee_joint".into(), "x".into()],
+                      (0..1000).map(|i| format!("joint_{i}")).collect::<Vec<_>>()] {
+            let js = JointState { position: vec![0.0; names.len()], name: names.clone(), ..Default::default() };
+            let wire = 4 + CDRSerializerAdapter::<JointState>::to_bytes(&js).unwrap().len() as u64;
+            assert_eq!(smallest_joint_state_bytes(names.iter().map(String::as_str)), wire, "{} names", names.len());
+        }
+    }
+}

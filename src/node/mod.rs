@@ -91,6 +91,8 @@ pub enum Chosen {
 }
 
 fn plan(start: &Start) -> Result<((NodeParams, Chosen), Vec<String>), String> {
+    // Names first: a remapping that cannot work is bad input like a bad parameter.
+    Names::resolve(&start.resolver)?;
     let (params, mut warnings) = NodeParams::from_values(&start.values)?;
     let chosen = match settings::urdf_source(&params)? {
         Some((urdf, source)) => {
@@ -105,10 +107,29 @@ fn plan(start: &Start) -> Result<((NodeParams, Chosen), Vec<String>), String> {
                     params.base_frame
                 ));
             }
-            Chosen::Urdf(AnySettings::from_params(&params, urdf, source)?)
+            let any = AnySettings::from_params(&params, urdf, source)?;
+            crate::names::check_frame_ids("link", &params.frame_prefix, any.robot.links.iter().map(|l| l.name.as_str()))?;
+            let smallest = input::smallest_joint_state_bytes(any.robot.joint_names());
+            if smallest > u64::from(input::MAX_SAMPLE_BYTES) {
+                return Err(format!(
+                    "robot '{}' has {} joints: a JointState naming them all takes at least {smallest} bytes, more than \
+                     the {} bytes (1 MiB) the node reads of one sample, so none could be served",
+                    any.robot.name,
+                    any.robot.nq(),
+                    input::MAX_SAMPLE_BYTES
+                ));
+            }
+            Chosen::Urdf(any)
         }
-        None => Chosen::Chain(Settings::from_params(&params)?),
+        None => {
+            let chain = Settings::from_params(&params)?;
+            crate::names::check_frame_ids("parameter 'base_frame'", &params.frame_prefix, [params.base_frame.as_str()])?;
+            Chosen::Chain(chain)
+        }
     };
+    if params.use_imu {
+        crate::names::check_frame_ids("parameter 'footprint_frame'", &params.frame_prefix, [params.footprint_frame.trim()])?;
+    }
     Ok(((params, chosen), warnings))
 }
 
@@ -336,7 +357,7 @@ fn serve(
         None => None,
     };
     let clock_sub = app::clock_input(&mut node, &clock)?;
-    let spin = Spin::start(&mut node, PROGRAM.name)?;
+    let spin = Spin::start(&mut node, PROGRAM.name, joined.parameters)?;
 
     let outputs_off = |what: &str| -> String {
         let m = if publish_markers { format!("on {t_markers}") } else { "off (publish_markers false)".into() };

@@ -38,7 +38,7 @@ pub struct Names {
 
 impl Names {
     pub fn resolve(r: &Resolver) -> Result<Names, String> {
-        Ok(Names {
+        let n = Names {
             joint_states: r.resolve("joint_states")?,
             link_poses: r.resolve("link_poses")?,
             com: r.resolve("com")?,
@@ -55,7 +55,37 @@ impl Names {
             pendulum_forces: r.resolve("~/pendulum_forces")?,
             joint_torques: r.resolve("~/joint_torques")?,
             imu: r.resolve("imu")?,
-        })
+        };
+        n.check_types()?;
+        Ok(n)
+    }
+
+    /// No remapping may bring two of the node's endpoints of different types together.
+    fn check_types(&self) -> Result<(), String> {
+        use crate::names::{check_types, Endpoint};
+        let (topic, service) = (Endpoint::topic, Endpoint::service);
+        let (rosout, events, clock) = ("/rosout".to_string(), "/parameter_events".to_string(), "/clock".to_string());
+        check_types(&[
+            // every node's, under fixed names
+            topic("/rosout", &rosout, "rcl_interfaces/msg/Log"),
+            topic("/parameter_events", &events, "rcl_interfaces/msg/ParameterEvent"),
+            topic("/clock", &clock, "rosgraph_msgs/msg/Clock"),
+            topic("joint_states", &self.joint_states, "sensor_msgs/msg/JointState"),
+            topic("imu", &self.imu, "sensor_msgs/msg/Imu"),
+            topic("link_poses", &self.link_poses, "geometry_msgs/msg/PoseArray"),
+            topic("com", &self.com, "geometry_msgs/msg/PointStamped"),
+            topic("com_velocity", &self.com_velocity, "geometry_msgs/msg/Vector3Stamped"),
+            topic("pendulum/pivot", &self.pivot, "geometry_msgs/msg/PointStamped"),
+            topic("pendulum/coordinates", &self.coordinates, "geometry_msgs/msg/Vector3Stamped"),
+            topic("pendulum/rates", &self.rates, "geometry_msgs/msg/Vector3Stamped"),
+            topic("capture_point", &self.capture_point, "geometry_msgs/msg/PointStamped"),
+            topic("markers", &self.markers, "visualization_msgs/msg/MarkerArray"),
+            topic("robot_description", &self.robot_description, "std_msgs/msg/String"),
+            topic("/tf", &self.tf, "tf2_msgs/msg/TFMessage"),
+            topic("/tf_static", &self.tf_static, "tf2_msgs/msg/TFMessage"),
+            service("~/pendulum_forces", &self.pendulum_forces, "biped_dynamics_interfaces/srv/PendulumForces"),
+            service("~/joint_torques", &self.joint_torques, "biped_dynamics_interfaces/srv/JointTorques"),
+        ])
     }
 }
 

@@ -196,6 +196,15 @@ pub fn urdf_source(p: &NodeParams) -> Result<Option<(String, String)>, String> {
         return Ok(Some((text, format!("'{file}'"))));
     }
     if file.is_empty() && !p.robot_description.trim().is_empty() {
+        // The same limit as a file: a parameter file (at most twice that) could otherwise
+        // bring a description no config_file may have.
+        let max = biped_model::description::MAX_DESCRIPTION_BYTES;
+        if p.robot_description.len() as u64 > max {
+            return Err(format!(
+                "parameter 'robot_description': {} bytes, more than the maximum of {max} bytes (16 MiB, as for config_file)",
+                p.robot_description.len()
+            ));
+        }
         return Ok(Some((p.robot_description.clone(), "parameter robot_description".into())));
     }
     Ok(None)
