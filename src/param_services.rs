@@ -214,7 +214,9 @@ mod tests {
         assert_eq!(all.names, ["a.b", "a.b.c", "pivot", "use_sim_time"]);
         assert_eq!(all.prefixes, ["a", "a.b"]);
         assert_eq!(f.list(&[], 1).names, ["pivot", "use_sim_time"]);
-        assert_eq!(f.list(&["a".into()], 1).names, ["a.b"]);
+        // as rclcpp counts: the separator after the prefix is a level
+        assert!(f.list(&["a".into()], 1).names.is_empty());
+        assert_eq!(f.list(&["a".into()], 2).names, ["a.b"]);
         assert_eq!(f.list(&["a".into()], 0).names, ["a.b", "a.b.c"]);
         let d = f.describe(&["pivot".into()]);
         assert!(d[0].read_only && d[0].r#type == 4);

@@ -180,7 +180,8 @@ fn file_errors_name_the_file_not_its_content() {
 
     // a value in the right place but of the wrong kind: at most a 16-character token
     let long = "s".repeat(5000);
-    let yaml = format!("{}gravity: {long}\n", include_str!("../config/thesis.yaml").replace("gravity:", "old_gravity:"));
+    let yaml = include_str!("../config/thesis.yaml").replace("gravity: 9.80665", &format!("gravity: {long}"));
+    assert!(yaml.contains(&long));
     let file = dir.join("bad.yaml");
     std::fs::write(&file, yaml).unwrap();
     let e = Model::from_file(&file).unwrap_err().to_string();
