@@ -159,10 +159,10 @@ fn axes_at_the_ends_of_the_range_are_directions() {
 #[test]
 fn non_finite_rpy_is_reported_as_the_rpy() {
     let e = robot_from_urdf(&one_joint("1 0 0", "nan 0 0.5")).unwrap_err().to_string();
-    assert_eq!(e, "joint 'j' origin rpy: must be finite numbers (got [NaN, 0.0, 0.5])");
+    assert_eq!(e, "joint 'j' origin rpy: must be 3 finite numbers (got 'nan 0 0.5')");
     let inertial = one_joint("1 0 0", "0 0 0").replace("<origin xyz='0 0 -0.5'/>", "<origin xyz='0 0 -0.5' rpy='0 inf 0'/>");
     let e = robot_from_urdf(&inertial).unwrap_err().to_string();
-    assert_eq!(e, "link 'b': inertial origin rpy: must be finite numbers (got [0.0, inf, 0.0])");
+    assert_eq!(e, "link 'b': inertial origin rpy: must be 3 finite numbers (got '0 inf 0')");
 }
 
 /// An error about a file names the file and what is wrong, and quotes none of its

@@ -96,6 +96,9 @@ pub struct Data {
     pub(crate) composite: Vec<SpatialInertia>,
     /// Per joint, its motion subspace in the root frame (about the root origin).
     pub(crate) subspace: Vec<Motion>,
+    /// The full-coordinate inputs and outputs for a robot with mimic joints (empty
+    /// otherwise): see [`mimic::with_full`](crate::mimic::with_full).
+    pub full: crate::mimic::FullCoordinates,
 }
 
 /// The largest dense mass matrix a workspace holds: 256 MiB, a (6 + nq)² matrix of f64
@@ -103,6 +106,11 @@ pub struct Data {
 /// [`crba`](crate::crba::crba) refuses by name, instead of the allocation aborting the
 /// process (10⁵ joints would take 80 GB per matrix).
 pub const MAX_MASS_MATRIX_BYTES: usize = 1 << 28;
+
+/// Whether the (6 + n)² floating mass matrix of n joints fits [`MAX_MASS_MATRIX_BYTES`].
+fn fits(n: usize) -> bool {
+    (n + 6).saturating_mul(n + 6).saturating_mul(std::mem::size_of::<f64>()) <= MAX_MASS_MATRIX_BYTES
+}
 
 impl Data {
     /// The whole workspace, mass matrices included when they fit
@@ -117,19 +125,36 @@ impl Data {
     /// assert_eq!(Data::without_mass_matrices(&robot).mass_matrix.shape(), (0, 0));
     /// ```
     pub fn new(robot: &Robot) -> Data {
-        Data::with_sizes(robot.nq(), robot.bodies.len(), robot.links.len())
+        Data::for_robot(robot, true)
     }
 
-    /// Everything but the two dense mass matrices: memory linear in the robot's size, for
+    /// Everything but the dense mass matrices: memory linear in the robot's size, for
     /// programs that never call [`crba`](crate::crba) (kinematics, CoM, RNEA).
     pub fn without_mass_matrices(robot: &Robot) -> Data {
-        Data::sized(robot.nq(), robot.bodies.len(), robot.links.len(), false)
+        Data::for_robot(robot, false)
     }
 
-    /// A workspace for any robot of `n` joints, `nb` bodies and `nl` links.
+    fn for_robot(robot: &Robot, dense: bool) -> Data {
+        let (nj, nv) = (robot.njoints(), robot.nv());
+        let dense = dense && fits(nj.max(nv));
+        let mut data = Data::sized(nj, robot.bodies.len(), robot.links.len(), dense);
+        if nv != nj {
+            // The public results are in the independent coordinates.
+            let (m, mf) = if dense { (nv, nv + 6) } else { (0, 0) };
+            data.com_jacobian = Matrix3xX::zeros(nv);
+            data.com_jacobian_floating = Matrix3xX::zeros(nv + 6);
+            data.tau = DVector::zeros(nv);
+            data.mass_matrix = DMatrix::zeros(m, m);
+            data.mass_matrix_floating = DMatrix::zeros(mf, mf);
+            data.full = crate::mimic::FullCoordinates::sized(robot, dense);
+        }
+        data
+    }
+
+    /// A workspace for any robot of `n` joints (none of them a mimic joint), `nb` bodies
+    /// and `nl` links.
     pub fn with_sizes(n: usize, nb: usize, nl: usize) -> Data {
-        let bytes = (n + 6).saturating_mul(n + 6).saturating_mul(std::mem::size_of::<f64>());
-        Data::sized(n, nb, nl, bytes <= MAX_MASS_MATRIX_BYTES)
+        Data::sized(n, nb, nl, fits(n))
     }
 
     fn sized(n: usize, nb: usize, nl: usize, dense: bool) -> Data {
@@ -151,16 +176,23 @@ impl Data {
             subtree_moment: vec![Vector3::zeros(); nb],
             composite: vec![SpatialInertia::default(); nb],
             subspace: vec![Motion::default(); n],
+            full: Default::default(),
         }
     }
 
     /// Whether the mass matrices are there (see [`MAX_MASS_MATRIX_BYTES`]).
     pub fn has_mass_matrices(&self) -> bool {
-        self.mass_matrix.nrows() == self.tau.len() && self.mass_matrix_floating.nrows() == self.tau.len() + 6
+        let full = &self.full;
+        self.mass_matrix.nrows() == self.tau.len()
+            && self.mass_matrix_floating.nrows() == self.tau.len() + 6
+            && full.mass_matrix_floating.nrows() == if full.q.is_empty() { 0 } else { full.q.len() + 6 }
     }
 
     /// True when this workspace was sized for `robot`.
     pub fn fits(&self, robot: &Robot) -> bool {
-        self.body_pose.len() == robot.bodies.len() && self.link_pose.len() == robot.links.len() && self.tau.len() == robot.nq()
+        self.body_pose.len() == robot.bodies.len()
+            && self.link_pose.len() == robot.links.len()
+            && self.tau.len() == robot.nv()
+            && self.full.q.len() == if robot.mimic.is_identity() { 0 } else { robot.njoints() }
     }
 }
