@@ -92,14 +92,14 @@ fn check_dense(robot: &Robot, data: &Data) -> Result<(), Error> {
     if data.has_mass_matrices() {
         return Ok(());
     }
-    let n = robot.nq() as u128 + 6;
+    let n = robot.njoints().max(robot.nv()) as u128 + 6;
     let bytes = n * n * 8;
     let limit = crate::data::MAX_MASS_MATRIX_BYTES;
     Err(Error::Domain(if bytes > limit as u128 {
         format!(
             "robot '{}' has {} joints: its mass matrix ({n} × {n}, {} MiB) is larger than the {} MiB a workspace holds",
             robot.name,
-            robot.nq(),
+            robot.njoints(),
             bytes >> 20,
             limit >> 20
         )

@@ -123,9 +123,9 @@ fn triple(what: &str, text: &str) -> Result<[f64; 3], Error> {
     if parts.len() != 3 {
         return Err(bad("expected 3 numbers"));
     }
-    let mut v = [0.0; 3];
+    let mut v = [0.0f64; 3];
     for (x, p) in v.iter_mut().zip(&parts) {
-        *x = p.parse().map_err(|_| bad("expected 3 numbers"))?;
+        *x = p.parse::<f64>().map_err(|_| bad("expected 3 numbers"))?;
     }
     if !v.iter().all(|x| x.is_finite()) {
         return Err(bad("must be 3 finite numbers"));

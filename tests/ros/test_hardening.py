@@ -7,7 +7,7 @@
   (peak RSS, /proc VmHWM); one of 100 000 joints, whose JointState could never be read,
   is refused with one line and exit 2 (it aborted with SIGABRT);
 * a robot_description of 2 MiB and 6 MiB reaches a late transient-local subscriber
-  (fragment repair at a few MB/s: RustDDS patch 7);
+  (fragment repair at a few MB/s: RustDDS patch 8);
 * `use_sim_time` is refused at runtime like every other parameter, and stays as it was;
 * link names tf2 cannot use, names rcl refuses and remaps that bring endpoints of
   different types together are refused at startup with one line and exit 2;
@@ -109,7 +109,7 @@ def test_a_robot_whose_joint_state_cannot_be_read_is_refused(tmp_path):
 @pytest.mark.parametrize("size, within", [(2 << 20, 8.0), (6 << 20, 20.0)])
 def test_large_robot_description_reaches_a_late_subscriber(start_node, probe, executor, tmp_path, size, within):
     """Bolt's URDF padded with a comment to 2 MiB / 6 MiB, subscribed to after the node
-    started: before patch 7 it took 11-14 s and 40-48 s (fragments repaired 8 x 256 bytes
+    started: before RustDDS patch 8 it took 11-14 s and 40-48 s (fragments repaired 8 x 256 bytes
     per 10 ms)."""
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from std_msgs.msg import String
