@@ -81,8 +81,8 @@ fn node_start_up_memory_is_linear_in_the_robot() {
     let (core, large_peak) = peak_bytes(|| node_core(large));
     assert_eq!(core.robot().nq(), 10_000);
     assert!(large_peak < 64 << 20, "10 000 joints took {} MiB", large_peak >> 20);
-    // a quadratic term would make this 100
-    assert!(large_peak < 15 * small_peak, "1 000 joints: {small_peak} bytes, 10 000: {large_peak}");
+    // a quadratic term would make this 100; Vec capacities doubling make linear up to 20
+    assert!(large_peak < 30 * small_peak, "1 000 joints: {small_peak} bytes, 10 000: {large_peak}");
     // fixed links cost the same way (TF static transforms, markers)
     let (core, fixed_peak) = peak_bytes(|| node_core(tree_urdf(10_000, "fixed")));
     assert_eq!((core.robot().nq(), core.robot().links.len()), (0, 10_001));
