@@ -400,8 +400,9 @@ fn deeply_nested_urdf_is_refused_before_parsing() {
     let path = tmp("deep.urdf");
     std::fs::write(&path, &text).unwrap();
     refused(&["info", "--config", path.to_str().unwrap()], &["deep.urdf", "nested deeper than 64"]);
-    // Read as YAML (`config` takes YAML only), serde_yaml's message quotes the whole text.
-    refused(&["config", "--config", path.to_str().unwrap()], &["deep.urdf", "more bytes]"]);
+    // Read as YAML (`config` takes YAML only): the file is said to be no description, none
+    // of its text quoted.
+    refused(&["config", "--config", path.to_str().unwrap()], &["deep.urdf", "not a mapping of description keys"]);
     // Markup that only looks deep (comments, CDATA, attribute values, self-closing tags) is not.
     let looks_deep = format!(
         "<?xml version=\"1.0\"?><!-- {} --><robot name=\"a&lt;b>\"><link name=\"l\"><inertial><mass value=\"1\"/><inertia ixx=\"1\" iyy=\"1\" izz=\"1\" ixy=\"0\" ixz=\"0\" iyz=\"0\"/></inertial>{}<![CDATA[{}]]></link></robot>",
