@@ -217,7 +217,7 @@ fn serve(
         .map_err(|e| format!("parameter 'node_name': {e}"))?;
 
     let clock = Clock::new(params.use_sim_time);
-    let (context, mut node, joined) = app::join(log, &start, params.declared())?;
+    let (context, mut node, joined, parameters) = app::join(log, &start, params.declared())?;
     let (domain, range) = (joined.domain, joined.range);
 
     // As rclpy's default publisher: reliable, volatile, keep last 10.
@@ -251,7 +251,7 @@ fn serve(
     };
 
     let clock_sub = app::clock_input(&mut node, &clock)?;
-    let spin = Spin::start(&mut node, PROGRAM.name)?;
+    let spin = Spin::start(&mut node, PROGRAM.name, parameters)?;
 
     let g = &params.gait;
     log.info(&format!(

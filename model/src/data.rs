@@ -77,22 +77,56 @@ pub struct Data {
     pub full: crate::mimic::FullCoordinates,
 }
 
+/// The largest dense mass matrix a workspace holds: 256 MiB, a (6 + nq)² matrix of f64
+/// up to about 5 800 joints. Above it [`Data::new`] leaves the mass matrices empty and
+/// [`crba`](crate::crba::crba) refuses by name, instead of the allocation aborting the
+/// process (10⁵ joints would take 80 GB per matrix).
+pub const MAX_MASS_MATRIX_BYTES: usize = 1 << 28;
+
+/// Whether the (6 + n)² floating mass matrix of n joints fits [`MAX_MASS_MATRIX_BYTES`].
+fn fits(n: usize) -> bool {
+    (n + 6).saturating_mul(n + 6).saturating_mul(std::mem::size_of::<f64>()) <= MAX_MASS_MATRIX_BYTES
+}
+
 impl Data {
+    /// The whole workspace, mass matrices included when they fit
+    /// [`MAX_MASS_MATRIX_BYTES`].
+    ///
+    /// ```
+    /// use biped_model::{urdf_import::robot_from_urdf, Data};
+    /// let robot = robot_from_urdf("<robot name='r'><link name='a'/><link name='b'><inertial><mass value='1'/>\
+    ///     <inertia ixx='1' ixy='0' ixz='0' iyy='1' iyz='0' izz='1'/></inertial></link>\
+    ///     <joint name='j' type='continuous'><parent link='a'/><child link='b'/></joint></robot>").unwrap();
+    /// assert_eq!(Data::new(&robot).mass_matrix.shape(), (1, 1));
+    /// assert_eq!(Data::without_mass_matrices(&robot).mass_matrix.shape(), (0, 0));
+    /// ```
     pub fn new(robot: &Robot) -> Data {
-        let mut data = Data::with_sizes(robot.njoints(), robot.bodies.len(), robot.links.len());
-        let nv = robot.nv();
-        if nv != robot.njoints() {
+        Data::for_robot(robot, true)
+    }
+
+    /// Everything but the dense mass matrices: memory linear in the robot's size, for
+    /// programs that never call [`crba`](crate::crba) (kinematics, CoM, RNEA).
+    pub fn without_mass_matrices(robot: &Robot) -> Data {
+        Data::for_robot(robot, false)
+    }
+
+    fn for_robot(robot: &Robot, dense: bool) -> Data {
+        let (nj, nv) = (robot.njoints(), robot.nv());
+        let dense = dense && fits(nj.max(nv));
+        let mut data = Data::sized(nj, robot.bodies.len(), robot.links.len(), dense);
+        if nv != nj {
             // The public results are in the independent coordinates.
+            let (m, mf) = if dense { (nv, nv + 6) } else { (0, 0) };
             data.com_jacobian = Matrix3xX::zeros(nv);
             data.com_jacobian_floating = Matrix3xX::zeros(nv + 6);
             data.tau = DVector::zeros(nv);
-            data.mass_matrix = DMatrix::zeros(nv, nv);
-            data.mass_matrix_floating = DMatrix::zeros(nv + 6, nv + 6);
+            data.mass_matrix = DMatrix::zeros(m, m);
+            data.mass_matrix_floating = DMatrix::zeros(mf, mf);
             data.centroidal_map = Matrix6xX::zeros(nv);
             data.centroidal_map_floating = Matrix6xX::zeros(nv + 6);
             data.frame_jacobian = Matrix6xX::zeros(nv);
             data.frame_jacobian_floating = Matrix6xX::zeros(nv + 6);
-            data.full = crate::mimic::FullCoordinates::new(&robot.mimic);
+            data.full = crate::mimic::FullCoordinates::sized(&robot.mimic, dense);
         }
         data
     }
@@ -100,6 +134,11 @@ impl Data {
     /// A workspace for any robot of `n` joints (none of them a mimic joint), `nb` bodies
     /// and `nl` links.
     pub fn with_sizes(n: usize, nb: usize, nl: usize) -> Data {
+        Data::sized(n, nb, nl, fits(n))
+    }
+
+    fn sized(n: usize, nb: usize, nl: usize, dense: bool) -> Data {
+        let (m, mf) = if dense { (n, n + 6) } else { (0, 0) };
         Data {
             body_pose: vec![Transform::IDENTITY; nb],
             link_pose: vec![Transform::IDENTITY; nl],
@@ -108,8 +147,8 @@ impl Data {
             com_jacobian_floating: Matrix3xX::zeros(n + 6),
             tau: DVector::zeros(n),
             base_wrench: [0.0; 6],
-            mass_matrix: DMatrix::zeros(n, n),
-            mass_matrix_floating: DMatrix::zeros(n + 6, n + 6),
+            mass_matrix: DMatrix::zeros(m, m),
+            mass_matrix_floating: DMatrix::zeros(mf, mf),
             joint_transform: vec![Transform::IDENTITY; n],
             velocity: vec![Motion::default(); nb],
             acceleration: vec![Motion::default(); nb],
@@ -132,6 +171,14 @@ impl Data {
             subspace: vec![Motion::default(); n],
             full: Default::default(),
         }
+    }
+
+    /// Whether the mass matrices are there (see [`MAX_MASS_MATRIX_BYTES`]).
+    pub fn has_mass_matrices(&self) -> bool {
+        let full = &self.full;
+        self.mass_matrix.nrows() == self.tau.len()
+            && self.mass_matrix_floating.nrows() == self.tau.len() + 6
+            && full.mass_matrix_floating.nrows() == if full.q.is_empty() { 0 } else { full.q.len() + 6 }
     }
 
     /// True when this workspace was sized for `robot`.

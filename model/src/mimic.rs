@@ -232,10 +232,16 @@ pub struct FullCoordinates {
 
 impl FullCoordinates {
     pub fn new(map: &MimicMap) -> FullCoordinates {
+        FullCoordinates::sized(map, true)
+    }
+
+    /// With `dense` false, no mass matrices (see [`Data::without_mass_matrices`](crate::data::Data::without_mass_matrices)).
+    pub fn sized(map: &MimicMap, dense: bool) -> FullCoordinates {
         if map.is_identity() {
             return FullCoordinates::default();
         }
         let n = map.njoints();
+        let (m, mf) = if dense { (n, n + 6) } else { (0, 0) };
         FullCoordinates {
             q: vec![0.0; n],
             v: vec![0.0; n],
@@ -243,8 +249,8 @@ impl FullCoordinates {
             tau: DVector::zeros(n),
             com_jacobian: Matrix3xX::zeros(n),
             com_jacobian_floating: Matrix3xX::zeros(n + 6),
-            mass_matrix: DMatrix::zeros(n, n),
-            mass_matrix_floating: DMatrix::zeros(n + 6, n + 6),
+            mass_matrix: DMatrix::zeros(m, m),
+            mass_matrix_floating: DMatrix::zeros(mf, mf),
         }
     }
 }

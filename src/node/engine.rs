@@ -142,7 +142,7 @@ impl Core {
             tf.push(TransformStamped { header: base.clone(), child_frame_id: g.frame_id.clone(), transform: Default::default() });
         }
         out.tf.transforms = SharedSeq::new(tf);
-        let mut data = Data::new(robot);
+        let mut data = Data::without_mass_matrices(robot);
         let drawing = if settings.publish_markers {
             // The sizes of the drawing are those of the robot at rest.
             forward_kinematics(robot, &mut data, &vec![0.0; n]).map_err(|e| format!("robot at rest: {e}"))?;

@@ -1,5 +1,6 @@
 //! Which JointStates are refused, and the one line that says why.
 
+use biped_model::error::quoted;
 use biped_model::Robot;
 use std::time::{Duration, Instant};
 
@@ -11,6 +12,27 @@ use std::time::{Duration, Instant};
 /// names, of which up to 128 incomplete ones stayed allocated). Under this size the name
 /// count is bounded too: a name takes at least 8 octets, so at most 131 072 names.
 pub const MAX_SAMPLE_BYTES: u32 = 1 << 20;
+
+/// The size on the wire (CDR, encapsulation header included) of the smallest JointState
+/// that names every one of `names`: positions only, an empty frame_id. A robot whose
+/// smallest JointState is over [`MAX_SAMPLE_BYTES`] could never be served.
+pub fn smallest_joint_state_bytes<'a>(names: impl IntoIterator<Item = &'a str>) -> u64 {
+    // CDR aligns each primitive to its size, counted from after the 4-byte header.
+    fn align(at: u64, to: u64) -> u64 {
+        at.div_ceil(to) * to
+    }
+    let mut at = 8 + 4 + 1; // stamp, frame_id length and its NUL
+    at = align(at, 4) + 4; // name count
+    let mut n = 0u64;
+    for name in names {
+        at = align(at, 4) + 4 + name.len() as u64 + 1;
+        n += 1;
+    }
+    at = align(at, 4) + 4; // position count
+    at = align(at, 8) + 8 * n;
+    at += 4 + 4; // empty velocity and effort
+    4 + at
+}
 
 /// Installs the limit, with one warning line per period (on stderr: the refusal happens
 /// on RustDDS's receive thread, where the node's /rosout publisher is not).
@@ -90,6 +112,15 @@ pub fn check_outputs(
     Ok(())
 }
 
+/// A name in a list of names: cut to a short prefix, unquoted.
+fn short_name(name: &str) -> String {
+    const KEEP: usize = 64;
+    match name.char_indices().nth(KEEP) {
+        None => name.to_string(),
+        Some((end, _)) => format!("{}...", &name[..end]),
+    }
+}
+
 fn fail<T>(reason: Reason, message: String) -> Result<T, Rejected> {
     Err(Rejected { reason, message })
 }
@@ -104,14 +135,6 @@ pub fn some_names<'a>(names: impl Iterator<Item = &'a str>, total: usize) -> Str
     s.join(", ")
 }
 
-/// A name as quoted in a message: cut to a short prefix.
-pub fn short_name(name: &str) -> String {
-    const KEEP: usize = 64;
-    match name.char_indices().nth(KEEP) {
-        None => name.to_string(),
-        Some((end, _)) => format!("{}...", &name[..end]),
-    }
-}
 
 /// Reads `values` by `names` into `out` (joint order, mimic joints included): every
 /// independent joint of the robot named once, a mimic joint not named following its
@@ -141,15 +164,15 @@ pub fn read_joints(
             }
             return fail(
                 Reason::MissingJoint,
-                format!("unknown joint name '{}' (this robot's joints: {})", short_name(name), some_names(robot.joint_names(), robot.njoints())),
+                format!("unknown joint name {} (this robot's joints: {})", quoted(name), some_names(robot.joint_names(), robot.njoints())),
             );
         };
         next = i + 1;
         if seen[i] {
-            return fail(Reason::DuplicateJoint, format!("joint '{name}' is given more than once"));
+            return fail(Reason::DuplicateJoint, format!("joint {} is given more than once", quoted(name)));
         }
         if !v.is_finite() {
-            return fail(Reason::NonFinite, format!("{what} of '{name}' must be a finite number, got {v}"));
+            return fail(Reason::NonFinite, format!("{what} of {} must be a finite number, got {v}", quoted(name)));
         }
         seen[i] = true;
         out[i] = v;
@@ -180,7 +203,7 @@ pub fn read_joints(
             );
         }
         let message = if count == 1 {
-            format!("{what}: joint '{}' is missing", missing.next().unwrap_or_default())
+            format!("{what}: joint {} is missing", quoted(missing.next().unwrap_or_default()))
         } else {
             format!("{what}: {count} of the robot's {} joints are missing ({})", robot.nv(), some_names(missing, count))
         };
@@ -190,4 +213,23 @@ pub fn read_joints(
     // keeps its own value).
     robot.mimic.complete(out, seen, what == "position");
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::msgs::JointState;
+    use rustdds::no_key::SerializerAdapter;
+    use rustdds::CDRSerializerAdapter;
+
+    /// Against RustDDS's own serializer (plus the 4-byte encapsulation header).
+    #[test]
+    fn smallest_joint_state_is_what_the_serializer_writes() {
+        for names in [vec![], vec!["a".to_string()], vec!["hip".into(), "knee_joint".into(), "x".into()],
+                      (0..1000).map(|i| format!("joint_{i}")).collect::<Vec<_>>()] {
+            let js = JointState { position: vec![0.0; names.len()], name: names.clone(), ..Default::default() };
+            let wire = 4 + CDRSerializerAdapter::<JointState>::to_bytes(&js).unwrap().len() as u64;
+            assert_eq!(smallest_joint_state_bytes(names.iter().map(String::as_str)), wire, "{} names", names.len());
+        }
+    }
 }

@@ -84,6 +84,8 @@ pub fn main(argv: &[String]) -> i32 {
 }
 
 fn plan(start: &Start) -> Result<((NodeParams, RobotSettings), Vec<String>), String> {
+    // Names first: a remapping that cannot work is bad input like a bad parameter.
+    Names::resolve(&start.resolver)?;
     let (params, mut warnings) = NodeParams::from_values(&start.values)?;
     let (robot, more) = settings::choose(&params)?;
     warnings.extend(more);
@@ -207,7 +209,7 @@ impl Wiring {
         declared.push(("link_names", crate::params::ParameterValue::StringArray(robot.link_names())));
         let clock = Clock::new(params.use_sim_time);
         input::refuse_oversize_samples(log.stderr_name(), THROTTLE_PERIOD);
-        let (context, mut node, joined) = app::join(log, start, declared)?;
+        let (context, mut node, joined, parameters) = app::join(log, start, declared)?;
         // Input: a best-effort reader matches both reliable and best-effort writers.
         let joint_states: Subscription<Refilled> =
             best_effort_subscription(&mut node, &n.joint_states, "sensor_msgs", "JointState", 10)?;
@@ -229,7 +231,7 @@ impl Wiring {
         let joint_torques =
             Service::create(&mut node, &n.joint_torques, "JointTorques", |c, r| c.joint_torques(r), torques_refused)?;
         let clock_sub = app::clock_input(&mut node, &clock)?;
-        let spin = Spin::start(&mut node, PROGRAM.name)?;
+        let spin = Spin::start(&mut node, PROGRAM.name, parameters)?;
         let latched = Latched::take(&core, &mut publishers, &n.robot_description, &mut Throttle::new(THROTTLE_PERIOD), log);
         let mut hot = Hot::new(core, publishers, n.clone());
         hot.refresh(&node);

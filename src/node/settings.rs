@@ -200,6 +200,15 @@ pub fn urdf_source(p: &NodeParams) -> Result<Option<(String, String)>, String> {
         return Ok(Some((text, format!("'{file}'"))));
     }
     if file.is_empty() && !p.robot_description.trim().is_empty() {
+        // The same limit as a file: a parameter file (at most twice that) could otherwise
+        // bring a description no config_file may have.
+        let max = biped_model::description::MAX_DESCRIPTION_BYTES;
+        if p.robot_description.len() as u64 > max {
+            return Err(format!(
+                "parameter 'robot_description': {} bytes, more than the maximum of {max} bytes (16 MiB, as for config_file)",
+                p.robot_description.len()
+            ));
+        }
         return Ok(Some((p.robot_description.clone(), "parameter robot_description".into())));
     }
     Ok(None)
@@ -272,10 +281,29 @@ pub fn choose(p: &NodeParams) -> Result<(RobotSettings, Vec<String>), String> {
                     p.base_frame
                 ));
             }
-            RobotSettings::from_urdf(p, urdf, source)?
+            let s = RobotSettings::from_urdf(p, urdf, source)?;
+            crate::names::check_frame_ids("link", &p.frame_prefix, s.robot.links.iter().map(|l| l.name.as_str()))?;
+            s
         }
-        None => RobotSettings::from_description(p)?,
+        None => {
+            let s = RobotSettings::from_description(p)?;
+            crate::names::check_frame_ids("parameter 'base_frame'", &p.frame_prefix, [p.base_frame.as_str()])?;
+            s
+        }
     };
+    let smallest = super::input::smallest_joint_state_bytes(settings.robot.joint_names());
+    if smallest > u64::from(super::input::MAX_SAMPLE_BYTES) {
+        return Err(format!(
+            "robot '{}' has {} joints: a JointState naming them all takes at least {smallest} bytes, more than \
+             the {} bytes (1 MiB) the node reads of one sample, so none could be served",
+            settings.robot.name,
+            settings.robot.njoints(),
+            super::input::MAX_SAMPLE_BYTES
+        ));
+    }
+    if p.use_imu {
+        crate::names::check_frame_ids("parameter 'footprint_frame'", &p.frame_prefix, [p.footprint_frame.trim()])?;
+    }
     Ok((settings, warnings))
 }
 
