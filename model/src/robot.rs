@@ -275,6 +275,55 @@ impl Robot {
         self.link_by_name.get(name).copied()
     }
 
+    /// Gives link `old` the name `new` everywhere it is named (its body, its children's
+    /// parent links), keeping the name index right. Refuses an unknown `old` or a `new`
+    /// another link has.
+    ///
+    /// ```
+    /// let mut r = biped_model::urdf_import::robot_from_urdf(
+    ///     "<robot name='r'><link name='base'/><link name='arm'><inertial><mass value='1'/>\
+    ///      <inertia ixx='1' ixy='0' ixz='0' iyy='1' iyz='0' izz='1'/></inertial></link>\
+    ///      <joint name='j' type='revolute'><parent link='base'/><child link='arm'/><axis xyz='0 0 1'/>\
+    ///      <limit lower='-1' upper='1' effort='1' velocity='1'/></joint></robot>").unwrap();
+    /// r.rename_link("base", "base_link").unwrap();
+    /// assert_eq!(r.link_index("base_link"), Some(0));
+    /// assert_eq!(r.link_index("base"), None);
+    /// assert_eq!(r.joints[0].parent_link, "base_link");
+    /// assert!(r.rename_link("arm", "base_link").is_err());
+    /// ```
+    pub fn rename_link(&mut self, old: &str, new: &str) -> Result<(), String> {
+        let Some(i) = self.link_index(old) else { return Err(format!("no link '{old}'")) };
+        if old == new {
+            return Ok(());
+        }
+        if self.link_index(new).is_some() {
+            return Err(format!("'{new}' is already the name of another link"));
+        }
+        let rename = |s: &mut String| {
+            if s == old {
+                *s = new.to_string();
+            }
+        };
+        for l in self.links.iter_mut() {
+            rename(&mut l.name);
+            if let Some(p) = l.parent_link.as_mut() {
+                rename(p);
+            }
+        }
+        for b in self.bodies.iter_mut() {
+            rename(&mut b.name);
+        }
+        for j in self.joints.iter_mut() {
+            rename(&mut j.parent_link);
+        }
+        for j in self.fixed_joints.iter_mut() {
+            rename(&mut j.parent_link);
+        }
+        self.link_by_name.remove(old);
+        self.link_by_name.insert(new.to_string(), i);
+        Ok(())
+    }
+
     pub fn joint_names(&self) -> impl Iterator<Item = &str> {
         self.joints.iter().map(|j| j.name.as_str())
     }

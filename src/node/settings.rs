@@ -446,26 +446,7 @@ fn renamed_root(mut robot: Robot, root: &str) -> Result<Robot, String> {
             link_list(&robot)
         ));
     }
-    let rename = |s: &mut String| {
-        if *s == old {
-            *s = root.to_string();
-        }
-    };
-    for l in robot.links.iter_mut() {
-        rename(&mut l.name);
-        if let Some(p) = l.parent_link.as_mut() {
-            rename(p);
-        }
-    }
-    for b in robot.bodies.iter_mut() {
-        rename(&mut b.name);
-    }
-    for j in robot.joints.iter_mut() {
-        rename(&mut j.parent_link);
-    }
-    for j in robot.fixed_joints.iter_mut() {
-        rename(&mut j.parent_link);
-    }
+    robot.rename_link(&old, root).map_err(|e| format!("parameter 'base_frame': {e}"))?;
     Ok(robot)
 }
 
