@@ -3,13 +3,14 @@
 <package format="3">
   <name>biped_dynamics_interfaces</name>
   <version>0.1.0</version>
-  <description>Service definitions of the biped_dynamics node (pendulum forces, joint torques).</description>
+  <description>Message and service definitions of the biped_dynamics node (centroidal momentum, pendulum forces, joint torques).</description>
   <maintainer email="biped_dynamics@example.com">biped_dynamics developers</maintainer>
   <license>Apache-2.0</license>
 
   <buildtool_depend>ament_cmake</buildtool_depend>
   <buildtool_depend>rosidl_default_generators</buildtool_depend>
   <depend>geometry_msgs</depend>
+  <depend>std_msgs</depend>
   <exec_depend>rosidl_default_runtime</exec_depend>
   <member_of_group>rosidl_interface_packages</member_of_group>
 

@@ -392,6 +392,14 @@ pub struct Vector3Stamped {
     pub vector: Vector3,
 }
 
+/// biped_dynamics_interfaces/msg/CentroidalMomentum (msg/msg/CentroidalMomentum.msg).
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct CentroidalMomentum {
+    pub header: OutHeader,
+    pub linear: Vector3,
+    pub angular: Vector3,
+}
+
 /// geometry_msgs/TransformStamped
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct TransformStamped {
@@ -652,6 +660,13 @@ pub struct JointTorquesRequest {
     pub base_pose: Pose,
     pub base_velocity: Twist,
     pub base_acceleration: Accel,
+    /// "NAME" (flat) or "NAME:point"; empty = no contacts.
+    pub contacts: Vec<String>,
+    /// 0 = no friction limit.
+    pub mu: f64,
+    /// Both 0 = no sole limit.
+    pub sole_length: f64,
+    pub sole_width: f64,
 }
 impl Message for JointTorquesRequest {}
 
@@ -663,6 +678,8 @@ pub struct JointTorquesResponse {
     pub base_wrench: Wrench,
     pub success: bool,
     pub message: String,
+    /// One per requested contact, in its frame about its origin.
+    pub contact_wrenches: Vec<Wrench>,
 }
 impl Message for JointTorquesResponse {}
 

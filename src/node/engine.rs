@@ -9,6 +9,8 @@ use super::markers::Drawing;
 use super::settings::RobotSettings;
 use crate::msgs::*;
 use biped_model::centre_of_mass::com_velocity;
+use biped_model::centroidal_momentum_rate::{centroidal_momentum_rate, centroidal_momentum_rate_floating};
+use biped_model::inverse_dynamics::BaseState;
 use biped_model::footprint::{ground_pendulum, Attitude, Footprint};
 use biped_model::kinematics::{forward_kinematics, update_link_poses};
 use biped_model::pendulum::{capture_point, difference_rates, spherical_rates, PendulumCoords, Stance};
@@ -24,11 +26,13 @@ pub struct Heard {
     pub link_poses: bool,
     pub markers: bool,
     pub tf: bool,
+    /// `centroidal_momentum`: a sweep of the whole tree.
+    pub momentum: bool,
 }
 
 impl Default for Heard {
     fn default() -> Self {
-        Heard { link_poses: true, markers: true, tf: true }
+        Heard { link_poses: true, markers: true, tf: true, momentum: true }
     }
 }
 
@@ -46,6 +50,9 @@ pub struct Outputs {
     pub has_rates: bool,
     pub capture_point: PointStamped,
     pub has_capture_point: bool,
+    /// With the joint velocities known, and heard.
+    pub centroidal_momentum: CentroidalMomentum,
+    pub has_centroidal_momentum: bool,
     /// The movable joints' transforms, then with an IMU the footprint frame's.
     pub tf: TfList,
     /// Filled only with `publish_markers`.
@@ -92,6 +99,8 @@ pub struct Core {
     /// refused sample changes nothing.
     q_new: Vec<f64>,
     qd_new: Vec<f64>,
+    /// Zero joint accelerations: the momentum's sweep computes its rate too.
+    zeros: Vec<f64>,
     pub(super) seen: Vec<bool>,
     /// (parent, child) link indices of every movable joint, in joint order.
     movable: Vec<(usize, usize)>,
@@ -127,7 +136,7 @@ impl Core {
         for h in [&mut out.com.header, &mut out.pivot.header, &mut out.capture_point.header] {
             *h = ground.clone();
         }
-        for h in [&mut out.com_velocity.header, &mut out.coordinates.header, &mut out.rates.header] {
+        for h in [&mut out.com_velocity.header, &mut out.coordinates.header, &mut out.rates.header, &mut out.centroidal_momentum.header] {
             *h = ground.clone();
         }
         let mut tf: Vec<TransformStamped> = movable
@@ -158,6 +167,7 @@ impl Core {
             qd: vec![0.0; n],
             q_new: vec![0.0; n],
             qd_new: vec![0.0; n],
+            zeros: vec![0.0; n],
             seen: vec![false; n],
             movable,
             root_frame,
@@ -336,6 +346,11 @@ impl Core {
             .as_ref()
             .and_then(|p| com_vel_out.and_then(|v| capture_point(&p.com, &v, p.pivot.z, robot.gravity)));
         check_outputs(com_vel_out, rates, xi)?;
+        let momentum = if have_qd && self.heard.momentum {
+            Some(self.momentum(pendulum.as_ref(), ground.as_ref(), attitude.as_ref())?)
+        } else {
+            None
+        };
 
         // Accepted: it becomes the latest sample.
         std::mem::swap(&mut self.q, &mut self.q_new);
@@ -368,6 +383,13 @@ impl Core {
         out.has_com_velocity = com_vel_out.is_some();
         out.com_velocity.header.stamp = stamp;
         out.com_velocity.vector = vector(&com_vel_out.unwrap_or_default());
+        out.has_centroidal_momentum = momentum.is_some();
+        if let Some((linear, angular)) = momentum {
+            let m = &mut out.centroidal_momentum;
+            m.header.stamp = stamp;
+            m.linear = vector(&linear);
+            m.angular = vector(&angular);
+        }
         if let Some(p) = &pendulum {
             let c = p.coords;
             out.pivot.header.stamp = stamp;
@@ -403,6 +425,40 @@ impl Core {
             self.drawing.update(out.markers.markers.fill(), stamp, data, &com_root, feet);
         }
         Ok(&self.out)
+    }
+
+    /// The centroidal momentum (linear, angular about the CoM) of the sample in `q_new`,
+    /// `qd_new`, as published: without an IMU the root at rest, in the root frame (Orin &
+    /// Goswami 2013, h_G = A_G q̇); with one the base turning at the IMU's rate and the
+    /// stance pivot at rest, in the footprint frame. The angular part about G does not
+    /// depend on the base's linear velocity (a uniform translation adds m v at G), so only
+    /// ω enters the sweep; the linear part is m ċ with ċ the published CoM velocity over
+    /// the ground.
+    fn momentum(
+        &mut self,
+        pendulum: Option<&Pendulum>,
+        ground: Option<&Footprint>,
+        attitude: Option<&(Attitude, bool)>,
+    ) -> Result<(V3<f64>, V3<f64>), Rejected> {
+        let robot = &self.settings.robot;
+        let data = &mut self.data;
+        let refused = |e: biped_model::Error| Rejected {
+            reason: Reason::Overflow,
+            message: format!("the centroidal momentum is not finite ({e}); nothing published for it"),
+        };
+        match (ground, attitude, pendulum.and_then(|p| p.com_velocity)) {
+            (Some(f), Some((att, _)), Some(com_velocity)) => {
+                let w = att.rotation.tr_mul(&att.angular_velocity);
+                let base = BaseState { velocity: [0.0, 0.0, 0.0, w.x, w.y, w.z], ..BaseState::default() };
+                centroidal_momentum_rate_floating(robot, data, &base, &self.q_new, &self.qd_new, &self.zeros).map_err(refused)?;
+                let angular = f.pose.rotation.tr_mul(&data.centroidal_momentum.angular);
+                Ok((com_velocity * robot.total_mass, angular))
+            }
+            _ => {
+                centroidal_momentum_rate(robot, data, &self.q_new, &self.qd_new, &self.zeros).map_err(refused)?;
+                Ok((data.centroidal_momentum.linear, data.centroidal_momentum.angular))
+            }
+        }
     }
 
     /// An Imu message: the base orientation for the next JointStates.
@@ -851,7 +907,7 @@ pub(crate) mod tests {
     #[test]
     fn unheard_outputs_are_left_as_they_were() {
         let (mut all, mut some) = (core(), core());
-        some.heard = Heard { link_poses: false, markers: false, tf: true };
+        some.heard = Heard { link_poses: false, markers: false, tf: true, momentum: true };
         let first = joint_state(&Q, Some(&QD), 1, 0);
         let second = joint_state(&Q.map(|v| v + 0.2), Some(&QD), 2, 0);
         all.process(&first).unwrap();
@@ -867,7 +923,7 @@ pub(crate) mod tests {
         assert_eq!((got.tf, got.com, got.com_velocity), (want.tf.clone(), want.com, want.com_velocity));
         assert_eq!((got.pivot, got.coordinates, got.rates, got.capture_point),
                    (want.pivot, want.coordinates, want.rates, want.capture_point));
-        some.heard = Heard { link_poses: true, markers: true, tf: false };
+        some.heard = Heard { link_poses: true, markers: true, tf: false, momentum: true };
         let third = joint_state(&Q.map(|v| v - 0.1), Some(&QD), 3, 0);
         let want = all.process(&third).unwrap().clone();
         let got = some.process(&third).unwrap().clone();
@@ -1027,6 +1083,64 @@ pub(crate) mod tests {
     fn core_for(file: &str, p: NodeParams) -> Core {
         let urdf = std::fs::read_to_string(format!("{GOLD}{file}")).unwrap();
         Core::new(RobotSettings::from_urdf(&p, urdf, file.into()).unwrap()).unwrap()
+    }
+
+    /// The centroidal momentum per JointState against Pinocchio's (gold2.json): the root at
+    /// rest without an IMU, on every gold2 robot (mimic joints included); with an IMU on
+    /// the root, the angular part is the world's about the CoM for the IMU's rate, turned
+    /// into the footprint frame (its heading the base's yaw), and the linear part the mass
+    /// times the published CoM velocity.
+    #[test]
+    fn centroidal_momentum_matches_pinocchio() {
+        let g2: Value = serde_json::from_str(&std::fs::read_to_string(format!("{GOLD}gold2.json")).unwrap()).unwrap();
+        for (robot, gold) in g2.as_object().unwrap() {
+            let file = gold["file"].as_str().unwrap();
+            let mut c = core_for(file, NodeParams::default());
+            for (k, case) in gold["cases"].as_array().unwrap().iter().enumerate() {
+                let out = c.process(&urdf_joint_state(&case["q"], Some(&case["qd"]), 1 + k as i32)).unwrap();
+                assert!(out.has_centroidal_momentum, "{robot}");
+                let m = &out.centroidal_momentum;
+                assert_eq!(m.header.frame_id.as_str(), gold["root"].as_str().unwrap(), "{robot}");
+                assert_eq!(m.header.stamp, Time::new(1 + k as i32, 0));
+                let want = &case["momentum_fixed"];
+                for (got, want) in [(m.linear, &want["linear"]), (m.angular, &want["angular"])] {
+                    let w = floats(want);
+                    for (a, b) in [got.x, got.y, got.z].iter().zip(&w) {
+                        assert!((a - b).abs() <= 1e-9 * (1.0 + b.abs()), "{robot} case {k}: {got:?} vs {w:?}");
+                    }
+                }
+            }
+            // without velocities a single sample has none
+            let mut c = core_for(file, NodeParams::default());
+            assert!(!c.process(&urdf_joint_state(&gold["cases"][0]["q"], None, 1)).unwrap().has_centroidal_momentum);
+        }
+        let gold = &g2["bolt"];
+        let p = NodeParams { left_foot_frame: "FL_FOOT".into(), right_foot_frame: "FR_FOOT".into(), use_imu: true, ..Default::default() };
+        let mut c = core_for("bolt.urdf", p);
+        for (k, case) in gold["cases"].as_array().unwrap().iter().enumerate() {
+            let (b, v) = (floats(&case["base_pose"]), floats(&case["base_velocity"]));
+            let imu = Imu {
+                orientation: Quaternion { x: b[3], y: b[4], z: b[5], w: b[6] },
+                angular_velocity: Vector3 { x: v[3], y: v[4], z: v[5] },
+                ..Default::default()
+            };
+            c.imu(&imu).unwrap();
+            let out = c.process(&urdf_joint_state(&case["q"], Some(&case["qd"]), 1 + k as i32)).unwrap();
+            let m = &out.centroidal_momentum;
+            assert_eq!(m.header.frame_id.as_str(), "base_footprint");
+            let r = rot([b[3], b[4], b[5], b[6]]);
+            let yaw = r[(1, 0)].atan2(r[(0, 0)]);
+            let world = V3::from_vec(floats(&case["momentum_floating"]["angular"]));
+            let want = nalgebra::Rotation3::from_axis_angle(&V3::z_axis(), yaw).inverse() * world;
+            for (a, b) in [m.angular.x, m.angular.y, m.angular.z].iter().zip(want.iter()) {
+                assert!((a - b).abs() <= 1e-9 * (1.0 + b.abs()), "bolt IMU case {k}: {:?} vs {want:?}", m.angular);
+            }
+            let mass = gold["mass"].as_f64().unwrap();
+            let cv = &out.com_velocity.vector;
+            for (a, b) in [(m.linear.x, cv.x), (m.linear.y, cv.y), (m.linear.z, cv.z)] {
+                assert!((a - mass * b).abs() <= 1e-12 * (1.0 + a.abs()), "bolt IMU case {k}: linear");
+            }
+        }
     }
 
     fn floats(v: &Value) -> Vec<f64> {
@@ -1301,7 +1415,7 @@ pub(crate) mod tests {
         let cases = g["bolt"]["cases"].as_array().unwrap();
         let p = NodeParams { left_foot_frame: "FL_FOOT".into(), right_foot_frame: "FR_FOOT".into(), ..Default::default() };
         let (mut all, mut some) = (core_for("bolt.urdf", p.clone()), core_for("bolt.urdf", p));
-        some.heard = Heard { link_poses: false, markers: false, tf: false };
+        some.heard = Heard { link_poses: false, markers: false, tf: false, momentum: true };
         let first = urdf_joint_state(&cases[0]["q"], Some(&cases[0]["qd"]), 1);
         let second = urdf_joint_state(&cases[1]["q"], Some(&cases[1]["qd"]), 2);
         all.process(&first).unwrap();

@@ -29,6 +29,7 @@ pub struct Names {
     pub coordinates: String,
     pub rates: String,
     pub capture_point: String,
+    pub centroidal_momentum: String,
     pub markers: String,
     pub robot_description: String,
     pub tf: String,
@@ -49,6 +50,7 @@ impl Names {
             coordinates: r.resolve("pendulum/coordinates")?,
             rates: r.resolve("pendulum/rates")?,
             capture_point: r.resolve("capture_point")?,
+            centroidal_momentum: r.resolve("centroidal_momentum")?,
             markers: r.resolve("markers")?,
             robot_description: r.resolve("robot_description")?,
             // absolute, as robot_state_publisher's
@@ -81,6 +83,7 @@ impl Names {
             topic("pendulum/coordinates", &self.coordinates, "geometry_msgs/msg/Vector3Stamped"),
             topic("pendulum/rates", &self.rates, "geometry_msgs/msg/Vector3Stamped"),
             topic("capture_point", &self.capture_point, "geometry_msgs/msg/PointStamped"),
+            topic("centroidal_momentum", &self.centroidal_momentum, "biped_dynamics_interfaces/msg/CentroidalMomentum"),
             topic("markers", &self.markers, "visualization_msgs/msg/MarkerArray"),
             topic("robot_description", &self.robot_description, "std_msgs/msg/String"),
             topic("/tf", &self.tf, "tf2_msgs/msg/TFMessage"),
@@ -143,6 +146,7 @@ pub struct Publishers {
     coordinates: Option<Output<Vector3Stamped>>,
     rates: Option<Output<Vector3Stamped>>,
     capture_point: Option<Output<PointStamped>>,
+    centroidal_momentum: Output<CentroidalMomentum>,
     markers: Option<Output<MarkerList>>,
     tf: Option<Output<TfList>>,
     /// One message holding every static transform, as tf2_ros's StaticTransformBroadcaster.
@@ -162,6 +166,13 @@ impl Publishers {
             coordinates: optional(feet, node, &n.coordinates, "geometry_msgs", "Vector3Stamped", q())?.map(Output::new),
             rates: optional(feet, node, &n.rates, "geometry_msgs", "Vector3Stamped", q())?.map(Output::new),
             capture_point: optional(feet, node, &n.capture_point, "geometry_msgs", "PointStamped", q())?.map(Output::new),
+            centroidal_momentum: Output::new(publisher(
+                node,
+                &n.centroidal_momentum,
+                "biped_dynamics_interfaces",
+                "CentroidalMomentum",
+                q(),
+            )?),
             markers: optional(s.publish_markers, node, &n.markers, "visualization_msgs", "MarkerArray", q())?.map(Output::new),
             // tf2_ros's TransformBroadcaster keeps 100.
             tf: optional(s.publish_tf, node, &n.tf, "tf2_msgs", "TFMessage", reliable_volatile(100))?.map(Output::new),
@@ -179,12 +190,14 @@ impl Publishers {
             o.refresh(node);
         }
         self.link_poses.refresh(node);
+        self.centroidal_momentum.refresh(node);
         self.markers.iter_mut().for_each(|o| o.refresh(node));
         self.tf.iter_mut().for_each(|o| o.refresh(node));
         Heard {
             link_poses: self.link_poses.heard,
             markers: self.markers.as_ref().is_some_and(|o| o.heard),
             tf: self.tf.as_ref().is_some_and(|o| o.heard),
+            momentum: self.centroidal_momentum.heard,
         }
     }
 
@@ -205,6 +218,9 @@ impl Publishers {
         }
         if let (Some(p), true) = (&self.capture_point, out.has_capture_point) {
             p.send(|| out.capture_point.clone(), &n.capture_point, th, log);
+        }
+        if out.has_centroidal_momentum {
+            self.centroidal_momentum.send(|| out.centroidal_momentum.clone(), &n.centroidal_momentum, th, log);
         }
         if let Some(p) = &self.markers {
             p.send(|| out.markers.clone(), &n.markers, th, log);

@@ -4,7 +4,10 @@ use super::engine::Core;
 use super::gravity::base_state;
 use super::input::{read_joints, some_names};
 use crate::msgs::*;
-use biped_model::inverse_dynamics::{rnea, rnea_floating};
+use biped_model::contact_inverse_dynamics::{contact_inverse_dynamics, Contact, ContactKind, Sole};
+use biped_model::contact_qp::contact_inverse_dynamics_qp;
+use biped_model::inverse_dynamics::{rnea, rnea_floating, BaseState};
+use biped_model::{Data, Robot};
 use biped_model::pendulum::{checked_generalized_forces, PendulumCoords};
 
 fn fail_pendulum(message: String, q: [f64; 5], qd: [f64; 5]) -> PendulumForcesResponse {
@@ -22,6 +25,85 @@ pub fn torques_message(floating: bool, from_imu: bool) -> String {
         (true, false) => "ok (floating base)".into(),
         (true, true) => "ok (floating base, orientation from the IMU)".into(),
     }
+}
+
+/// The contacts of a JointTorques request, their friction coefficient (None: no limit)
+/// and sole, checked: one line naming what is wrong.
+fn read_contacts(robot: &Robot, prefix: &str, req: &JointTorquesRequest) -> Result<(Vec<Contact>, Option<f64>), String> {
+    if !req.floating_base {
+        return Err("rejected: contacts need floating_base true (the contacts carry a free-floating base, whose state is \
+                    base_pose, base_velocity and base_acceleration)"
+            .into());
+    }
+    let mu = match req.mu {
+        0.0 => None,
+        m if m.is_finite() && m > 0.0 => Some(m),
+        m => return Err(format!("rejected: mu must be a finite friction coefficient >= 0 (0 = no friction limit), got {m}")),
+    };
+    let sole = match (req.sole_length, req.sole_width) {
+        (0.0, 0.0) => None,
+        (l, w) if l.is_finite() && w.is_finite() && l > 0.0 && w > 0.0 => Some(Sole { length: l, width: w }),
+        (l, w) => {
+            return Err(format!(
+                "rejected: sole_length and sole_width must both be finite and > 0 (m), or both 0 for no sole limit; got {l} x {w}"
+            ))
+        }
+    };
+    let mut contacts = Vec::with_capacity(req.contacts.len());
+    for item in &req.contacts {
+        let (name, kind) = match item.rsplit_once(':') {
+            Some((n, k)) if k == "point" || k == "flat" => (n, k),
+            _ => (item.as_str(), "flat"),
+        };
+        let bare = name.strip_prefix(prefix).filter(|_| !prefix.is_empty() && robot.frame_id(name).is_none()).unwrap_or(name);
+        let Some(frame) = robot.frame_id(bare) else {
+            return Err(format!(
+                "rejected: contacts: '{}' is no link or frame of robot '{}' (a contact is LINK or LINK:point)",
+                some_names(std::iter::once(item.as_str()), 1),
+                robot.name
+            ));
+        };
+        contacts.push(match kind {
+            "point" => Contact::point(frame),
+            _ => Contact { sole, ..Contact::flat(frame) },
+        });
+    }
+    if sole.is_some() && contacts.iter().all(|c| c.kind == ContactKind::Point) {
+        return Err("rejected: sole_length/sole_width: every contact is a point contact (a sole applies to flat contacts only)".into());
+    }
+    Ok((contacts, mu))
+}
+
+/// Joint torques with the contacts carrying the base, and each contact's wrench; the
+/// response's message says how they were distributed.
+#[allow(clippy::too_many_arguments)]
+fn contact_torques(
+    robot: &Robot,
+    data: &mut Data,
+    base: &BaseState,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    contacts: &[Contact],
+    mu: Option<f64>,
+) -> Result<(Vec<Wrench>, String), String> {
+    let constrained = mu.is_some() || contacts.iter().any(|c| c.sole.is_some());
+    let how = if constrained {
+        let report = contact_inverse_dynamics_qp(robot, data, base, q, qd, qdd, contacts, mu).map_err(|e| format!("rejected: {e}"))?;
+        match report.iterations {
+            0 => "the least-norm wrenches meet every limit".to_string(),
+            n => format!("friction/sole QP, {n} iterations"),
+        }
+    } else {
+        contact_inverse_dynamics(robot, data, base, q, qd, qdd, contacts).map_err(|e| format!("rejected: {e}"))?;
+        if contacts.len() == 1 && contacts[0].kind == ContactKind::Flat { "one flat contact: exact" } else { "least-norm distribution" }.into()
+    };
+    let wrenches = data
+        .contact_wrench
+        .iter()
+        .map(|f| Wrench { force: vector(&f.linear), torque: vector(&f.angular) })
+        .collect();
+    Ok((wrenches, format!("{} contact{}, {how}", contacts.len(), if contacts.len() == 1 { "" } else { "s" })))
 }
 
 /// PendulumForces for any robot. `current`: None before the first good JointState, else
@@ -142,6 +224,29 @@ impl Core {
         }
         let data = &mut self.data;
         let (base, from_imu) = base_state(req, self.latest.as_ref().and_then(|l| l.attitude.as_ref()));
+        if !req.contacts.is_empty() {
+            let (contacts, mu) = match read_contacts(robot, &self.settings.frame_prefix, req) {
+                Ok(c) => c,
+                Err(m) => return fail_torques(m),
+            };
+            let (contact_wrenches, how) = match contact_torques(robot, data, &base, &q, &qd, &qdd, &contacts, mu) {
+                Ok(r) => r,
+                Err(m) => return fail_torques(m),
+            };
+            let effort = names.iter().map(|n| robot.dof_index(n).map_or(f64::NAN, |d| data.tau[d.0])).collect();
+            let message = format!("{}, {how}", torques_message(true, from_imu).trim_end_matches(')'));
+            return JointTorquesResponse {
+                name: names,
+                effort,
+                base_wrench: Wrench::default(),
+                success: true,
+                message: format!("{message})"),
+                contact_wrenches,
+            };
+        }
+        if req.mu != 0.0 || req.sole_length != 0.0 || req.sole_width != 0.0 {
+            return fail_torques("rejected: mu, sole_length and sole_width apply to contacts, and contacts is empty".into());
+        }
         let wrench = if req.floating_base {
             match rnea_floating(robot, data, &base, &q, &qd, &qdd) {
                 Ok(w) => Wrench { force: Vector3 { x: w[0], y: w[1], z: w[2] }, torque: Vector3 { x: w[3], y: w[4], z: w[5] } },
@@ -156,6 +261,6 @@ impl Core {
         // Generalized forces of the independent joints; a mimic joint has none of its own
         // (its effort is in its primary's): NaN.
         let effort = names.iter().map(|n| robot.dof_index(n).map_or(f64::NAN, |d| data.tau[d.0])).collect();
-        JointTorquesResponse { name: names, effort, base_wrench: wrench, success: true, message: torques_message(req.floating_base, from_imu) }
+        JointTorquesResponse { name: names, effort, base_wrench: wrench, success: true, message: torques_message(req.floating_base, from_imu), contact_wrenches: vec![] }
     }
 }

@@ -52,12 +52,13 @@ pub fn lines(fqn: &str, domain: u16, range: &str, core: &Core, params: &NodePara
         if s.publish_robot_description { format!("on {}", n.robot_description) } else { "off (publish_robot_description false)".into() };
     let tf = if s.publish_tf { format!("on {} and {}", n.tf, n.tf_static) } else { "off (publish_tf false)".into() };
     lines.push(format!(
-        "subscribes {}; publishes {}, {}, {}, {pendulum_topics}markers {markers}, URDF {description}; TF {tf} (frames \
+        "subscribes {}; publishes {}, {}, {}, {}, {pendulum_topics}markers {markers}, URDF {description}; TF {tf} (frames \
          '{}' + link names, root '{}'); services {}, {}",
         n.joint_states,
         n.link_poses,
         n.com,
         n.com_velocity,
+        n.centroidal_momentum,
         params.frame_prefix,
         core.root_frame().as_str(),
         n.pendulum_forces,
@@ -65,8 +66,8 @@ pub fn lines(fqn: &str, domain: u16, range: &str, core: &Core, params: &NodePara
     ));
     if let Some((imu, link)) = &s.imu {
         lines.push(format!(
-            "use_imu: base orientation from sensor_msgs/Imu on {} (IMU fixed to '{}'); com, com_velocity, pivot, \
-             pendulum and capture point in the gravity-aligned frame '{}' (REP-120: z up, {}, origin between the feet on \
+            "use_imu: base orientation from sensor_msgs/Imu on {} (IMU fixed to '{}'); com, com_velocity, \
+             centroidal_momentum, pivot, pendulum and capture point in the gravity-aligned frame '{}' (REP-120: z up, {}, origin between the feet on \
              the floor), published on TF as a child of the root; JointStates wait for the first Imu",
             n.imu,
             r.links[*link].name,

@@ -261,10 +261,11 @@ from geometry_msgs.msg import TransformStamped
 from visualization_msgs.msg import MarkerArray
 from rcl_interfaces.srv import SetParameters
 from biped_dynamics_interfaces.srv import PendulumForces, JointTorques
+from biped_dynamics_interfaces.msg import CentroidalMomentum
 from tf2_msgs.msg import TFMessage, TF2Error
 from tf2_msgs.srv import FrameGraph
 from tf2_msgs.action import LookupTransform
-for t in (PendulumForces, JointTorques, TFMessage, FrameGraph, LookupTransform):
+for t in (PendulumForces, JointTorques, CentroidalMomentum, TFMessage, FrameGraph, LookupTransform):
     t.__class__.__import_type_support__()
 import ros2cli, ros2topic, ros2service, ros2param, launch, launch_ros, ros2launch, launch_testing
 print("ok")
