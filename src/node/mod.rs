@@ -56,6 +56,7 @@ subscribes   joint_states           sensor_msgs/JointState (mapped by joint name
 publishes    link_poses             geometry_msgs/PoseArray (the links of parameter link_names, in its order)
              com                    geometry_msgs/PointStamped
              com_velocity           geometry_msgs/Vector3Stamped
+             centroidal_momentum    biped_dynamics_interfaces/CentroidalMomentum (linear, angular about the CoM)
              pendulum/pivot         geometry_msgs/PointStamped
              pendulum/coordinates   geometry_msgs/Vector3Stamped (x = alpha, y = phi, z = l)
              pendulum/rates         geometry_msgs/Vector3Stamped (alpha', phi', l')
@@ -336,7 +337,7 @@ mod tests {
         let topic = |s: &str| if s.starts_with("/tf") { s.to_string() } else { s.trim_start_matches('/').to_string() };
         let mut v: Vec<String> = [
             &n.joint_states, &n.imu, &n.link_poses, &n.com, &n.com_velocity, &n.pivot, &n.coordinates, &n.rates,
-            &n.capture_point, &n.markers, &n.robot_description, &n.tf, &n.tf_static,
+            &n.capture_point, &n.centroidal_momentum, &n.markers, &n.robot_description, &n.tf, &n.tf_static,
         ]
         .iter()
         .map(|s| topic(s))
