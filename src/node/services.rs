@@ -7,7 +7,10 @@ use crate::msgs::*;
 use biped_model::contact_inverse_dynamics::{contact_inverse_dynamics, Contact, ContactKind, Sole};
 use biped_model::contact_qp::contact_inverse_dynamics_qp;
 use biped_model::inverse_dynamics::{rnea, rnea_floating, BaseState};
-use biped_model::{Data, Robot};
+use biped_model::frame_jacobian::{frame_jacobian_floating, Reference};
+use biped_model::mimic::Dof;
+use biped_model::{Data, Robot, Transform};
+use nalgebra::{DMatrix, DVector};
 use biped_model::pendulum::{checked_generalized_forces, PendulumCoords};
 
 fn fail_pendulum(message: String, q: [f64; 5], qd: [f64; 5]) -> PendulumForcesResponse {
@@ -72,6 +75,36 @@ fn read_contacts(robot: &Robot, prefix: &str, req: &JointTorquesRequest) -> Resu
         return Err("rejected: sole_length/sole_width: every contact is a point contact (a sole applies to flat contacts only)".into());
     }
     Ok((contacts, mu))
+}
+
+/// With `use_current_state`: the base's twist (root frame, linear first) that keeps every
+/// contact at rest, J_c [v_b; q̇] = 0 solved for v_b with the joints' q̇ (each contact's
+/// local Jacobian, RBDA 9.4: one flat contact fixes v_b; several, in least squares; a
+/// base the contacts leave free in some direction gets no velocity in it). Allocates.
+fn base_velocity_at_rest(robot: &Robot, data: &mut Data, q: &[f64], qd: &[f64], contacts: &[Contact]) -> Result<[f64; 6], String> {
+    let nv = robot.nv();
+    let qd: DVector<f64> = DVector::from_iterator(nv, (0..nv).map(|d| qd[robot.mimic.joint_of(Dof(d))]));
+    let rows: usize = contacts.iter().map(|c| if c.kind == ContactKind::Point { 3 } else { 6 }).sum();
+    let (mut a, mut b) = (DMatrix::zeros(rows, 6), DVector::zeros(rows));
+    let mut k = 0;
+    for c in contacts {
+        frame_jacobian_floating(robot, data, &Transform::IDENTITY, c.frame, Reference::Local, q)
+            .map_err(|e| format!("rejected: use_current_state: {e}"))?;
+        let j = &data.frame_jacobian_floating;
+        for r in 0..if c.kind == ContactKind::Point { 3 } else { 6 } {
+            for col in 0..6 {
+                a[(k, col)] = j[(r, col)];
+            }
+            b[k] = -(j.row(r).columns(6, nv) * &qd)[0];
+            k += 1;
+        }
+    }
+    let v = a.svd(true, true).solve(&b, 1e-12).map_err(|e| format!("rejected: use_current_state: base velocity: {e}"))?;
+    let v: [f64; 6] = std::array::from_fn(|i| v[i]);
+    if !v.iter().all(|x| x.is_finite()) {
+        return Err("rejected: use_current_state: the base velocity that keeps the contacts at rest is not finite".into());
+    }
+    Ok(v)
 }
 
 /// Joint torques with the contacts carrying the base, and each contact's wrench; the
@@ -223,18 +256,25 @@ impl Core {
             names = req.name.clone();
         }
         let data = &mut self.data;
-        let (base, from_imu) = base_state(req, self.latest.as_ref().and_then(|l| l.attitude.as_ref()));
+        let (mut base, from_imu) = base_state(req, self.latest.as_ref().and_then(|l| l.attitude.as_ref()));
         if !req.contacts.is_empty() {
             let (contacts, mu) = match read_contacts(robot, &self.settings.frame_prefix, req) {
                 Ok(c) => c,
                 Err(m) => return fail_torques(m),
             };
+            if req.use_current_state {
+                match base_velocity_at_rest(robot, data, &q, &qd, &contacts) {
+                    Ok(v) => base.velocity = v,
+                    Err(m) => return fail_torques(m),
+                }
+            }
             let (contact_wrenches, how) = match contact_torques(robot, data, &base, &q, &qd, &qdd, &contacts, mu) {
                 Ok(r) => r,
                 Err(m) => return fail_torques(m),
             };
             let effort = names.iter().map(|n| robot.dof_index(n).map_or(f64::NAN, |d| data.tau[d.0])).collect();
-            let message = format!("{}, {how}", torques_message(true, from_imu).trim_end_matches(')'));
+            let at_rest = if req.use_current_state { ", base velocity from the contacts at rest" } else { "" };
+            let message = format!("{}{at_rest}, {how}", torques_message(true, from_imu).trim_end_matches(')'));
             return JointTorquesResponse {
                 name: names,
                 effort,

@@ -227,6 +227,48 @@ def test_joint_torques_with_contacts_match_pinocchio_and_the_equation_of_motion(
     assert node.running()
 
 
+def test_joint_torques_from_the_current_state_keep_the_feet_at_rest(start_node, probe, executor):
+    """use_current_state with a contact: the base velocity is the one that keeps the foot at
+    rest, from Pinocchio's local Jacobian of the foot's body (gold2 `jacobians`, FL_LOWER_LEG,
+    to which FL_FOOT is fixed) solved in numpy; the torques equal those of an explicit
+    request with that base velocity."""
+    from biped_dynamics_interfaces.srv import JointTorques
+    from geometry_msgs.msg import Twist, Vector3
+
+    gold = GOLD2["bolt"]
+    node = start_node("-p", f"config_file:={GOLD_DIR / gold['file']}")
+    client = probe.create_client(JointTorques, f"/{DEFAULT_NAME}/joint_torques")
+    pub = js_publisher(probe)
+    names = list(gold["joints"])
+    inbox = Inbox()
+    subscribe_momentum(probe, inbox)
+    cases = [c for c in gold["cases"] if any(j["frame"] == "FL_LOWER_LEG" for j in c["jacobians"])]
+    assert cases
+    for k, case in enumerate(cases):
+        stamp = (80 + k, 0)
+        assert publish_until(executor, pub, joint_state(case["q"], case["qd"], stamp),
+                             lambda: inbox.with_stamp("/centroidal_momentum", stamp)), node.log()
+        (jac,) = [j for j in case["jacobians"] if j["frame"] == "FL_LOWER_LEG" and j["reference"] == "local"]
+        J = np.asarray(jac["matrix"])
+        qd = np.array([case["qd"][c] for c in jac["columns"][6:]])
+        v = np.linalg.solve(J[:, :6], -J[:, 6:] @ qd)
+        current = torques_request(case, names, ["FL_FOOT"], use_current_state=True)
+        current.name, current.position, current.velocity = [], [], []
+        current.base_velocity = Twist()  # ignored
+        got = call(executor, client, current)
+        assert got.success and "base velocity from the contacts at rest" in got.message, got.message
+        explicit = torques_request(case, names, ["FL_FOOT"])
+        explicit.base_velocity = Twist(linear=Vector3(x=v[0], y=v[1], z=v[2]), angular=Vector3(x=v[3], y=v[4], z=v[5]))
+        want = call(executor, client, explicit)
+        assert want.success, want.message
+        close(got.effort, want.effort)
+        close([[w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z] for w in got.contact_wrenches],
+              [[w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z] for w in want.contact_wrenches])
+        # and the request's own base velocity would give other torques
+        explicit.base_velocity = Twist()
+        assert np.abs(np.asarray(call(executor, client, explicit).effort) - got.effort).max() > 1e-6
+
+
 def rpy_matrix(r, p, y):
     return ref.rodrigues(np.array([0, 0, 1.0]), y) @ ref.rodrigues(np.array([0, 1.0, 0]), p) @ ref.rodrigues(
         np.array([1.0, 0, 0]), r)
