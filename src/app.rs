@@ -10,6 +10,7 @@ use crate::logging::{self, format_line, logger_name, LogLevel, Logger};
 use crate::msgs::ClockMsg;
 use crate::names::{self, Resolver};
 use crate::params::{params_from_file, parse_override, read_params_file, ParameterValue};
+use crate::security::{self, Security};
 use futures::future::Either;
 use futures::stream::FusedStream;
 use ros2_client::qos::{Durability, History, Reliability};
@@ -30,6 +31,8 @@ pub struct Start {
     pub resolver: Resolver,
     /// Every parameter value from files and `-p`, in command-line order (later wins).
     pub values: Vec<(String, ParameterValue)>,
+    /// SROS2, as rcl decides it from the environment and `--enclave`.
+    pub security: Security,
 }
 
 /// Marks an error after startup: logged as it is, not as "cannot start".
@@ -60,18 +63,18 @@ pub fn main<P>(
         println!("{} {}", program.name, env!("CARGO_PKG_VERSION"));
         return 0;
     }
-    if let Err(e) = environment::enclave(cl.enclave.as_deref()) {
-        return fatal(&format!("cannot start: {e}"), 2);
-    }
-    if let Err(e) = environment::security(std::env::var("ROS_SECURITY_ENABLE").ok().as_deref()) {
-        return fatal(&format!("cannot start: {e}"), 1);
-    }
+    // rcl's rules (crate::security): a bad enclave name, or Enforce with a missing enclave,
+    // stops here, before any DDS entity exists.
+    let security = match security::decide(&security::Env::from_process(), cl.enclave.as_deref(), security::COMPILED) {
+        Ok(s) => s,
+        Err(e) => return fatal(&format!("cannot start: {e}"), 2),
+    };
     // Before any thread exists, so that every thread inherits the mask.
     let signals = match async_signal::Signals::new([async_signal::Signal::Term, async_signal::Signal::Int]) {
         Ok(s) => s,
         Err(e) => return fatal(&format!("cannot install the SIGINT/SIGTERM handlers: {e}"), 1),
     };
-    let (start, (settings, warnings)) = match prepare(cl, program.name).and_then(|s| {
+    let (start, (settings, warnings)) = match prepare(cl, security, program.name).and_then(|s| {
         let p = plan(&s)?;
         Ok((s, p))
     }) {
@@ -87,6 +90,9 @@ pub fn main<P>(
     }
     for w in &warnings {
         log.warn(w);
+    }
+    if let security::Security::Unsecured { warning } = &start.security {
+        log.warn(warning);
     }
     match serve(start, settings, signals, &mut log) {
         Ok(()) => 0,
@@ -108,7 +114,7 @@ pub fn argv() -> Vec<String> {
 
 /// Names as rcl derives them (`__node` first, then `__ns` and node-prefixed rules for the
 /// new name) and the parameters of the files and overrides that apply to this node.
-fn prepare(cl: CommandLine, default_name: &str) -> Result<Start, String> {
+fn prepare(cl: CommandLine, security: Security, default_name: &str) -> Result<Start, String> {
     let name = cl.node_name(default_name);
     let namespace = cl.namespace(&name);
     let node_name = names::node_name(&namespace, &name)?;
@@ -124,12 +130,13 @@ fn prepare(cl: CommandLine, default_name: &str) -> Result<Start, String> {
             ParamSource::Override { name, value } => values.push((name.clone(), parse_override(name, value)?)),
         }
     }
-    Ok(Start { cl, node_name, resolver, values })
+    Ok(Start { cl, node_name, resolver, values, security })
 }
 
 /// Where a node joined: for its startup log line.
 pub struct Joined {
     pub domain: u16,
+    /// The discovery range and whether security is on (with which enclave).
     pub range: String,
     /// The participant under the context, for its event-loop hook (node::hot).
     pub participant: ros2_client::dds::rustdds::DomainParticipant,
@@ -158,8 +165,21 @@ pub fn join(
     if localhost {
         builder = builder.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]);
     }
-    let participant =
-        builder.build().map_err(|e| format!("cannot create the DDS participant on domain {domain}: {e}"))?;
+    if let Security::On { dir, .. } = &start.security {
+        #[cfg(feature = "security")]
+        {
+            builder = security::secure(builder, dir);
+        }
+        #[cfg(not(feature = "security"))]
+        return Err(format!("enclave {}: this build has no DDS security", dir.display()));
+    }
+    let participant = builder.build().map_err(|e| match &start.security {
+        Security::On { name, dir } => format!(
+            "cannot create the secured DDS participant on domain {domain} with enclave '{name}' ({}): {e}",
+            dir.display()
+        ),
+        _ => format!("cannot create the DDS participant on domain {domain}: {e}"),
+    })?;
     let context = ros2_client::Context::from_domain_participant(participant.clone())
         .map_err(|e| format!("cannot create the ROS context: {e}"))?;
     // Parameters are fixed at startup: the validator refuses changes once running.
@@ -184,6 +204,7 @@ pub fn join(
     if start.cl.rosout {
         log.attach_rosout(node.logging_handle());
     }
+    let range = format!("{range}; {}", start.security.describe());
     Ok((context, node, Joined { domain, range, participant }))
 }
 

@@ -30,7 +30,8 @@ const USAGE: &str = "\
 biped_demo_gait: a demonstration walking gait as sensor_msgs/JointState, to drive
 biped_dynamics_node without a robot; with echo, prints what the node computes from it.
 
-usage: biped_demo_gait [--ros-args [-r __ns:=/NS] [-p NAME:=VALUE] [--params-file FILE] ... [--]]
+usage: biped_demo_gait [--ros-args [-r __ns:=/NS] [-p NAME:=VALUE] [--params-file FILE]
+                       [--enclave /NAME] ... [--]]
 
 publishes    joint_states           sensor_msgs/JointState (positions and velocities)
 with echo    com, pendulum/coordinates, capture_point (subscribed, same namespace),
@@ -39,7 +40,9 @@ parameters   config_file ('' = the embedded thesis robot: joint names), rate (10
              period (1.2 s), hip_swing (0.35 rad), knee_bend (0.7 rad), sway (0.06 rad),
              duration (0 = until SIGINT/SIGTERM, s), echo (false), echo_period (0.5 s),
              node_name (biped_dynamics_node), use_sim_time (false; true: stamps and phase from /clock)
-environment  ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE (LOCALHOST keeps DDS on 127.0.0.1)
+environment  ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE (LOCALHOST keeps DDS on 127.0.0.1);
+             SROS2 (a build with --features security): ROS_SECURITY_ENABLE=true, ROS_SECURITY_KEYSTORE,
+             ROS_SECURITY_ENCLAVE_OVERRIDE or --enclave, ROS_SECURITY_STRATEGY=Enforce (docs/security.md)
 ";
 
 const PARAMETER_NAMES: [&str; 11] = [

@@ -2,11 +2,63 @@
 //! that reports failures without flooding the log.
 
 use crate::logging::{LogLevel, LogSink};
+use crate::security::Denied;
 use crate::throttle::Throttle;
 use ros2_client::qos::{Durability, History, Reliability, WhenFull};
 use ros2_client::{MessageTypeName, Name, Node, Publisher, QosProfile, Subscription};
 use serde::Serialize;
 use std::time::Instant;
+
+/// Why an endpoint was not created.
+#[derive(Debug)]
+pub enum Refused {
+    /// Access control: the enclave's permissions do not grant it (SROS2).
+    Denied(String),
+    Failed(String),
+}
+
+impl Refused {
+    fn of(e: ros2_client::CreateError, what: impl FnOnce() -> String) -> Refused {
+        if crate::security::is_denied(&e) {
+            Refused::Denied(format!("{}: denied by access control ({e})", what()))
+        } else {
+            Refused::Failed(format!("{}: {e}", what()))
+        }
+    }
+}
+
+impl From<Refused> for String {
+    fn from(r: Refused) -> String {
+        match r {
+            Refused::Denied(m) | Refused::Failed(m) => m,
+        }
+    }
+}
+
+/// An endpoint, or None when access control denies it (noted in `denied` as `what`, e.g.
+/// "publish /com"), so that a program serves what its permissions allow; other failures
+/// stay errors.
+pub fn unless_denied<T>(r: Result<T, Refused>, denied: &mut Denied, what: impl FnOnce() -> String) -> Result<Option<T>, String> {
+    match r {
+        Ok(t) => Ok(Some(t)),
+        Err(Refused::Denied(_)) => {
+            denied.push(what());
+            Ok(None)
+        }
+        Err(Refused::Failed(m)) => Err(m),
+    }
+}
+
+fn try_topic(
+    node: &Node,
+    resolved: &str,
+    package: &str,
+    ty: &str,
+    qos: &QosProfile,
+) -> Result<ros2_client::dds::rustdds::Topic, Refused> {
+    let name = Name::parse(resolved).map_err(|e| Refused::Failed(format!("topic name '{resolved}': {e}")))?;
+    node.create_topic(&name, MessageTypeName::new(package, ty), qos).map_err(|e| Refused::of(e, || format!("topic '{resolved}'")))
+}
 
 /// A topic under its resolved (absolute) name.
 pub fn topic(
@@ -16,8 +68,18 @@ pub fn topic(
     ty: &str,
     qos: &QosProfile,
 ) -> Result<ros2_client::dds::rustdds::Topic, String> {
-    let name = Name::parse(resolved).map_err(|e| format!("topic name '{resolved}': {e}"))?;
-    node.create_topic(&name, MessageTypeName::new(package, ty), qos).map_err(|e| format!("topic '{resolved}': {e}"))
+    Ok(try_topic(node, resolved, package, ty, qos)?)
+}
+
+pub fn try_publisher<M: Serialize>(
+    node: &mut Node,
+    resolved: &str,
+    package: &str,
+    ty: &str,
+    qos: QosProfile,
+) -> Result<Publisher<M>, Refused> {
+    let t = try_topic(node, resolved, package, ty, &qos)?;
+    node.create_publisher(&t, Some(qos)).map_err(|e| Refused::of(e, || format!("publisher on '{resolved}'")))
 }
 
 pub fn publisher<M: Serialize>(
@@ -27,8 +89,23 @@ pub fn publisher<M: Serialize>(
     ty: &str,
     qos: QosProfile,
 ) -> Result<Publisher<M>, String> {
-    let t = topic(node, resolved, package, ty, &qos)?;
-    node.create_publisher(&t, Some(qos)).map_err(|e| format!("publisher on '{resolved}': {e}"))
+    Ok(try_publisher(node, resolved, package, ty, qos)?)
+}
+
+/// As [`best_effort_subscription`], telling access control's refusal apart.
+pub fn try_best_effort_subscription<M: 'static>(
+    node: &mut Node,
+    resolved: &str,
+    package: &str,
+    ty: &str,
+    depth: usize,
+) -> Result<Subscription<M>, Refused> {
+    let qos = QosProfile::subscription_default()
+        .reliability(Reliability::BestEffort)
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth });
+    let t = try_topic(node, resolved, package, ty, &qos)?;
+    node.create_subscription::<M>(&t, Some(qos)).map_err(|e| Refused::of(e, || format!("subscription on '{resolved}'")))
 }
 
 /// A best-effort reader keeping the last `depth`: it matches reliable and best-effort
@@ -40,12 +117,30 @@ pub fn best_effort_subscription<M: 'static>(
     ty: &str,
     depth: usize,
 ) -> Result<Subscription<M>, String> {
-    let qos = QosProfile::subscription_default()
-        .reliability(Reliability::BestEffort)
-        .durability(Durability::Volatile)
-        .history(History::KeepLast { depth });
-    let t = topic(node, resolved, package, ty, &qos)?;
-    node.create_subscription::<M>(&t, Some(qos)).map_err(|e| format!("subscription on '{resolved}': {e}"))
+    Ok(try_best_effort_subscription(node, resolved, package, ty, depth)?)
+}
+
+/// A service server mapped as rmw_fastrtps maps them (Enhanced), telling access
+/// control's refusal apart.
+pub fn try_server<Req, Resp>(
+    node: &mut Node,
+    resolved: &str,
+    package: &str,
+    ty: &str,
+) -> Result<ros2_client::Server<Req, Resp>, Refused>
+where
+    Req: ros2_client::Message + Clone + 'static,
+    Resp: ros2_client::Message + 'static,
+{
+    let name = Name::parse(resolved).map_err(|e| Refused::Failed(format!("service name '{resolved}': {e}")))?;
+    node.create_server::<Req, Resp>(
+        ros2_client::ServiceMapping::Enhanced,
+        &name,
+        &ros2_client::ServiceTypeName::new(package, ty),
+        service_qos(),
+        service_qos(),
+    )
+    .map_err(|e| Refused::of(e, || format!("service '{resolved}'")))
 }
 
 /// Reliable, volatile, a short history; a full reliable window drops the sample instead

@@ -39,29 +39,6 @@ pub fn discovery_range(range: Option<&str>, localhost_only: Option<&str>) -> (bo
     }
 }
 
-/// ROS_SECURITY_ENABLE: rcl turns DDS security on for exactly "true"; RustDDS here has
-/// none, so a node that ran anyway would be silently insecure.
-pub fn security(enable: Option<&str>) -> Result<(), String> {
-    match enable {
-        Some("true") => Err("ROS_SECURITY_ENABLE=true: DDS security (SROS2 enclaves, keystores) is not supported by \
-                             this program (RustDDS without the security plugins); unset ROS_SECURITY_ENABLE to run \
-                             without security"
-            .into()),
-        _ => Ok(()),
-    }
-}
-
-/// `--enclave`: refused for the same reason.
-pub fn enclave(enclave: Option<&str>) -> Result<(), String> {
-    match enclave {
-        Some(e) => Err(format!(
-            "--enclave '{e}': security enclaves (SROS2) are not supported by this program (RustDDS without the \
-             security plugins); drop --enclave to run without security"
-        )),
-        None => Ok(()),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -75,17 +52,6 @@ mod tests {
         for bad in ["233", "-1", "seven", "1.5"] {
             assert!(domain_id(Some(bad)).unwrap_err().contains("ROS_DOMAIN_ID"), "{bad}");
         }
-    }
-
-    #[test]
-    fn security_is_refused() {
-        assert!(security(None).is_ok());
-        assert!(security(Some("false")).is_ok());
-        // rcl compares with "true" exactly
-        assert!(security(Some("TRUE")).is_ok());
-        assert!(security(Some("true")).unwrap_err().starts_with("ROS_SECURITY_ENABLE=true: DDS security"));
-        assert!(enclave(None).is_ok());
-        assert!(enclave(Some("/e")).unwrap_err().contains("--enclave '/e'"));
     }
 
     #[test]

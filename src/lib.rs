@@ -19,4 +19,5 @@ pub mod msgs;
 pub mod names;
 pub mod node;
 pub mod params;
+pub mod security;
 pub mod throttle;

@@ -50,7 +50,8 @@ pub struct Hot {
 /// wake-up: a JointState is resolved with the latest orientation.
 pub struct Inputs {
     /// Taken into `buffer` ([`JointStateInto`]): no allocation per message.
-    pub joint_states: Subscription<Refilled>,
+    /// None when access control denies the subscription: the services still run.
+    pub joint_states: Option<Subscription<Refilled>>,
     pub buffer: RefCell<JointState>,
     /// With use_imu; taken into `imu_buffer` ([`ImuInto`]).
     pub imu: Option<Subscription<Refilled>>,
@@ -167,8 +168,9 @@ pub fn on_traffic(hot: &Mutex<Hot>, inputs: &Inputs, log: &QueuedLog) {
             }
         }
     }
+    let Some(joint_states) = &inputs.joint_states else { return };
     for _ in 0..MAX_TAKES_PER_WAKE {
-        match inputs.joint_states.take_seed(JointStateInto(&inputs.buffer)) {
+        match joint_states.take_seed(JointStateInto(&inputs.buffer)) {
             Ok(Some((Refilled, _info))) => {
                 let mut js = inputs.buffer.borrow_mut();
                 guard.get_or_insert_with(|| lock(hot)).joint_state(&js, log);

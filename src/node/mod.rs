@@ -24,7 +24,8 @@ pub mod settings;
 
 use crate::app::{self, Program, Spin, Start, STOPPED};
 use crate::clock::Clock;
-use crate::endpoints::{best_effort_subscription, send, service_qos, suppressed};
+use crate::endpoints::{send, suppressed, try_best_effort_subscription, try_server, unless_denied};
+use crate::security::Denied;
 use crate::logging::{LogSink, Logger};
 use crate::msgs::*;
 use crate::throttle::Throttle;
@@ -33,8 +34,8 @@ use any::{AnyCore, AnySettings};
 use hot::{lock, Hot};
 use input::Rejected;
 use outputs::{Core, NUM_FIXED};
-use publishers::{AnyPublishers, Names, Publishers};
-use ros2_client::{Name, ServiceMapping, ServiceTypeName, Subscription};
+use publishers::{AnyPublishers, Make, Names, Publishers};
+use ros2_client::{Server, Subscription};
 use settings::{NodeParams, Settings};
 use ros2_client::Publisher;
 use std::sync::{Arc, Mutex};
@@ -50,7 +51,7 @@ biped_dynamics_node: kinematics, CoM, inverted pendulum, TF and inverse dynamics
 biped, as a ROS 2 node: the 7-link, 8-joint thesis robot by default, or any URDF tree.
 
 usage: biped_dynamics_node [--ros-args [-r FROM:=TO] [-p NAME:=VALUE] [--params-file FILE]
-                           [--log-level LEVEL] [--disable-rosout-logs] ... [--]]
+                           [--log-level LEVEL] [--disable-rosout-logs] [--enclave /NAME] ... [--]]
 
 subscribes   joint_states           sensor_msgs/JointState (mapped by joint name)
              imu                    sensor_msgs/Imu (only with use_imu: the base orientation, ENU)
@@ -76,7 +77,9 @@ parameters   robot_description (URDF text), config_file ('' | FILE.urdf | FILE.y
              use_imu (false), imu_frame (root link), footprint_frame (base_footprint),
              footprint_heading (base | world)
 environment  ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE (LOCALHOST keeps DDS on 127.0.0.1);
-             no DDS security: --enclave and ROS_SECURITY_ENABLE=true are refused
+             SROS2 (a build with --features security): ROS_SECURITY_ENABLE=true, ROS_SECURITY_KEYSTORE,
+             ROS_SECURITY_ENCLAVE_OVERRIDE or --enclave, ROS_SECURITY_STRATEGY=Enforce (docs/security.md);
+             topics and services the enclave's permissions deny are left out, the rest is served
 ";
 
 /// The node's whole life; returns the exit status.
@@ -290,49 +293,48 @@ fn serve(
     let (context, mut node, joined) = app::join(log, &start, declared)?;
     let (domain, range, participant) = (joined.domain, joined.range, joined.participant);
 
+    // With SROS2, what the enclave's permissions deny is left out (and said once below);
+    // the node serves the rest.
+    let mut denied = Denied::default();
     // Input: a best-effort reader matches both reliable and best-effort writers.
-    let js_sub: Subscription<Refilled> =
-        best_effort_subscription(&mut node, &t_joint_states, "sensor_msgs", "JointState", 10)?;
+    let js_sub: Option<Subscription<Refilled>> = unless_denied(
+        try_best_effort_subscription(&mut node, t_joint_states, "sensor_msgs", "JointState", 10),
+        &mut denied,
+        || format!("subscribe {t_joint_states}"),
+    )?;
 
     let mut engine = match chosen {
         Chosen::Chain(settings) => {
             let core = Core::new(settings)?;
-            let p = Publishers::create(&mut node, &n, core.settings())?;
+            let p = Publishers::create(Make { node: &mut node, denied: &mut denied }, &n, core.settings())?;
             Engine::Chain(core, p)
         }
         Chosen::Urdf(settings) => {
             let core = AnyCore::new(settings);
-            let p = AnyPublishers::create(&mut node, &n, &core.settings)?;
+            let p = AnyPublishers::create(Make { node: &mut node, denied: &mut denied }, &n, &core.settings)?;
             Engine::Urdf(core, p)
         }
     };
 
     // Services, mapped as rmw_fastrtps does (Enhanced).
-    let service_name = |s: &str| Name::parse(s).map_err(|e| format!("service name '{s}': {e}"));
-    let pf_server = node
-        .create_server::<PendulumForcesRequest, PendulumForcesResponse>(
-            ServiceMapping::Enhanced,
-            &service_name(&s_pendulum)?,
-            &ServiceTypeName::new("biped_dynamics_interfaces", "PendulumForces"),
-            service_qos(),
-            service_qos(),
-        )
-        .map_err(|e| format!("service '{s_pendulum}': {e}"))?;
-    let jt_server = node
-        .create_server::<JointTorquesRequest, JointTorquesResponse>(
-            ServiceMapping::Enhanced,
-            &service_name(&s_torques)?,
-            &ServiceTypeName::new("biped_dynamics_interfaces", "JointTorques"),
-            service_qos(),
-            service_qos(),
-        )
-        .map_err(|e| format!("service '{s_torques}': {e}"))?;
+    let pf_server: Option<Server<PendulumForcesRequest, PendulumForcesResponse>> = unless_denied(
+        try_server(&mut node, s_pendulum, "biped_dynamics_interfaces", "PendulumForces"),
+        &mut denied,
+        || format!("service {s_pendulum}"),
+    )?;
+    let jt_server: Option<Server<JointTorquesRequest, JointTorquesResponse>> = unless_denied(
+        try_server(&mut node, s_torques, "biped_dynamics_interfaces", "JointTorques"),
+        &mut denied,
+        || format!("service {s_torques}"),
+    )?;
 
     let imu_sub = match engine.imu_line() {
-        Some(_) => {
-            // Sensor data: a best-effort reader matches both kinds of IMU drivers.
-            Some(best_effort_subscription::<Refilled>(&mut node, &t_imu, "sensor_msgs", "Imu", 5)?)
-        }
+        // Sensor data: a best-effort reader matches both kinds of IMU drivers.
+        Some(_) => unless_denied(
+            try_best_effort_subscription::<Refilled>(&mut node, t_imu, "sensor_msgs", "Imu", 5),
+            &mut denied,
+            || format!("subscribe {t_imu}"),
+        )?,
         None => None,
     };
     let clock_sub = app::clock_input(&mut node, &clock)?;
@@ -428,6 +430,9 @@ fn serve(
     if let Some(line) = engine.imu_line() {
         log.info(&line.replace("{imu}", t_imu));
     }
+    if let Some(w) = denied.warning() {
+        log.warn(&w);
+    }
     let mut publish_throttle = Throttle::<1>::new(THROTTLE_PERIOD);
     let latched = Latched::take(&mut engine, &t_description, &mut publish_throttle, log);
     engine.refresh(&node);
@@ -453,8 +458,8 @@ fn serve(
     let main_loop = async {
         let mut read_throttle = Throttle::<2>::new(THROTTLE_PERIOD);
         let mut service_throttle = Throttle::<2>::new(THROTTLE_PERIOD);
-        let pf_stream = pf_server.receive_request_stream();
-        let jt_stream = jt_server.receive_request_stream();
+        let pf_stream = request_stream(&pf_server);
+        let jt_stream = request_stream(&jt_server);
         let clock_stream = app::stream_of(&clock_sub);
         // Subscriber counts change only on graph events; the spinner updates them before
         // it sends the event. The channel drops events when full, so the watchdog's tick
@@ -476,7 +481,7 @@ fn serve(
                                 log_ref.warn(&format!("{s_pendulum}: {}{}", resp.message, suppressed(n)));
                             }
                         }
-                        if let Err(e) = pf_server.async_send_response(id, resp).await {
+                        if let Err(e) = send_response(&pf_server, id, resp).await {
                             log_ref.warn(&format!("{s_pendulum}: could not send the response: {e}"));
                         }
                     }
@@ -494,7 +499,7 @@ fn serve(
                                 log_ref.warn(&format!("{s_torques}: {}{}", resp.message, suppressed(n)));
                             }
                         }
-                        if let Err(e) = jt_server.async_send_response(id, resp).await {
+                        if let Err(e) = send_response(&jt_server, id, resp).await {
                             log_ref.warn(&format!("{s_torques}: could not send the response: {e}"));
                         }
                     }
@@ -542,3 +547,25 @@ fn serve(
     Ok(())
 }
 
+
+/// The requests of an optional server; never ending (and never yielding) without one.
+fn request_stream<Req: ros2_client::Message + Clone + 'static, Resp: ros2_client::Message + 'static>(
+    s: &Option<Server<Req, Resp>>,
+) -> impl futures::stream::FusedStream<Item = ros2_client::ReadResult<(ros2_client::service::RmwRequestId, Req)>> + '_ {
+    match s {
+        Some(s) => futures::future::Either::Left(s.receive_request_stream()),
+        None => futures::future::Either::Right(futures::stream::pending()),
+    }
+}
+
+/// A request came only through a server, so there is one.
+async fn send_response<Req: ros2_client::Message + Clone + 'static, Resp: ros2_client::Message + 'static>(
+    s: &Option<Server<Req, Resp>>,
+    id: ros2_client::service::RmwRequestId,
+    resp: Resp,
+) -> ros2_client::WriteResult<(), ()> {
+    match s {
+        Some(s) => s.async_send_response(id, resp).await,
+        None => Ok(()),
+    }
+}

@@ -8,10 +8,11 @@ use super::markers::NUM_MARKERS;
 use super::any::{AnyOutputs, AnySettings};
 use super::outputs::{Outputs, NUM_FIXED};
 use super::settings::Settings;
-use crate::endpoints::{latched, publisher, reliable_volatile, send};
+use crate::endpoints::{latched, reliable_volatile, send, try_publisher, unless_denied};
 use crate::logging::LogSink;
 use crate::msgs::*;
 use crate::names::Resolver;
+use crate::security::Denied;
 use crate::throttle::Throttle;
 use biped_model::NUM_LINKS;
 use ros2_client::{Node, Publisher};
@@ -78,47 +79,88 @@ impl Default for Heard {
 /// A per-JointState output, written only while a subscriber is matched: the outputs are
 /// volatile, so a message nobody has matched is lost anyway, and serialising the nine
 /// outputs of every JointState is most of the node's CPU (tests/bench/README.md).
+/// Without a publisher (access control denied the topic) it is never heard.
 pub struct Output<M: serde::Serialize> {
-    publisher: Publisher<M>,
+    publisher: Option<Publisher<M>>,
     heard: bool,
 }
 
 impl<M: serde::Serialize> Output<M> {
-    fn new(publisher: Publisher<M>) -> Output<M> {
+    fn new(publisher: Option<Publisher<M>>) -> Output<M> {
         Output { publisher, heard: false }
     }
 
     /// Re-reads the matched subscriber count (ros2-client's, kept by the node's spinner).
     pub fn refresh(&mut self, node: &Node) {
-        self.heard = self.publisher.get_subscription_count(node) > 0;
+        self.heard = self.publisher.as_ref().is_some_and(|p| p.get_subscription_count(node) > 0);
     }
 
     pub fn send(&self, m: impl FnOnce() -> M, topic: &str, th: &mut Throttle<1>, log: &dyn LogSink) {
-        if self.heard {
-            send(&self.publisher, m(), topic, th, log);
+        if let (true, Some(p)) = (self.heard, &self.publisher) {
+            send(p, m(), topic, th, log);
         }
     }
 }
 
-fn output<M: serde::Serialize>(
-    node: &mut Node,
-    topic: &str,
-    package: &str,
-    ty: &str,
-    qos: ros2_client::QosProfile,
-) -> Result<Output<M>, String> {
-    Ok(Output::new(publisher(node, topic, package, ty, qos)?))
+/// What creating the publishers needs besides the topic: the node, and where access
+/// control's refusals are noted.
+pub struct Make<'a> {
+    pub node: &'a mut Node,
+    pub denied: &'a mut Denied,
 }
 
-fn optional_output<M: serde::Serialize>(
-    on: bool,
-    node: &mut Node,
-    topic: &str,
-    package: &str,
-    ty: &str,
-    qos: ros2_client::QosProfile,
-) -> Result<Option<Output<M>>, String> {
-    Ok(optional(on, node, topic, package, ty, qos)?.map(Output::new))
+impl Make<'_> {
+    /// A publisher, or None when access control denies it.
+    fn publisher<M: serde::Serialize>(
+        &mut self,
+        topic: &str,
+        package: &str,
+        ty: &str,
+        qos: ros2_client::QosProfile,
+    ) -> Result<Option<Publisher<M>>, String> {
+        unless_denied(try_publisher(self.node, topic, package, ty, qos), self.denied, || format!("publish {topic}"))
+    }
+
+    fn output<M: serde::Serialize>(
+        &mut self,
+        topic: &str,
+        package: &str,
+        ty: &str,
+        qos: ros2_client::QosProfile,
+    ) -> Result<Output<M>, String> {
+        Ok(Output::new(self.publisher(topic, package, ty, qos)?))
+    }
+
+    fn optional_output<M: serde::Serialize>(
+        &mut self,
+        on: bool,
+        topic: &str,
+        package: &str,
+        ty: &str,
+        qos: ros2_client::QosProfile,
+    ) -> Result<Option<Output<M>>, String> {
+        if on {
+            Ok(Some(self.output(topic, package, ty, qos)?))
+        } else {
+            Ok(None)
+        }
+    }
+
+    /// A publisher that a setting (or the robot) may switch off.
+    fn optional<M: serde::Serialize>(
+        &mut self,
+        on: bool,
+        topic: &str,
+        package: &str,
+        ty: &str,
+        qos: ros2_client::QosProfile,
+    ) -> Result<Option<Publisher<M>>, String> {
+        if on {
+            self.publisher(topic, package, ty, qos)
+        } else {
+            Ok(None)
+        }
+    }
 }
 
 /// Refreshes the outputs the engines fill only when heard (both robots have the three)
@@ -157,21 +199,21 @@ pub struct Publishers {
 }
 
 impl Publishers {
-    pub fn create(node: &mut Node, n: &Names, s: &Settings) -> Result<Publishers, String> {
+    pub fn create(mut m: Make, n: &Names, s: &Settings) -> Result<Publishers, String> {
         let q = || reliable_volatile(10);
         Ok(Publishers {
-            link_poses: output(node, &n.link_poses, "geometry_msgs", "PoseArray", q())?,
-            com: output(node, &n.com, "geometry_msgs", "PointStamped", q())?,
-            com_velocity: output(node, &n.com_velocity, "geometry_msgs", "Vector3Stamped", q())?,
-            pivot: output(node, &n.pivot, "geometry_msgs", "PointStamped", q())?,
-            coordinates: output(node, &n.coordinates, "geometry_msgs", "Vector3Stamped", q())?,
-            rates: output(node, &n.rates, "geometry_msgs", "Vector3Stamped", q())?,
-            capture_point: output(node, &n.capture_point, "geometry_msgs", "PointStamped", q())?,
-            markers: optional_output(s.publish_markers, node, &n.markers, "visualization_msgs", "MarkerArray", q())?,
+            link_poses: m.output(&n.link_poses, "geometry_msgs", "PoseArray", q())?,
+            com: m.output(&n.com, "geometry_msgs", "PointStamped", q())?,
+            com_velocity: m.output(&n.com_velocity, "geometry_msgs", "Vector3Stamped", q())?,
+            pivot: m.output(&n.pivot, "geometry_msgs", "PointStamped", q())?,
+            coordinates: m.output(&n.coordinates, "geometry_msgs", "Vector3Stamped", q())?,
+            rates: m.output(&n.rates, "geometry_msgs", "Vector3Stamped", q())?,
+            capture_point: m.output(&n.capture_point, "geometry_msgs", "PointStamped", q())?,
+            markers: m.optional_output(s.publish_markers, &n.markers, "visualization_msgs", "MarkerArray", q())?,
             // tf2_ros's TransformBroadcaster keeps 100.
-            tf: optional_output(s.publish_tf, node, &n.tf, "tf2_msgs", "TFMessage", reliable_volatile(100))?,
-            tf_static: optional(s.publish_tf, node, &n.tf_static, "tf2_msgs", "TFMessage", latched())?,
-            robot_description: optional(s.publish_robot_description, node, &n.robot_description, "std_msgs", "String", latched())?,
+            tf: m.optional_output(s.publish_tf, &n.tf, "tf2_msgs", "TFMessage", reliable_volatile(100))?,
+            tf_static: m.optional(s.publish_tf, &n.tf_static, "tf2_msgs", "TFMessage", latched())?,
+            robot_description: m.optional(s.publish_robot_description, &n.robot_description, "std_msgs", "String", latched())?,
         })
     }
 
@@ -209,22 +251,6 @@ impl Publishers {
     }
 }
 
-/// A publisher that a setting (or the robot) may switch off.
-fn optional<M: serde::Serialize>(
-    on: bool,
-    node: &mut Node,
-    topic: &str,
-    package: &str,
-    ty: &str,
-    qos: ros2_client::QosProfile,
-) -> Result<Option<Publisher<M>>, String> {
-    if on {
-        Ok(Some(publisher(node, topic, package, ty, qos)?))
-    } else {
-        Ok(None)
-    }
-}
-
 /// The publishers of a URDF robot: sized by the robot; the pendulum's only with feet.
 pub struct AnyPublishers {
     link_poses: Output<PoseList>,
@@ -241,21 +267,21 @@ pub struct AnyPublishers {
 }
 
 impl AnyPublishers {
-    pub fn create(node: &mut Node, n: &Names, s: &AnySettings) -> Result<AnyPublishers, String> {
+    pub fn create(mut m: Make, n: &Names, s: &AnySettings) -> Result<AnyPublishers, String> {
         let q = || reliable_volatile(10);
         let feet = s.feet.is_some();
         Ok(AnyPublishers {
-            link_poses: output(node, &n.link_poses, "geometry_msgs", "PoseArray", q())?,
-            com: output(node, &n.com, "geometry_msgs", "PointStamped", q())?,
-            com_velocity: output(node, &n.com_velocity, "geometry_msgs", "Vector3Stamped", q())?,
-            pivot: optional_output(feet, node, &n.pivot, "geometry_msgs", "PointStamped", q())?,
-            coordinates: optional_output(feet, node, &n.coordinates, "geometry_msgs", "Vector3Stamped", q())?,
-            rates: optional_output(feet, node, &n.rates, "geometry_msgs", "Vector3Stamped", q())?,
-            capture_point: optional_output(feet, node, &n.capture_point, "geometry_msgs", "PointStamped", q())?,
-            markers: optional_output(s.publish_markers, node, &n.markers, "visualization_msgs", "MarkerArray", q())?,
-            tf: optional_output(s.publish_tf, node, &n.tf, "tf2_msgs", "TFMessage", reliable_volatile(100))?,
-            tf_static: optional(s.publish_tf, node, &n.tf_static, "tf2_msgs", "TFMessage", latched())?,
-            robot_description: optional(s.publish_robot_description, node, &n.robot_description, "std_msgs", "String", latched())?,
+            link_poses: m.output(&n.link_poses, "geometry_msgs", "PoseArray", q())?,
+            com: m.output(&n.com, "geometry_msgs", "PointStamped", q())?,
+            com_velocity: m.output(&n.com_velocity, "geometry_msgs", "Vector3Stamped", q())?,
+            pivot: m.optional_output(feet, &n.pivot, "geometry_msgs", "PointStamped", q())?,
+            coordinates: m.optional_output(feet, &n.coordinates, "geometry_msgs", "Vector3Stamped", q())?,
+            rates: m.optional_output(feet, &n.rates, "geometry_msgs", "Vector3Stamped", q())?,
+            capture_point: m.optional_output(feet, &n.capture_point, "geometry_msgs", "PointStamped", q())?,
+            markers: m.optional_output(s.publish_markers, &n.markers, "visualization_msgs", "MarkerArray", q())?,
+            tf: m.optional_output(s.publish_tf, &n.tf, "tf2_msgs", "TFMessage", reliable_volatile(100))?,
+            tf_static: m.optional(s.publish_tf, &n.tf_static, "tf2_msgs", "TFMessage", latched())?,
+            robot_description: m.optional(s.publish_robot_description, &n.robot_description, "std_msgs", "String", latched())?,
         })
     }
 
