@@ -174,7 +174,7 @@ class Peer(Proc):
             args.append("--no-publish")
         else:
             for i, name in enumerate(ref.JOINT_NAMES):
-                args += ["--joint", f"{name}={q[i]!r}:{(qd[i] if qd is not None else 0.0)!r}"]
+                args += ["--joint", f"{name}={float(q[i])!r}:{float(qd[i]) if qd is not None else 0.0!r}"]
         super().__init__(args)
 
     def coms(self) -> list[tuple[tuple[int, int], np.ndarray]]:

@@ -29,6 +29,7 @@
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/TopicDataType.hpp>
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastrtps/config.h>
 
 #include <atomic>
@@ -356,6 +357,12 @@ int main(int argc, char** argv)
         p.emplace_back("dds.sec.access.builtin.Access-Permissions.governance", f + "governance.p7s");
         p.emplace_back("dds.sec.access.builtin.Access-Permissions.permissions", f + "permissions.p7s");
     }
+    // UDP only: Fast DDS 2.9's shared-memory segments in /dev/shm are not compatible with
+    // those of the 2.14 in the ROS wheels (rclpy processes beside it), and the node under
+    // test (RustDDS) speaks UDP anyway.
+    pq.transport().use_builtin_transports = false;
+    pq.transport().user_transports.push_back(
+        std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>());
     ParticipantEvents participant_events;
     DomainParticipant* participant = DomainParticipantFactory::get_instance()->create_participant(
         domain, pq, &participant_events, StatusMask::none());
