@@ -3,10 +3,16 @@
     ros2 launch launch_scripts/biped_dynamics.launch.py [demo:=true] [namespace:=/biped]
         [params_file:=config/node_params.yaml] [config_file:=config/small_biped.yaml]
         [respawn:=true] [use_sim_time:=true] [bin_dir:=target/release]
+        [enclave:=/biped/biped_dynamics_node] [demo_enclave:=/biped/biped_demo_gait]
 
 `ros2 launch ... --show-args` lists every argument with its description. The binaries are
 this repository's `target/release/` (cargo build --release), or `bin_dir:=`; launch_ros's
 Node runs them by path, so no ament package is needed.
+
+SROS2: with ROS_SECURITY_ENABLE=true and ROS_SECURITY_KEYSTORE set in the environment,
+`enclave:=` / `demo_enclave:=` give each program its enclave (`--enclave`), and
+`bin_dir:=target/security` the binaries built with `--features security`
+(docs/security.md).
 """
 
 import os
@@ -39,12 +45,22 @@ ARGUMENTS = [
     ("respawn_delay", "1.0", "seconds to wait before a respawn"),
     ("use_sim_time", "false", "true: stamp with /clock (rosgraph_msgs/Clock) instead of the system clock"),
     ("bin_dir", os.path.join(REPO, "target", "release"),
-     "folder holding the biped_dynamics_node and biped_demo_gait binaries (cargo build --release)"),
+     "folder holding the biped_dynamics_node and biped_demo_gait binaries (cargo build --release; "
+     "target/security for the SROS2 build)"),
+    ("enclave", "",
+     "SROS2 enclave of the node (--enclave), e.g. /biped/biped_dynamics_node; used when ROS_SECURITY_ENABLE=true "
+     "(with ROS_SECURITY_KEYSTORE); empty = rcl's default, unless ROS_SECURITY_ENCLAVE_OVERRIDE is set"),
+    ("demo_enclave", "",
+     "SROS2 enclave of the demo gait (--enclave); empty = the node's enclave argument"),
 ]
 
 
 def _true(text):
     return text.strip().lower() in ("true", "1", "yes", "on")
+
+
+def _enclave(name):
+    return ["--enclave", name.strip()] if name.strip() else []
 
 
 def launch_setup(context):
@@ -65,6 +81,7 @@ def launch_setup(context):
             parameters=[v["params_file"], node_params],
             respawn=_true(v["respawn"]),
             respawn_delay=float(v["respawn_delay"]),
+            ros_arguments=_enclave(v["enclave"]),
             output="screen",
         )
     ]
@@ -75,6 +92,7 @@ def launch_setup(context):
                 name="biped_demo_gait",
                 namespace=v["namespace"],
                 parameters=[dict(common, echo=True)],
+                ros_arguments=_enclave(v["demo_enclave"] or v["enclave"]),
                 output="screen",
             )
         )

@@ -8,7 +8,7 @@
 #      the sros2 wheel itself is one of the ros2 tool wheels): `cryptography<46` (newer
 #      releases refuse sros2's key generation) and lxml, pinned in requirements.txt.
 #   3. The secured binaries: `cargo build --release --features security`, copied to
-#      target/security/ (biped_dynamics_node, biped_demo_gait, biped_bench_relay), then
+#      target/security/ (biped_dynamics_node, biped_demo_gait), then
 #      the default build again so that target/release/ keeps the unsecured binaries.
 #   4. The secured peer: tests/ros/sros2_peer/sros2_peer.cpp -> target/security/sros2_peer.
 #
@@ -46,7 +46,9 @@ grep -qs '#define HAVE_SECURITY 1' /usr/include/*/fastrtps/config.h /usr/include
 
 # ---- 2. sros2's dependencies in the ROS venv ---------------------------------------------
 [ -x "$VENV/bin/python" ] || fail "no ROS venv at $VENV: run tests/ros/setup_ros_env.sh first"
-if ! _ROS_WHEELS_BOOTSTRAP_COMPLETE=1 "$VENV/bin/python" -c 'import cryptography, lxml, sros2' 2>/dev/null; then
+# (sros2 itself imports ament_index at import time: only its distribution is checked here)
+check_sros2='import cryptography, lxml, importlib.metadata as m; m.version("sros2"); assert int(cryptography.__version__.split(".")[0]) < 46'
+if ! _ROS_WHEELS_BOOTSTRAP_COMPLETE=1 "$VENV/bin/python" -c "$check_sros2" 2>/dev/null; then
     pins=()
     for name in cryptography cffi pycparser lxml; do
         pin="$(grep -iE "^$name==" "$HERE/requirements.txt" || true)"
@@ -56,13 +58,13 @@ if ! _ROS_WHEELS_BOOTSTRAP_COMPLETE=1 "$VENV/bin/python" -c 'import cryptography
     say "installing ${pins[*]} into $VENV"
     _ROS_WHEELS_BOOTSTRAP_COMPLETE=1 "$VENV/bin/python" -m pip install --disable-pip-version-check --no-input \
         --no-deps "${pins[@]}" >/dev/null
-    _ROS_WHEELS_BOOTSTRAP_COMPLETE=1 "$VENV/bin/python" -c 'import cryptography, lxml, sros2' ||
-        fail "sros2 cannot be imported from $VENV (is sros2 among the ros2 tool wheels?)"
+    _ROS_WHEELS_BOOTSTRAP_COMPLETE=1 "$VENV/bin/python" -c "$check_sros2" ||
+        fail "sros2's dependencies are not usable in $VENV (is sros2 among the ros2 tool wheels?)"
 fi
 
 # ---- 3. the secured binaries ---------------------------------------------------------------
 cd "$REPO"
-BINS=(biped_dynamics_node biped_demo_gait biped_bench_relay)
+BINS=(biped_dynamics_node biped_demo_gait)
 bin_args=()
 for b in "${BINS[@]}"; do bin_args+=(--bin "$b"); done
 say "cargo build --release --features security (the secured binaries)"

@@ -1,5 +1,5 @@
-"""rcl behaviour users rely on, checked against real rclpy: security is refused rather than
-silently off, node-prefixed remapping rules follow the node's current name, use_sim_time
+"""rcl behaviour users rely on, checked against real rclpy: security is refused by a build
+without it rather than silently off, node-prefixed remapping rules follow the node's current name, use_sim_time
 stamps with /clock (published here by rclpy), and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 keeps RustDDS off a second, non-loopback interface (a veth pair in a nested namespace)."""
 
@@ -25,11 +25,13 @@ DEMO_BIN = node_binary().parent / "biped_demo_gait"
 # security
 # --------------------------------------------------------------------------------------
 
+# The default build has no DDS security (tests/ros/test_security.py tests the security build).
 @pytest.mark.parametrize("binary", ["biped_dynamics_node", "biped_demo_gait"])
 @pytest.mark.parametrize("args, env, code, needle", [
-    (["--ros-args", "--enclave", "/biped"], {}, 2, "--enclave '/biped': security enclaves (SROS2) are not supported"),
-    (["--ros-args", "-e", "/biped"], {}, 2, "--enclave '/biped'"),
-    ([], {"ROS_SECURITY_ENABLE": "true"}, 1, "ROS_SECURITY_ENABLE=true: DDS security"),
+    ([], {"ROS_SECURITY_ENABLE": "true"}, 2, "ROS_SECURITY_ENABLE=true, but this build has no DDS security"),
+    (["--ros-args", "--enclave", "/biped"], {"ROS_SECURITY_ENABLE": "true"}, 2, "--features security"),
+    # rcl_init checks the enclave's name whether or not security is on
+    (["--ros-args", "-e", "biped//x"], {}, 2, "--enclave: invalid enclave name 'biped//x'"),
 ])
 def test_security_is_refused_with_one_line(binary, args, env, code, needle):
     require_loopback_netns()
@@ -43,9 +45,11 @@ def test_security_is_refused_with_one_line(binary, args, env, code, needle):
 
 
 def test_security_disabled_values_run(start_node, probe, executor):
-    # rcl turns security on for exactly "true"; anything else runs without it
-    start_node(env={"ROS_SECURITY_ENABLE": "false"})
+    # rcl turns security on for exactly "true"; anything else runs without it, and an
+    # enclave is then only a name
+    node = start_node("--enclave", "/biped", env={"ROS_SECURITY_ENABLE": "false"})
     assert wait_in_graph(executor, probe)
+    assert "security off" in node.log()
 
 
 # --------------------------------------------------------------------------------------

@@ -13,7 +13,8 @@
 // Output (stdout, one event a line, flushed): "ready", "auth ok|failed GUID",
 // "matched js|com|tf N", "com SEC NSEC FRAME X Y Z", "tf SEC NSEC N CHILD,CHILD,...",
 // with --echo-joint-states also "js SEC NSEC NAME=Q ..." for the JointStates others publish,
-// "sent N" every second, and "summary sent=N com=N tf=N" at the end (after --seconds,
+// "sent N com N tf N t SECONDS" every --report-period (1 s), and "summary sent=N com=N
+// tf=N" at the end (after --seconds,
 // or on SIGINT/SIGTERM).
 
 #include <fastcdr/Cdr.h>
@@ -294,7 +295,8 @@ int usage()
 {
     std::fputs(
         "usage: sros2_peer [--enclave DIR] [--domain N] [--ns /NS] [--rate HZ] [--seconds S]\n"
-        "                  [--joint NAME=Q[:QD]]... [--no-publish] [--echo-joint-states] [--quiet]\n",
+        "                  [--joint NAME=Q[:QD]]... [--no-publish] [--echo-joint-states] [--no-tf]\n"
+        "                  [--quiet] [--report-period S]\n",
         stderr);
     return 2;
 }
@@ -306,7 +308,8 @@ int main(int argc, char** argv)
     std::string enclave, ns;
     int domain = 0;
     double rate = 50, seconds = 0;
-    bool publish = true, echo_js = false;
+    bool publish = true, echo_js = false, tf = true;
+    double report_period = 1.0;
     JointState js;
     for (int i = 1; i < argc; ++i) {
         std::string a = argv[i];
@@ -325,6 +328,8 @@ int main(int argc, char** argv)
         else if (a == "--no-publish") publish = false;
         else if (a == "--quiet") quiet = true;
         else if (a == "--echo-joint-states") echo_js = true;
+        else if (a == "--no-tf") tf = false;
+        else if (a == "--report-period") report_period = std::stod(next());
         else if (a == "--joint") {
             std::string v = next();
             auto eq = v.find('=');
@@ -409,10 +414,10 @@ int main(int argc, char** argv)
     ComReader com_listener;
     TfReader tf_listener;
     DataReader* com_reader = sub->create_datareader(com_topic, rq, &com_listener);
-    DataReader* tf_reader = sub->create_datareader(tf_topic, rq, &tf_listener);
+    DataReader* tf_reader = tf ? sub->create_datareader(tf_topic, rq, &tf_listener) : nullptr;
     JsReader js_listener;
     DataReader* js_reader = echo_js ? sub->create_datareader(js_topic, rq, &js_listener) : nullptr;
-    if (!com_reader || !tf_reader || (echo_js && !js_reader)) {
+    if (!com_reader || (tf && !tf_reader) || (echo_js && !js_reader)) {
         std::fprintf(stderr, "sros2_peer: cannot create the readers\n");
         return 1;
     }
@@ -433,10 +438,13 @@ int main(int argc, char** argv)
             js.header.nanosec = static_cast<uint32_t>(ns_now % 1000000000LL);
             if (writer->write(&js)) ++sent;
         }
-        if (now - last_report >= std::chrono::seconds(1)) {
+        if (now - last_report >= std::chrono::duration<double>(report_period)) {
             last_report = now;
-            say("sent " + std::to_string(sent) + " com " + std::to_string(com_count.load()) + " tf " +
-                std::to_string(tf_count.load()));
+            const double t = std::chrono::duration<double>(now - t0).count();
+            char line[160];
+            std::snprintf(line, sizeof line, "sent %ld com %ld tf %ld t %.6f", sent, com_count.load(),
+                          tf_count.load(), t);
+            say(line);
         }
         next += period;
         const auto after = std::chrono::steady_clock::now();
