@@ -109,7 +109,7 @@ def start_target(secured: bool, ks: Path) -> tuple[Lines, dict[str, str], list[s
     env = base_env()
     env["ROS_DOMAIN_ID"] = "0" if secured else "1"
     node_args = [str(NODE), "--ros-args", "-r", f"__ns:={ns}"]
-    peer_args = [str(PEER), "--ns", ns, "--quiet", "--no-tf", "--report-period", "0.1"]
+    peer_args = [str(PEER), "--ns", ns, "--domain", env["ROS_DOMAIN_ID"], "--quiet", "--no-tf", "--report-period", "0.1"]
     if secured:
         env.update(ROS_SECURITY_ENABLE="true", ROS_SECURITY_KEYSTORE=str(ks), ROS_SECURITY_STRATEGY="Enforce")
         node_args += ["--enclave", "/bench/biped_dynamics_node"]
