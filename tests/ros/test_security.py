@@ -114,13 +114,14 @@ def unsecured_env() -> dict[str, str]:
 class Proc:
     """A child process whose output lines are collected as they come."""
 
-    def __init__(self, args: list[str], env: dict[str, str] | None = None, log: Path | None = None):
+    def __init__(self, args: list[str], env: dict[str, str] | None = None, new_session: bool = False):
         require_loopback_netns()
         self.args = args
+        self.new_session = new_session
         full = unsecured_env()
         full.update(env or {})
         self.proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=full,
-                                     text=True, bufsize=1)
+                                     text=True, bufsize=1, start_new_session=new_session)
         self.lines: list[str] = []
         self.lock = threading.Lock()
         self.reader = threading.Thread(target=self._read, daemon=True)
@@ -152,12 +153,17 @@ class Proc:
         return False
 
     def stop(self, timeout: float = 5.0) -> int:
+        """SIGTERM (SIGINT for a process group of its own, as Ctrl-C gives ros2 launch);
+        killed after ``timeout``."""
         if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGTERM)
+            self.proc.send_signal(signal.SIGINT if self.new_session else signal.SIGTERM)
             try:
-                self.proc.wait(timeout)
+                self.proc.wait(timeout * (4 if self.new_session else 1))
             except subprocess.TimeoutExpired:
-                self.proc.kill()
+                if self.new_session:
+                    os.killpg(self.proc.pid, signal.SIGKILL)
+                else:
+                    self.proc.kill()
                 self.proc.wait()
         self.reader.join(2.0)
         return self.proc.returncode
@@ -465,3 +471,17 @@ def test_secured_demo_gait_drives_the_secured_node(keystores, procs):
     for positions, c in matched(peer):
         q = np.array([positions[n] for n in ref.JOINT_NAMES])
         close(c, ref.com(ROBOT, q))
+
+
+def test_launch_file_runs_the_secured_pair(keystores, procs):
+    """`ros2 launch ... enclave:= demo_enclave:= bin_dir:=target/security`."""
+    ks, _ = keystores
+    launch = Proc(["ros2", "launch", str(REPO / "launch_scripts" / "biped_dynamics.launch.py"), "demo:=true",
+                   f"namespace:={NS}", f"bin_dir:={SEC}", f"enclave:={NODE_ENCLAVE}", f"demo_enclave:={DEMO_ENCLAVE}"],
+                  secured_env(ks), new_session=True)
+    procs.append(launch)
+    # the demo's echo shows the node's com, which reached it over the secured graph
+    assert launch.wait_for(lambda p: sum("com=(" in l for l in p.output()) >= 3, timeout=60), launch.text()[-3000:]
+    text = launch.text()
+    assert f"security on, enclave '{NODE_ENCLAVE}'" in text and f"security on, enclave '{DEMO_ENCLAVE}'" in text, \
+        text[-3000:]
