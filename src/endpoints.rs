@@ -143,8 +143,10 @@ where
     .map_err(|e| Refused::of(e, || format!("service '{resolved}'")))
 }
 
-/// Reliable, volatile, a short history; a full reliable window drops the sample instead
-/// of blocking (rclpy's default publisher, but never stalling the caller).
+/// Reliable, volatile, keeping the last `depth` (rclpy's default publisher): a reader that
+/// stops acknowledging (a crashed subscriber, until its lease ends) only misses old
+/// samples, as with Fast DDS (vendored RustDDS patch 7), and a congested socket drops the
+/// sample (`WhenFull::Fail`) instead of stalling the caller.
 pub fn reliable_volatile(depth: usize) -> QosProfile {
     QosProfile::publisher_default()
         .reliability_reliable(WhenFull::Fail)
