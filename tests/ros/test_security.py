@@ -48,7 +48,8 @@ Q_OTHER = np.array([-0.4, 0.3, 0.9, 0.1, 0.2, -0.25, 0.3, -0.3])
 # the joint name the capture looks for (not a topic or type name: only in JointState data)
 SECRET_JOINT = ref.JOINT_NAMES[0].encode()
 
-# sros2 policy: everything the default enclave allows, except publishing com
+# sros2 policy: everything the default enclave allows, except publishing com and serving
+# joint_torques
 NO_COM_POLICY = """<?xml version="1.0" encoding="UTF-8"?>
 <policy version="0.2.0">
   <enclaves>
@@ -58,6 +59,9 @@ NO_COM_POLICY = """<?xml version="1.0" encoding="UTF-8"?>
           <topics publish="DENY">
             <topic>com</topic>
           </topics>
+          <services reply="DENY">
+            <service>biped_dynamics_node/joint_torques</service>
+          </services>
           <topics publish="ALLOW" subscribe="ALLOW">
             <topic>/*</topic>
           </topics>
@@ -211,7 +215,10 @@ def start_node(keystore: Path | None, enclave: str | None = NODE_ENCLAVE, binary
         args += ["--enclave", enclave]
     full = secured_env(keystore) if keystore is not None else {}
     full.update(env or {})
-    return Proc(args, full)
+    node = Proc(args, full)
+    # its participant up before a peer starts, so that the handshakes do not race its start
+    node.wait_for(lambda p: started_line(p) != "" or "[FATAL]" in p.text(), timeout=20)
+    return node
 
 
 @pytest.fixture
@@ -311,7 +318,7 @@ def test_peer_with_a_certificate_of_another_identity_ca_is_rejected(keystores, p
     assert node.running()
 
 
-def test_permissions_denying_com_leave_com_unheard_and_the_node_up(keystores, procs):
+def test_permissions_denying_com_and_a_service_leave_com_unheard_and_the_node_up(keystores, procs):
     ks, _ = keystores
     node = start_node(ks, enclave=NO_COM_ENCLAVE)
     procs.append(node)
@@ -319,9 +326,11 @@ def test_permissions_denying_com_leave_com_unheard_and_the_node_up(keystores, pr
     procs.append(peer)
     assert peer.wait_for(lambda p: len(p.tfs()) >= 5), "the node with com denied published no /tf"
     denied = [l for l in node.output() if "access control" in l]
-    assert len(denied) == 1 and "publish /biped/com" in denied[0] and "[WARN]" in denied[0], node.text()
-    # only com is denied
-    assert "/tf" not in denied[0] and "joint_states" not in denied[0], denied[0]
+    assert len(denied) == 1 and "[WARN]" in denied[0], node.text()
+    assert "denies publish /biped/com, service /biped/biped_dynamics_node/joint_torques:" in denied[0], denied[0]
+    # only those: the other outputs, the input and the other service are there
+    for allowed in ("/tf", "joint_states", "pendulum_forces", "com_velocity"):
+        assert allowed not in denied[0], denied[0]
     time.sleep(2.0)
     assert peer.coms() == [], "com was published although its permissions deny it"
     assert node.running()
