@@ -18,6 +18,7 @@ pub mod logging;
 pub mod msgs;
 pub mod names;
 pub mod node;
+pub mod param_services;
 pub mod params;
 pub mod security;
 pub mod throttle;

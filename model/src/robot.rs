@@ -5,7 +5,9 @@
 //!
 //! Indexing, as in Pinocchio: body 0 is the root; joint j moves body j + 1, whose parent
 //! body has a smaller index, so one forward sweep and one backward sweep visit the tree.
-//! Every algorithm's results live in a [`Data`](crate::data::Data) sized here.
+//! Mimic joints are joints of the tree with no coordinate of their own: the robot's
+//! coordinates ([`Dof`]) are the independent joints' (see [`mimic`](crate::mimic)).
+//! Every algorithm's results live in a `Data` workspace sized for the robot.
 
 use crate::error::Error;
 use crate::mimic::{Coordinate, Dof, MimicMap};
@@ -159,7 +161,7 @@ pub struct Body {
     pub subtree_mass: f64,
     /// Spatial inertia about the body origin: mass, first moment m c and rotational
     /// inertia about the origin, the form the recursions multiply with.
-    pub(crate) spatial: crate::data::SpatialInertia,
+    pub(crate) spatial: crate::spatial::SpatialInertia,
     pub(crate) massless: bool,
     pub(crate) has_rotational_inertia: bool,
 }
@@ -207,6 +209,10 @@ pub struct Robot {
     pub warnings: Vec<String>,
     /// Bodies whose placement on their body is the identity need no product in FK.
     pub(crate) link_placement_free: Vec<bool>,
+    /// Link and joint indices by name: a lookup per name of a 10⁵-link tree made
+    /// start-up quadratic.
+    link_by_name: std::collections::HashMap<String, usize>,
+    joint_by_name: std::collections::HashMap<String, usize>,
 }
 
 impl Robot {
@@ -252,7 +258,7 @@ impl Robot {
     }
 
     pub fn joint_index(&self, name: &str) -> Option<usize> {
-        self.joints.iter().position(|j| j.name == name)
+        self.joint_by_name.get(name).copied()
     }
 
     /// As [`Robot::joint_index`], trying `hint` first. JointStates mostly list the joints
@@ -266,7 +272,56 @@ impl Robot {
     }
 
     pub fn link_index(&self, name: &str) -> Option<usize> {
-        self.links.iter().position(|l| l.name == name)
+        self.link_by_name.get(name).copied()
+    }
+
+    /// Gives link `old` the name `new` everywhere it is named (its body, its children's
+    /// parent links), keeping the name index right. Refuses an unknown `old` or a `new`
+    /// another link has.
+    ///
+    /// ```
+    /// let mut r = biped_model::urdf_import::robot_from_urdf(
+    ///     "<robot name='r'><link name='base'/><link name='arm'><inertial><mass value='1'/>\
+    ///      <inertia ixx='1' ixy='0' ixz='0' iyy='1' iyz='0' izz='1'/></inertial></link>\
+    ///      <joint name='j' type='revolute'><parent link='base'/><child link='arm'/><axis xyz='0 0 1'/>\
+    ///      <limit lower='-1' upper='1' effort='1' velocity='1'/></joint></robot>").unwrap();
+    /// r.rename_link("base", "base_link").unwrap();
+    /// assert_eq!(r.link_index("base_link"), Some(0));
+    /// assert_eq!(r.link_index("base"), None);
+    /// assert_eq!(r.joints[0].parent_link, "base_link");
+    /// assert!(r.rename_link("arm", "base_link").is_err());
+    /// ```
+    pub fn rename_link(&mut self, old: &str, new: &str) -> Result<(), String> {
+        let Some(i) = self.link_index(old) else { return Err(format!("no link '{old}'")) };
+        if old == new {
+            return Ok(());
+        }
+        if self.link_index(new).is_some() {
+            return Err(format!("'{new}' is already the name of another link"));
+        }
+        let rename = |s: &mut String| {
+            if s == old {
+                *s = new.to_string();
+            }
+        };
+        for l in self.links.iter_mut() {
+            rename(&mut l.name);
+            if let Some(p) = l.parent_link.as_mut() {
+                rename(p);
+            }
+        }
+        for b in self.bodies.iter_mut() {
+            rename(&mut b.name);
+        }
+        for j in self.joints.iter_mut() {
+            rename(&mut j.parent_link);
+        }
+        for j in self.fixed_joints.iter_mut() {
+            rename(&mut j.parent_link);
+        }
+        self.link_by_name.remove(old);
+        self.link_by_name.insert(new.to_string(), i);
+        Ok(())
     }
 
     pub fn joint_names(&self) -> impl Iterator<Item = &str> {
@@ -445,8 +500,9 @@ impl RobotBuilder {
     }
 
     /// The tree, checked: one root, every link reached once, no cycle, every joint's links
-    /// present, finite numbers, positive masses, positive semi-definite inertias, non-zero
-    /// axes. Each refusal names the element.
+    /// present, finite numbers, masses not below zero, non-zero axes, mimic joints that
+    /// resolve to an independent joint. Each refusal names the element. An inertia no
+    /// body can have is kept, with a line in [`Robot::warnings`].
     pub fn build(&self) -> Result<Robot, Error> {
         use std::collections::HashMap;
         if self.links.is_empty() {
@@ -480,12 +536,12 @@ impl RobotBuilder {
                 ));
             }
             check_vector(&format!("{what} origin xyz"), spec.origin.translation.as_slice())?;
-            check_vector(&format!("{what} origin rpy"), spec.origin.rotation.as_slice())?;
+            check_vector(&format!("{what} origin rotation"), spec.origin.rotation.as_slice())?;
             if spec.kind.is_some() {
                 check_vector(&format!("{what} axis"), spec.axis.as_slice())?;
-                let n = spec.axis.norm();
-                if n == 0.0 || !n.is_finite() {
-                    return Err(invalid(what, "axis is zero (got [0, 0, 0])"));
+                if crate::so3::unit_direction(&spec.axis).is_none() {
+                    let a = spec.axis;
+                    return Err(invalid(what, &format!("axis is zero (got [{:?}, {:?}, {:?}])", a.x, a.y, a.z)));
                 }
             }
             if let Some(l) = &spec.limits {
@@ -570,8 +626,7 @@ impl RobotBuilder {
                     LinkFrame { name: name.clone(), body: b, placement, merged: true, mass: inertial.mass, parent_joint: Some(spec.name.clone()), parent_link: Some(spec.parent.clone()) }
                 }
                 Some(kind) => {
-                    let axis = spec.axis / spec.axis.norm();
-                    let axis = if spec.axis.norm() == 1.0 { spec.axis } else { axis };
+                    let axis = crate::so3::unit_direction(&spec.axis).expect("checked above");
                     joints.push(Joint {
                         name: spec.name.clone(),
                         kind,
@@ -644,6 +699,8 @@ impl RobotBuilder {
         // weight's torque here, and the algorithms check their outputs anyway.
         let links: Vec<LinkFrame> = link_frames.into_iter().map(|l| l.expect("every link was placed")).collect();
         let link_placement_free = links.iter().map(|l| l.placement.is_identity()).collect();
+        let link_by_name = links.iter().enumerate().map(|(i, l)| (l.name.clone(), i)).collect();
+        let joint_by_name = joints.iter().enumerate().map(|(i, j)| (j.name.clone(), i)).collect();
         Ok(Robot {
             name: self.name.clone(),
             joints,
@@ -655,6 +712,8 @@ impl RobotBuilder {
             mimic,
             warnings,
             link_placement_free,
+            link_by_name,
+            joint_by_name,
         })
     }
 
@@ -756,7 +815,7 @@ impl Body {
             name: name.to_string(),
             inertial,
             subtree_mass: 0.0,
-            spatial: crate::data::SpatialInertia::default(),
+            spatial: crate::spatial::SpatialInertia::default(),
             massless: true,
             has_rotational_inertia: false,
         }

@@ -61,7 +61,7 @@ fn line_of(text: &str, byte: u64) -> usize {
 }
 
 fn xml_error(text: &str, byte: u64, what: impl std::fmt::Display) -> Error {
-    Error::Config(format!("not a valid URDF: line {}: {}", line_of(text, byte), one_line(&what.to_string())))
+    Error::Config(format!("not a valid URDF: line {}: {}", line_of(text, byte), crate::error::short_quotes(&what.to_string())))
 }
 
 fn element(text: &str, reader: &Reader<&[u8]>, start: &BytesStart) -> Result<Element, Error> {
@@ -108,19 +108,29 @@ fn parse_xml(text: &str) -> Result<Element, Error> {
 }
 
 fn number(what: &str, text: &str) -> Result<f64, Error> {
-    let v: f64 = text.trim().parse().map_err(|_| Error::Config(format!("{what}: '{text}' is not a number")))?;
+    let v: f64 = text.trim().parse().map_err(|_| Error::Config(format!("{what}: {} is not a number", crate::error::quoted(text))))?;
     if !v.is_finite() {
         return Err(Error::Config(format!("{what}: must be a finite number (got {text})")));
     }
     Ok(v)
 }
 
+/// Three numbers; any problem is reported with the three as given (a NaN in an rpy is
+/// the file's rpy, not the rotation matrix it would make).
 fn triple(what: &str, text: &str) -> Result<[f64; 3], Error> {
+    let bad = |why: &str| Error::Config(format!("{what}: {why} (got {})", crate::error::quoted(text)));
     let parts: Vec<&str> = text.split_whitespace().collect();
     if parts.len() != 3 {
-        return Err(Error::Config(format!("{what}: expected 3 numbers, got '{text}'")));
+        return Err(bad("expected 3 numbers"));
     }
-    Ok([number(what, parts[0])?, number(what, parts[1])?, number(what, parts[2])?])
+    let mut v = [0.0f64; 3];
+    for (x, p) in v.iter_mut().zip(&parts) {
+        *x = p.parse::<f64>().map_err(|_| bad("expected 3 numbers"))?;
+    }
+    if !v.iter().all(|x| x.is_finite()) {
+        return Err(bad("must be 3 finite numbers"));
+    }
+    Ok(v)
 }
 
 fn optional_number(what: &str, e: &Element, key: &str, default: f64) -> Result<f64, Error> {
@@ -295,8 +305,4 @@ fn free_flyer(b: &mut RobotBuilder, spec: &JointSpec) -> Result<String, Error> {
 pub fn robot_from_urdf_file(path: &std::path::Path) -> Result<Robot, Error> {
     let text = crate::description::read_text_file(path)?;
     robot_from_urdf(&text).map_err(|e| Error::Config(format!("{}: {e}", path.display())))
-}
-
-fn one_line(s: &str) -> String {
-    s.split_whitespace().collect::<Vec<_>>().join(" ")
 }

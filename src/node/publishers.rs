@@ -4,18 +4,20 @@
 //! `Node`: whether anyone listens is cached in each [`Output`] and refreshed by the async
 //! side on graph events (`refresh`), instead of nine lookups per message.
 
-use super::markers::NUM_MARKERS;
-use super::any::{AnyOutputs, AnySettings};
-use super::outputs::{Outputs, NUM_FIXED};
-use super::settings::Settings;
+use super::engine::{Heard, Outputs};
+use super::settings::RobotSettings;
 use crate::endpoints::{latched, reliable_volatile, send, try_publisher, unless_denied};
 use crate::logging::LogSink;
 use crate::msgs::*;
 use crate::names::Resolver;
 use crate::security::Denied;
 use crate::throttle::Throttle;
-use biped_model::NUM_LINKS;
 use ros2_client::{Node, Publisher};
+
+/// The history of every per-JointState output. KEEP_LAST writers repair only what they still
+/// hold (vendored RustDDS patch 7), so at 1 kHz this is 100 ms in which a subscriber that
+/// lost datagrams (a full socket buffer) gets them back, as tf2_ros keeps 100 for /tf.
+const OUTPUT_DEPTH: usize = 100;
 
 /// Every name the node uses, after namespace expansion and remapping.
 #[derive(Clone)]
@@ -39,7 +41,7 @@ pub struct Names {
 
 impl Names {
     pub fn resolve(r: &Resolver) -> Result<Names, String> {
-        Ok(Names {
+        let n = Names {
             joint_states: r.resolve("joint_states")?,
             link_poses: r.resolve("link_poses")?,
             com: r.resolve("com")?,
@@ -56,23 +58,37 @@ impl Names {
             pendulum_forces: r.resolve("~/pendulum_forces")?,
             joint_torques: r.resolve("~/joint_torques")?,
             imu: r.resolve("imu")?,
-        })
+        };
+        n.check_types()?;
+        Ok(n)
     }
-}
 
-/// Which of the outputs that cost most to fill anyone listens to: the engine fills only
-/// those (with only `com` heard, the frame tree's relative poses were a tenth of the
-/// node's instructions per message). All true until the first refresh.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Heard {
-    pub link_poses: bool,
-    pub markers: bool,
-    pub tf: bool,
-}
-
-impl Default for Heard {
-    fn default() -> Self {
-        Heard { link_poses: true, markers: true, tf: true }
+    /// No remapping may bring two of the node's endpoints of different types together.
+    fn check_types(&self) -> Result<(), String> {
+        use crate::names::{check_types, Endpoint};
+        let (topic, service) = (Endpoint::topic, Endpoint::service);
+        let (rosout, events, clock) = ("/rosout".to_string(), "/parameter_events".to_string(), "/clock".to_string());
+        check_types(&[
+            // every node's, under fixed names
+            topic("/rosout", &rosout, "rcl_interfaces/msg/Log"),
+            topic("/parameter_events", &events, "rcl_interfaces/msg/ParameterEvent"),
+            topic("/clock", &clock, "rosgraph_msgs/msg/Clock"),
+            topic("joint_states", &self.joint_states, "sensor_msgs/msg/JointState"),
+            topic("imu", &self.imu, "sensor_msgs/msg/Imu"),
+            topic("link_poses", &self.link_poses, "geometry_msgs/msg/PoseArray"),
+            topic("com", &self.com, "geometry_msgs/msg/PointStamped"),
+            topic("com_velocity", &self.com_velocity, "geometry_msgs/msg/Vector3Stamped"),
+            topic("pendulum/pivot", &self.pivot, "geometry_msgs/msg/PointStamped"),
+            topic("pendulum/coordinates", &self.coordinates, "geometry_msgs/msg/Vector3Stamped"),
+            topic("pendulum/rates", &self.rates, "geometry_msgs/msg/Vector3Stamped"),
+            topic("capture_point", &self.capture_point, "geometry_msgs/msg/PointStamped"),
+            topic("markers", &self.markers, "visualization_msgs/msg/MarkerArray"),
+            topic("robot_description", &self.robot_description, "std_msgs/msg/String"),
+            topic("/tf", &self.tf, "tf2_msgs/msg/TFMessage"),
+            topic("/tf_static", &self.tf_static, "tf2_msgs/msg/TFMessage"),
+            service("~/pendulum_forces", &self.pendulum_forces, "biped_dynamics_interfaces/srv/PendulumForces"),
+            service("~/joint_torques", &self.joint_torques, "biped_dynamics_interfaces/srv/JointTorques"),
+        ])
     }
 }
 
@@ -131,6 +147,7 @@ impl Make<'_> {
         Ok(Output::new(self.publisher(topic, package, ty, qos)?))
     }
 
+    /// An output that a setting (or the robot) may switch off.
     fn optional_output<M: serde::Serialize>(
         &mut self,
         on: bool,
@@ -146,7 +163,7 @@ impl Make<'_> {
         }
     }
 
-    /// A publisher that a setting (or the robot) may switch off.
+    /// A publisher that a setting may switch off.
     fn optional<M: serde::Serialize>(
         &mut self,
         on: bool,
@@ -163,52 +180,36 @@ impl Make<'_> {
     }
 }
 
-/// Refreshes the outputs the engines fill only when heard (both robots have the three)
-/// and says which are.
-fn refresh_drawn<A: serde::Serialize, B: serde::Serialize, C: serde::Serialize>(
-    node: &Node,
-    link_poses: &mut Output<A>,
-    markers: &mut Option<Output<B>>,
-    tf: &mut Option<Output<C>>,
-) -> Heard {
-    link_poses.refresh(node);
-    markers.iter_mut().for_each(|o| o.refresh(node));
-    tf.iter_mut().for_each(|o| o.refresh(node));
-    Heard {
-        link_poses: link_poses.heard,
-        markers: markers.as_ref().is_some_and(|o| o.heard),
-        tf: tf.as_ref().is_some_and(|o| o.heard),
-    }
-}
-
-/// The per-JointState outputs, and the two published once (taken out by the node: they
-/// are written from the async side, never under the engine's lock).
+/// The per-JointState outputs (the pendulum's only for a robot with feet), and the two
+/// published once, taken out by the node: they are written from the async side, never
+/// under the engine's lock.
 pub struct Publishers {
-    link_poses: Output<PoseArray<NUM_LINKS>>,
+    link_poses: Output<PoseList>,
     com: Output<PointStamped>,
     com_velocity: Output<Vector3Stamped>,
-    pivot: Output<PointStamped>,
-    coordinates: Output<Vector3Stamped>,
-    rates: Output<Vector3Stamped>,
-    capture_point: Output<PointStamped>,
-    markers: Option<Output<MarkerArray<NUM_MARKERS>>>,
+    pivot: Option<Output<PointStamped>>,
+    coordinates: Option<Output<Vector3Stamped>>,
+    rates: Option<Output<Vector3Stamped>>,
+    capture_point: Option<Output<PointStamped>>,
+    markers: Option<Output<MarkerList>>,
     tf: Option<Output<TfList>>,
     /// One message holding every static transform, as tf2_ros's StaticTransformBroadcaster.
-    pub tf_static: Option<Publisher<TfMessage<NUM_FIXED>>>,
+    pub tf_static: Option<Publisher<TfList>>,
     pub robot_description: Option<Publisher<StringMsg>>,
 }
 
 impl Publishers {
-    pub fn create(mut m: Make, n: &Names, s: &Settings) -> Result<Publishers, String> {
-        let q = || reliable_volatile(10);
+    pub fn create(mut m: Make, n: &Names, s: &RobotSettings) -> Result<Publishers, String> {
+        let q = || reliable_volatile(OUTPUT_DEPTH);
+        let feet = s.feet.is_some();
         Ok(Publishers {
             link_poses: m.output(&n.link_poses, "geometry_msgs", "PoseArray", q())?,
             com: m.output(&n.com, "geometry_msgs", "PointStamped", q())?,
             com_velocity: m.output(&n.com_velocity, "geometry_msgs", "Vector3Stamped", q())?,
-            pivot: m.output(&n.pivot, "geometry_msgs", "PointStamped", q())?,
-            coordinates: m.output(&n.coordinates, "geometry_msgs", "Vector3Stamped", q())?,
-            rates: m.output(&n.rates, "geometry_msgs", "Vector3Stamped", q())?,
-            capture_point: m.output(&n.capture_point, "geometry_msgs", "PointStamped", q())?,
+            pivot: m.optional_output(feet, &n.pivot, "geometry_msgs", "PointStamped", q())?,
+            coordinates: m.optional_output(feet, &n.coordinates, "geometry_msgs", "Vector3Stamped", q())?,
+            rates: m.optional_output(feet, &n.rates, "geometry_msgs", "Vector3Stamped", q())?,
+            capture_point: m.optional_output(feet, &n.capture_point, "geometry_msgs", "PointStamped", q())?,
             markers: m.optional_output(s.publish_markers, &n.markers, "visualization_msgs", "MarkerArray", q())?,
             // tf2_ros's TransformBroadcaster keeps 100.
             tf: m.optional_output(s.publish_tf, &n.tf, "tf2_msgs", "TFMessage", reliable_volatile(100))?,
@@ -219,84 +220,23 @@ impl Publishers {
 
     /// Re-reads every output's subscriber count; says which of the costly ones are heard.
     pub fn refresh(&mut self, node: &Node) -> Heard {
-        for o in [&mut self.com, &mut self.pivot, &mut self.capture_point] {
-            o.refresh(node);
-        }
-        for o in [&mut self.com_velocity, &mut self.coordinates, &mut self.rates] {
-            o.refresh(node);
-        }
-        refresh_drawn(node, &mut self.link_poses, &mut self.markers, &mut self.tf)
-    }
-
-    pub fn publish(&self, out: &Outputs, n: &Names, th: &mut Throttle<1>, log: &dyn LogSink) {
-        self.link_poses.send(|| out.link_poses.clone(), &n.link_poses, th, log);
-        self.com.send(|| out.com.clone(), &n.com, th, log);
-        if out.has_com_velocity {
-            self.com_velocity.send(|| out.com_velocity.clone(), &n.com_velocity, th, log);
-        }
-        self.pivot.send(|| out.pivot.clone(), &n.pivot, th, log);
-        self.coordinates.send(|| out.coordinates.clone(), &n.coordinates, th, log);
-        if out.has_rates {
-            self.rates.send(|| out.rates.clone(), &n.rates, th, log);
-        }
-        if out.has_capture_point {
-            self.capture_point.send(|| out.capture_point.clone(), &n.capture_point, th, log);
-        }
-        if let Some(p) = &self.markers {
-            p.send(|| out.markers.clone(), &n.markers, th, log);
-        }
-        if let Some(p) = &self.tf {
-            p.send(|| out.tf.clone(), &n.tf, th, log);
-        }
-    }
-}
-
-/// The publishers of a URDF robot: sized by the robot; the pendulum's only with feet.
-pub struct AnyPublishers {
-    link_poses: Output<PoseList>,
-    com: Output<PointStamped>,
-    com_velocity: Output<Vector3Stamped>,
-    pivot: Option<Output<PointStamped>>,
-    coordinates: Option<Output<Vector3Stamped>>,
-    rates: Option<Output<Vector3Stamped>>,
-    capture_point: Option<Output<PointStamped>>,
-    markers: Option<Output<MarkerList>>,
-    tf: Option<Output<TfList>>,
-    pub tf_static: Option<Publisher<TfList>>,
-    pub robot_description: Option<Publisher<StringMsg>>,
-}
-
-impl AnyPublishers {
-    pub fn create(mut m: Make, n: &Names, s: &AnySettings) -> Result<AnyPublishers, String> {
-        let q = || reliable_volatile(10);
-        let feet = s.feet.is_some();
-        Ok(AnyPublishers {
-            link_poses: m.output(&n.link_poses, "geometry_msgs", "PoseArray", q())?,
-            com: m.output(&n.com, "geometry_msgs", "PointStamped", q())?,
-            com_velocity: m.output(&n.com_velocity, "geometry_msgs", "Vector3Stamped", q())?,
-            pivot: m.optional_output(feet, &n.pivot, "geometry_msgs", "PointStamped", q())?,
-            coordinates: m.optional_output(feet, &n.coordinates, "geometry_msgs", "Vector3Stamped", q())?,
-            rates: m.optional_output(feet, &n.rates, "geometry_msgs", "Vector3Stamped", q())?,
-            capture_point: m.optional_output(feet, &n.capture_point, "geometry_msgs", "PointStamped", q())?,
-            markers: m.optional_output(s.publish_markers, &n.markers, "visualization_msgs", "MarkerArray", q())?,
-            tf: m.optional_output(s.publish_tf, &n.tf, "tf2_msgs", "TFMessage", reliable_volatile(100))?,
-            tf_static: m.optional(s.publish_tf, &n.tf_static, "tf2_msgs", "TFMessage", latched())?,
-            robot_description: m.optional(s.publish_robot_description, &n.robot_description, "std_msgs", "String", latched())?,
-        })
-    }
-
-    /// As `Publishers::refresh`.
-    pub fn refresh(&mut self, node: &Node) -> Heard {
         for o in [Some(&mut self.com), self.pivot.as_mut(), self.capture_point.as_mut()].into_iter().flatten() {
             o.refresh(node);
         }
         for o in [Some(&mut self.com_velocity), self.coordinates.as_mut(), self.rates.as_mut()].into_iter().flatten() {
             o.refresh(node);
         }
-        refresh_drawn(node, &mut self.link_poses, &mut self.markers, &mut self.tf)
+        self.link_poses.refresh(node);
+        self.markers.iter_mut().for_each(|o| o.refresh(node));
+        self.tf.iter_mut().for_each(|o| o.refresh(node));
+        Heard {
+            link_poses: self.link_poses.heard,
+            markers: self.markers.as_ref().is_some_and(|o| o.heard),
+            tf: self.tf.as_ref().is_some_and(|o| o.heard),
+        }
     }
 
-    pub fn publish(&self, out: &AnyOutputs, n: &Names, th: &mut Throttle<1>, log: &dyn LogSink) {
+    pub fn publish(&self, out: &Outputs, n: &Names, th: &mut Throttle<1>, log: &dyn LogSink) {
         self.link_poses.send(|| out.link_poses.clone(), &n.link_poses, th, log);
         self.com.send(|| out.com.clone(), &n.com, th, log);
         if out.has_com_velocity {
