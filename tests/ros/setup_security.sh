@@ -74,8 +74,10 @@ for b in "${BINS[@]}"; do
     cp -f "target/release/$b" "$OUT/$b.tmp" && mv -f "$OUT/$b.tmp" "$OUT/$b"
 done
 # cargo keeps both feature sets' artifacts: this only puts the unsecured binaries back.
-say "cargo build --release (target/release/ keeps the unsecured binaries)"
-cargo build --release "${bin_args[@]}"
+# --all-targets: the features cargo unifies for tests/run_all.sh's `cargo test --release
+# --all-targets`, whose artifacts are then fresh (bins alone unify differently: a rebuild).
+say "cargo build --release --all-targets (target/release/ keeps the unsecured binaries)"
+cargo build --release --all-targets
 if cmp -s "target/release/biped_dynamics_node" "$OUT/biped_dynamics_node"; then
     fail "target/release/biped_dynamics_node is still the secured build"
 fi
