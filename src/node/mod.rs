@@ -26,15 +26,16 @@ pub mod startup;
 
 use crate::app::{self, Program, Spin, Start, STOPPED};
 use crate::clock::Clock;
-use crate::endpoints::{best_effort_subscription, send, service_qos, suppressed};
+use crate::endpoints::{send, suppressed, try_best_effort_subscription, try_server, unless_denied};
 use crate::logging::Logger;
 use crate::msgs::*;
 use crate::throttle::Throttle;
 use engine::Core;
 use futures::{FutureExt, StreamExt};
 use hot::{lock, Hot};
-use publishers::{Names, Publishers};
-use ros2_client::{Message, Name, Publisher, Server, ServiceMapping, ServiceTypeName, Subscription};
+use crate::security::Denied;
+use publishers::{Make, Names, Publishers};
+use ros2_client::{Message, Publisher, Server, Subscription};
 use settings::{NodeParams, RobotSettings};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -49,7 +50,7 @@ biped_dynamics_node: kinematics, CoM, inverted pendulum, TF and inverse dynamics
 biped, as a ROS 2 node: the 7-link, 8-joint thesis robot by default, or any URDF tree.
 
 usage: biped_dynamics_node [--ros-args [-r FROM:=TO] [-p NAME:=VALUE] [--params-file FILE]
-                           [--log-level LEVEL] [--disable-rosout-logs] ... [--]]
+                           [--log-level LEVEL] [--disable-rosout-logs] [--enclave /NAME] ... [--]]
 
 subscribes   joint_states           sensor_msgs/JointState (mapped by joint name)
              imu                    sensor_msgs/Imu (only with use_imu: the base orientation, ENU)
@@ -76,7 +77,9 @@ parameters   robot_description (URDF text), config_file ('' | FILE.urdf | FILE.y
              use_imu (false), imu_frame (root link), footprint_frame (base_footprint),
              footprint_heading (base | world)
 environment  ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE (LOCALHOST keeps DDS on 127.0.0.1);
-             no DDS security: --enclave and ROS_SECURITY_ENABLE=true are refused
+             SROS2 (a build with --features security): ROS_SECURITY_ENABLE=true, ROS_SECURITY_KEYSTORE,
+             ROS_SECURITY_ENCLAVE_OVERRIDE or --enclave, ROS_SECURITY_STRATEGY=Enforce (docs/security.md);
+             topics and services the enclave's permissions deny are left out, the rest is served
 ";
 
 /// The node's whole life; returns the exit status.
@@ -121,9 +124,10 @@ impl Latched {
 }
 
 /// One service: its server and the engine's answer, with its refusals logged (throttled).
+/// No server when access control denies the service (SROS2): the node serves the rest.
 struct Service<Req: Message + Clone + 'static, Resp: Message + 'static> {
     name: String,
-    server: Server<Req, Resp>,
+    server: Option<Server<Req, Resp>>,
     answer: fn(&mut Core, &Req) -> Resp,
     /// The message of a refusal (`success: false`), None for a success.
     refusal: fn(&Resp) -> Option<&str>,
@@ -131,24 +135,24 @@ struct Service<Req: Message + Clone + 'static, Resp: Message + 'static> {
 
 impl<Req: Message + Clone + 'static, Resp: Message + 'static> Service<Req, Resp> {
     fn create(
-        node: &mut ros2_client::Node,
+        m: Make,
         name: &str,
         ty: &str,
         answer: fn(&mut Core, &Req) -> Resp,
         refusal: fn(&Resp) -> Option<&str>,
     ) -> Result<Self, String> {
-        let parsed = Name::parse(name).map_err(|e| format!("service name '{name}': {e}"))?;
         // Mapped as rmw_fastrtps does (Enhanced).
-        let server = node
-            .create_server::<Req, Resp>(
-                ServiceMapping::Enhanced,
-                &parsed,
-                &ServiceTypeName::new("biped_dynamics_interfaces", ty),
-                service_qos(),
-                service_qos(),
-            )
-            .map_err(|e| format!("service '{name}': {e}"))?;
+        let server =
+            unless_denied(try_server(m.node, name, "biped_dynamics_interfaces", ty), m.denied, || format!("service {name}"))?;
         Ok(Service { name: name.to_string(), server, answer, refusal })
+    }
+
+    /// The requests; a denied service's never come (and never end).
+    fn requests(&self) -> impl futures::stream::FusedStream<Item = ros2_client::ReadResult<(ros2_client::RmwRequestId, Req)>> + '_ {
+        match &self.server {
+            Some(s) => futures::future::Either::Left(s.receive_request_stream()),
+            None => futures::future::Either::Right(futures::stream::pending()),
+        }
     }
 
     /// Answers one request (or says why it could not be read).
@@ -168,7 +172,11 @@ impl<Req: Message + Clone + 'static, Resp: Message + 'static> Service<Req, Resp>
                         log.warn(&format!("{}: {why}{}", self.name, suppressed(n)));
                     }
                 }
-                if let Err(e) = self.server.async_send_response(id, resp).await {
+                // A request came through the server, so there is one.
+                if let Some(Err(e)) = match &self.server {
+                    Some(s) => Some(s.async_send_response(id, resp).await),
+                    None => None,
+                } {
                     log.warn(&format!("{}: could not send the response: {e}", self.name));
                 }
             }
@@ -199,6 +207,8 @@ struct Wiring {
     spin: Spin,
     node: ros2_client::Node,
     joined: app::Joined,
+    /// What the enclave's permissions left out, said once at start-up.
+    denied: Denied,
     _context: ros2_client::Context,
 }
 
@@ -211,16 +221,26 @@ impl Wiring {
         let clock = Clock::new(params.use_sim_time);
         input::refuse_oversize_samples(log.stderr_name(), THROTTLE_PERIOD);
         let (context, mut node, joined, parameters) = app::join(log, start, declared)?;
+        // With SROS2, what the enclave's permissions deny is left out (and said once);
+        // the node serves the rest.
+        let mut denied = Denied::default();
         // Input: a best-effort reader matches both reliable and best-effort writers.
-        let joint_states: Subscription<Refilled> =
-            best_effort_subscription(&mut node, &n.joint_states, "sensor_msgs", "JointState", 10)?;
+        let joint_states = unless_denied(
+            try_best_effort_subscription(&mut node, &n.joint_states, "sensor_msgs", "JointState", 10),
+            &mut denied,
+            || format!("subscribe {}", n.joint_states),
+        )?;
         // Sensor data: a best-effort reader matches both kinds of IMU drivers.
         let imu = match robot.imu {
-            Some(_) => Some(best_effort_subscription::<Refilled>(&mut node, &n.imu, "sensor_msgs", "Imu", 5)?),
+            Some(_) => unless_denied(
+                try_best_effort_subscription::<Refilled>(&mut node, &n.imu, "sensor_msgs", "Imu", 5),
+                &mut denied,
+                || format!("subscribe {}", n.imu),
+            )?,
             None => None,
         };
         let core = Core::new(robot)?;
-        let mut publishers = Publishers::create(&mut node, n, core.settings())?;
+        let mut publishers = Publishers::create(Make { node: &mut node, denied: &mut denied }, n, core.settings())?;
         fn forces_refused(r: &PendulumForcesResponse) -> Option<&str> {
             (!r.success).then_some(r.message.as_str())
         }
@@ -228,9 +248,9 @@ impl Wiring {
             (!r.success).then_some(r.message.as_str())
         }
         let pendulum_forces =
-            Service::create(&mut node, &n.pendulum_forces, "PendulumForces", |c, r| c.pendulum_forces(r), forces_refused)?;
+            Service::create(Make { node: &mut node, denied: &mut denied }, &n.pendulum_forces, "PendulumForces", |c, r| c.pendulum_forces(r), forces_refused)?;
         let joint_torques =
-            Service::create(&mut node, &n.joint_torques, "JointTorques", |c, r| c.joint_torques(r), torques_refused)?;
+            Service::create(Make { node: &mut node, denied: &mut denied }, &n.joint_torques, "JointTorques", |c, r| c.joint_torques(r), torques_refused)?;
         let clock_sub = app::clock_input(&mut node, &clock)?;
         let spin = Spin::start(&mut node, PROGRAM.name, parameters)?;
         let latched = Latched::take(&core, &mut publishers, &n.robot_description, &mut Throttle::new(THROTTLE_PERIOD), log);
@@ -238,7 +258,7 @@ impl Wiring {
         hot.refresh(&node);
         let inputs = hot::Inputs { joint_states, buffer: Default::default(), imu, imu_buffer: Default::default() };
         let hot = Arc::new(Mutex::new(hot));
-        Ok((Wiring { hot, latched, pendulum_forces, joint_torques, clock, clock_sub, spin, node, joined, _context: context }, inputs))
+        Ok((Wiring { hot, latched, pendulum_forces, joint_torques, clock, clock_sub, spin, node, joined, denied, _context: context }, inputs))
     }
 }
 
@@ -251,6 +271,9 @@ fn serve(start: Start, (params, robot): (NodeParams, RobotSettings), signals: as
     }
     for line in warnings {
         log.warn(&line);
+    }
+    if let Some(w) = w.denied.warning() {
+        log.warn(&w);
     }
     let mut publish_throttle = Throttle::<1>::new(THROTTLE_PERIOD);
     // With use_sim_time the fixed frames wait for the first /clock: stamped at zero they
@@ -272,8 +295,8 @@ fn serve(start: Start, (params, robot): (NodeParams, RobotSettings), signals: as
     let mut dds_died = false;
     let main_loop = async {
         let mut throttles = Throttles { refused: Throttle::new(THROTTLE_PERIOD), unread: Throttle::new(THROTTLE_PERIOD) };
-        let pf_stream = w.pendulum_forces.server.receive_request_stream();
-        let jt_stream = w.joint_torques.server.receive_request_stream();
+        let pf_stream = w.pendulum_forces.requests();
+        let jt_stream = w.joint_torques.requests();
         let clock_stream = app::stream_of(&w.clock_sub);
         // Subscriber counts change only on graph events; the spinner updates them before
         // it sends the event. The channel drops events when full, so the watchdog's tick
