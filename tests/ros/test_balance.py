@@ -409,3 +409,35 @@ def test_ros2_service_call_with_contacts(start_node):
     # base_wrench's force (zero) first, then the two contacts'
     assert len(forces) == 3, response
     close(forces[1:], [want["FL_FOOT"]["force"], want["FR_FOOT"]["force"]])
+
+
+def test_ros2_topic_echo_centroidal_momentum(start_node):
+    """The real ros2 CLI: `ros2 topic pub` of a Bolt configuration with velocities,
+    `ros2 topic echo` of the momentum, against Pinocchio's."""
+    import signal
+    import subprocess
+
+    from conftest import require_loopback_netns
+    from test_ros2_tools import echo_once, yaml_list
+
+    require_loopback_netns()
+    gold = GOLD2["bolt"]
+    start_node("-p", f"config_file:={GOLD_DIR / gold['file']}")
+    case = gold["cases"][2]
+    names = gold["joints"]
+    msg = ("{name: [" + ", ".join(names) + "], position: " + yaml_list([case["q"][n] for n in names])
+           + ", velocity: " + yaml_list([case["qd"][n] for n in names]) + "}")
+    proc = subprocess.Popen(["ros2", "topic", "pub", "-r", "20", "/joint_states", "sensor_msgs/msg/JointState", msg],
+                            cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        m = echo_once("/centroidal_momentum", "biped_dynamics_interfaces/msg/CentroidalMomentum")
+    finally:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    assert m["header"]["frame_id"] == gold["root"]
+    close([m["linear"][k] for k in "xyz"], case["momentum_fixed"]["linear"])
+    close([m["angular"][k] for k in "xyz"], case["momentum_fixed"]["angular"])
