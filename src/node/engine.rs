@@ -1143,6 +1143,57 @@ pub(crate) mod tests {
         }
     }
 
+    /// JointTorques with contacts against Pinocchio's contact inverse dynamics (gold2.json
+    /// `contact_one`: exact, `contact_two`: least norm) on every gold2 robot, mimic
+    /// joints and fixed frames included.
+    #[test]
+    fn contact_torques_match_pinocchio() {
+        let g2: Value = serde_json::from_str(&std::fs::read_to_string(format!("{GOLD}gold2.json")).unwrap()).unwrap();
+        for (robot, gold) in g2.as_object().unwrap() {
+            let mut c = core_for(gold["file"].as_str().unwrap(), NodeParams::default());
+            let names: Vec<String> = names_of(&gold["joints"]);
+            let scale = 1e-9 * (1.0 + gold["mass"].as_f64().unwrap() * 9.80665);
+            for (k, case) in gold["cases"].as_array().unwrap().iter().enumerate() {
+                let (b, v, a) = (floats(&case["base_pose"]), floats(&case["base_velocity"]), floats(&case["base_acceleration"]));
+                let values = |key: &str| names.iter().map(|n| case[key][n].as_f64().unwrap()).collect::<Vec<f64>>();
+                for which in ["contact_one", "contact_two"] {
+                    let want = &case[which];
+                    let frames = names_of(&want["frames"]);
+                    let req = JointTorquesRequest {
+                        name: names.clone(),
+                        position: values("q"),
+                        velocity: values("qd"),
+                        acceleration: values("qdd"),
+                        floating_base: true,
+                        base_pose: Pose { position: Point { x: b[0], y: b[1], z: b[2] }, orientation: Quaternion { x: b[3], y: b[4], z: b[5], w: b[6] } },
+                        base_velocity: Twist { linear: Vector3 { x: v[0], y: v[1], z: v[2] }, angular: Vector3 { x: v[3], y: v[4], z: v[5] } },
+                        base_acceleration: Accel { linear: Vector3 { x: a[0], y: a[1], z: a[2] }, angular: Vector3 { x: a[3], y: a[4], z: a[5] } },
+                        contacts: frames.clone(),
+                        ..Default::default()
+                    };
+                    let r = c.joint_torques(&req);
+                    assert!(r.success, "{robot} {k} {which}: {}", r.message);
+                    for (n, e) in names.iter().zip(&r.effort) {
+                        let w = want["tau"][n].as_f64().unwrap();
+                        assert!((e - w).abs() <= scale, "{robot} case {k} {which} {n}: {e} vs {w}");
+                    }
+                    assert_eq!(r.contact_wrenches.len(), frames.len());
+                    for (f, got) in frames.iter().zip(&r.contact_wrenches) {
+                        let (force, torque) = (floats(&want["contacts"][f]["force"]), floats(&want["contacts"][f]["torque"]));
+                        let g = [got.force.x, got.force.y, got.force.z, got.torque.x, got.torque.y, got.torque.z];
+                        for (x, y) in g.iter().zip(force.iter().chain(&torque)) {
+                            assert!((x - y).abs() <= scale, "{robot} case {k} {which} {f}: {g:?} vs {force:?} {torque:?}");
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    fn names_of(v: &Value) -> Vec<String> {
+        v.as_array().unwrap().iter().map(|x| x.as_str().unwrap().to_string()).collect()
+    }
+
     fn floats(v: &Value) -> Vec<f64> {
         v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
     }
