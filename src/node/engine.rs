@@ -1190,6 +1190,29 @@ pub(crate) mod tests {
         }
     }
 
+    /// Contact names as TF has them (with the frame prefix) or as the URDF does; a name
+    /// of no frame is refused by name, the prefix not stripped from a real frame.
+    #[test]
+    fn contact_names_with_or_without_the_frame_prefix() {
+        let mut c = core_for("bolt.urdf", NodeParams { frame_prefix: "r1/".into(), ..Default::default() });
+        let names: Vec<String> = c.robot().joint_names().map(str::to_string).collect();
+        let req = |contacts: &[&str]| JointTorquesRequest {
+            name: names.clone(),
+            position: vec![0.1; names.len()],
+            floating_base: true,
+            contacts: contacts.iter().map(|s| s.to_string()).collect(),
+            ..Default::default()
+        };
+        let (a, b) = (c.joint_torques(&req(&["r1/FL_FOOT"])), c.joint_torques(&req(&["FL_FOOT"])));
+        assert!(a.success && b.success, "{} / {}", a.message, b.message);
+        assert_eq!((a.effort, a.contact_wrenches), (b.effort, b.contact_wrenches));
+        let e = c.joint_torques(&req(&["r2/FL_FOOT"]));
+        assert!(!e.success && e.message.contains("'r2/FL_FOOT' is no link or frame of robot 'bolt'"), "{}", e.message);
+        // two point feet cannot hold a moment about the line through them: said by name
+        let e = c.joint_torques(&req(&["FL_FOOT:point", "FR_FOOT:point"]));
+        assert!(!e.success && e.message.contains("FL_FOOT, FR_FOOT cannot carry"), "{}", e.message);
+    }
+
     fn names_of(v: &Value) -> Vec<String> {
         v.as_array().unwrap().iter().map(|x| x.as_str().unwrap().to_string()).collect()
     }
