@@ -1213,6 +1213,48 @@ pub(crate) mod tests {
         assert!(!e.success && e.message.contains("FL_FOOT, FR_FOOT cannot carry"), "{}", e.message);
     }
 
+    /// use_current_state with contacts and the IMU: the IMU's orientation, and the base at
+    /// rest when the joints are (the feet then are): the explicit request's torques.
+    #[test]
+    fn contact_torques_from_the_current_state_take_the_imu_orientation() {
+        let g = gold();
+        let case = &g["bolt"]["cases"][1];
+        let p = NodeParams { left_foot_frame: "FL_FOOT".into(), right_foot_frame: "FR_FOOT".into(), use_imu: true, ..Default::default() };
+        let mut c = core_for("bolt.urdf", p);
+        let o = unit(0.2, -0.1, 0.4, 1.0);
+        c.imu(&Imu { orientation: o, ..Default::default() }).unwrap();
+        let mut still = case["q"].clone();
+        for v in still.as_object_mut().unwrap().values_mut() {
+            *v = 0.0.into();
+        }
+        c.process(&urdf_joint_state(&case["q"], Some(&still), 5)).unwrap();
+        let contacts = vec!["FL_FOOT".to_string(), "FR_FOOT".to_string()];
+        let base_acceleration = Accel { linear: Vector3 { x: 0.3, y: 0.0, z: 0.0 }, ..Default::default() };
+        let current = c.joint_torques(&JointTorquesRequest {
+            use_current_state: true,
+            floating_base: true,
+            contacts: contacts.clone(),
+            base_velocity: Twist { linear: Vector3 { x: 5.0, y: 0.0, z: 0.0 }, ..Default::default() },
+            base_acceleration,
+            ..Default::default()
+        });
+        assert!(current.success && current.message.contains("orientation from the IMU") && current.message.contains("at rest"), "{}", current.message);
+        let names: Vec<String> = c.robot().joint_names().map(str::to_string).collect();
+        let explicit = c.joint_torques(&JointTorquesRequest {
+            name: names.clone(),
+            position: names.iter().map(|n| case["q"][n].as_f64().unwrap()).collect(),
+            floating_base: true,
+            base_pose: Pose { orientation: o, ..Default::default() },
+            base_acceleration,
+            contacts,
+            ..Default::default()
+        });
+        assert!(explicit.success, "{}", explicit.message);
+        for (a, b) in current.effort.iter().zip(&explicit.effort) {
+            assert!((a - b).abs() <= 1e-12, "{:?} vs {:?}", current.effort, explicit.effort);
+        }
+    }
+
     fn names_of(v: &Value) -> Vec<String> {
         v.as_array().unwrap().iter().map(|x| x.as_str().unwrap().to_string()).collect()
     }
