@@ -102,9 +102,12 @@ def test_centroidal_momentum_with_the_imu_counts_the_base_rate(start_node, probe
             pub.publish(msg)
 
         from conftest import spin_until
-        assert spin_until(executor, lambda: inbox.with_stamp("/centroidal_momentum", stamp), 15.0, every=both,
+        # The Imu and the JointState come on two readers: the first JointState of a case may
+        # still meet the previous case's Imu; after a few rounds both are this case's.
+        assert spin_until(executor, lambda: len(inbox.with_stamp("/centroidal_momentum", stamp)) >= 4
+                          and len(inbox.with_stamp("/com_velocity", stamp)) >= 4, 15.0, every=both,
                           every_period=0.1), node.log()
-        (m,) = inbox.with_stamp("/centroidal_momentum", stamp)[:1]
+        m = inbox.with_stamp("/centroidal_momentum", stamp)[-1]
         assert m.header.frame_id == "base_footprint"
         linear, angular = momentum_of(m)
         # the world's angular momentum about the CoM (Pinocchio, base turning at the
@@ -114,8 +117,7 @@ def test_centroidal_momentum_with_the_imu_counts_the_base_rate(start_node, probe
         c, s = math.cos(yaw), math.sin(yaw)
         footprint_R_world = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
         close(angular, footprint_R_world @ np.asarray(case["momentum_floating"]["angular"]))
-        assert spin_until(executor, lambda: inbox.with_stamp("/com_velocity", stamp), 15.0), node.log()
-        (cv,) = inbox.with_stamp("/com_velocity", stamp)[:1]
+        cv = inbox.with_stamp("/com_velocity", stamp)[-1]
         close(linear, gold["mass"] * np.array([cv.vector.x, cv.vector.y, cv.vector.z]), atol=1e-12)
 
 
