@@ -1,12 +1,15 @@
 """ROS 2 launch file: biped_dynamics_node with a parameter file, and optionally the demo gait.
 
-    ros2 launch launch_scripts/biped_dynamics.launch.py [demo:=true] [namespace:=/biped]
-        [params_file:=config/node_params.yaml] [config_file:=config/small_biped.yaml]
-        [respawn:=true] [use_sim_time:=true] [bin_dir:=target/release]
+    ros2 launch biped_dynamics biped_dynamics.launch.py [demo:=true] [namespace:=/biped]
+        [params_file:=FILE.yaml] [config_file:=ROBOT.yaml|ROBOT.urdf] [respawn:=true]
+        [use_sim_time:=true] [bin_dir:=DIR]
+    ros2 launch launch_scripts/biped_dynamics.launch.py ...      (by path, in a clone)
 
-`ros2 launch ... --show-args` lists every argument with its description. The binaries are
-this repository's `target/release/` (cargo build --release), or `bin_dir:=`; launch_ros's
-Node runs them by path, so no ament package is needed.
+`ros2 launch ... --show-args` lists every argument with its description. Installed by
+colcon (this file in <prefix>/share/biped_dynamics/launch_scripts/), it runs the package's
+executables and reads config/ from the package's share folder. Started by path from a
+clone, it runs the clone's `target/release/` binaries (cargo build --release) and reads the
+clone's config/. `bin_dir:=` runs the binaries of that folder instead, in either case.
 """
 
 import os
@@ -16,14 +19,33 @@ from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+PACKAGE = "biped_dynamics"
+# The folder holding launch_scripts/ and config/: the package's share folder when installed,
+# the clone when started by path.
+HOME = os.path.dirname(os.path.dirname(os.path.realpath(__file__)))
+
+
+def _installed_share():
+    """The package's share folder if this file is the installed package's, else None."""
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+    except ImportError:
+        return None
+    try:
+        share = get_package_share_directory(PACKAGE)
+    except (PackageNotFoundError, ValueError):
+        return None
+    return share if os.path.realpath(share) == HOME else None
+
+
+INSTALLED = _installed_share() is not None
 
 # name, default, description
 ARGUMENTS = [
     ("namespace", "/biped",
      "ROS namespace of the node and of the demo gait: topics are <namespace>/joint_states, <namespace>/com, ...; "
      "services <namespace>/biped_dynamics_node/..."),
-    ("params_file", os.path.join(REPO, "config", "node_params.yaml"),
+    ("params_file", os.path.join(HOME, "config", "node_params.yaml"),
      "ROS parameter file for the node (the usual '/**: ros__parameters:' format)"),
     ("config_file", "",
      "robot description YAML for the node and the demo gait; empty = the embedded thesis robot"),
@@ -38,13 +60,21 @@ ARGUMENTS = [
      "true: restart the node whenever it exits (e.g. after its DDS watchdog stopped it), as a supervisor would"),
     ("respawn_delay", "1.0", "seconds to wait before a respawn"),
     ("use_sim_time", "false", "true: stamp with /clock (rosgraph_msgs/Clock) instead of the system clock"),
-    ("bin_dir", os.path.join(REPO, "target", "release"),
-     "folder holding the biped_dynamics_node and biped_demo_gait binaries (cargo build --release)"),
+    ("bin_dir", "" if INSTALLED else os.path.join(HOME, "target", "release"),
+     "folder holding the biped_dynamics_node and biped_demo_gait binaries (cargo build --release); empty: the "
+     "installed package's executables (as `ros2 run biped_dynamics ...` finds them)"),
 ]
 
 
 def _true(text):
     return text.strip().lower() in ("true", "1", "yes", "on")
+
+
+def _executable(bin_dir, name):
+    """launch_ros's Node arguments for one of our programs: by package, or by path."""
+    if bin_dir:
+        return {"executable": os.path.join(bin_dir, name)}
+    return {"package": PACKAGE, "executable": name}
 
 
 def launch_setup(context):
@@ -59,7 +89,7 @@ def launch_setup(context):
         node_params.pop("config_file", None)
     actions = [
         Node(
-            executable=os.path.join(v["bin_dir"], "biped_dynamics_node"),
+            **_executable(v["bin_dir"], "biped_dynamics_node"),
             name="biped_dynamics_node",
             namespace=v["namespace"],
             parameters=[v["params_file"], node_params],
@@ -71,7 +101,7 @@ def launch_setup(context):
     if _true(v["demo"]):
         actions.append(
             Node(
-                executable=os.path.join(v["bin_dir"], "biped_demo_gait"),
+                **_executable(v["bin_dir"], "biped_demo_gait"),
                 name="biped_demo_gait",
                 namespace=v["namespace"],
                 parameters=[dict(common, echo=True)],
