@@ -77,7 +77,7 @@ rm -f "$STAMP"
 unset PYTHONPATH PYTHONHOME
 say "installing tests/ros/colcon-requirements.txt (log: $LOGS/pip.log)"
 run "$LOGS/pip.log" "$VENV/bin/python" -m pip install --disable-pip-version-check --no-input -r "$REQ"
-run "$LOGS/check.log" "$VENV/bin/colcon" extension-points
+run "$LOGS/check.log" "$VENV/bin/colcon" --log-base /dev/null extension-points
 grep -q "colcon_core.package_identification" "$LOGS/check.log" || fail "colcon lists no extension points" "$LOGS/check.log"
 run "$LOGS/check-ament-build.log" "$VENV/bin/cargo-ament-build" --help
 echo "$KEY" >"$STAMP"
