@@ -10,6 +10,7 @@ pub use biped_model as model;
 
 pub mod app;
 pub mod args;
+pub mod bag;
 pub mod clock;
 pub mod demo;
 pub mod endpoints;

@@ -32,6 +32,9 @@ commands:
                    [--stance auto|left|right] [--pivot foot_centre|ankle|toe]
                    front and side views: links, joints, CoM (red), pendulum pivot and leg
   config           [--config FILE]   print the (validated) robot description as YAML
+  bag              IN.mcap -o OUT.mcap [--config FILE] [--params FILE] [--plot RUN.svg]
+                   a rosbag2 MCAP recording through the node: every output topic into
+                   OUT.mcap, and a picture of the run (biped bag --help)
 
 Joint values: NAME=VALUE,... (joints not named are 0), or bare values in the model order
 (`biped info`; for the thesis robot θ1..θ8: right_hip_pitch, right_hip_roll, right_knee,
@@ -363,13 +366,19 @@ fn run(raw: Vec<String>) -> Result<String, String> {
             args.check_known(&["config", "convention"])?;
             return Ok(args.model()?.description.to_yaml());
         }
-        other => return Err(format!("unknown command '{other}' (commands: fk, info, pendulum-forces, torques, urdf, render, config; see biped --help)")),
+        other => return Err(format!("unknown command '{other}' (commands: fk, info, pendulum-forces, torques, urdf, render, config, bag; see biped --help)")),
     };
     Ok(serde_json::to_string_pretty(&out).expect("JSON values serialise"))
 }
 
 fn main() -> ExitCode {
-    match run(std::env::args().skip(1).collect()) {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    // `bag` takes a file name without an option before it: its own command line
+    let result = match args.first().map(String::as_str) {
+        Some("bag") => biped_dynamics::bag::main(&args[1..]),
+        _ => run(args),
+    };
+    match result {
         Ok(text) => {
             use std::io::Write;
             let mut out = std::io::stdout().lock();

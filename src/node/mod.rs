@@ -17,6 +17,7 @@ pub mod gravity;
 pub mod hot;
 pub mod input;
 pub mod markers;
+pub mod offline;
 pub mod outputs;
 pub mod publishers;
 pub mod services;
@@ -91,7 +92,12 @@ pub enum Chosen {
 }
 
 fn plan(start: &Start) -> Result<((NodeParams, Chosen), Vec<String>), String> {
-    let (params, mut warnings) = NodeParams::from_values(&start.values)?;
+    choose(&start.values)
+}
+
+/// The parameters and the robot they select (also [`offline`]'s, for the same answers).
+fn choose(values: &[(String, crate::params::ParameterValue)]) -> Result<((NodeParams, Chosen), Vec<String>), String> {
+    let (params, mut warnings) = NodeParams::from_values(values)?;
     let chosen = match settings::urdf_source(&params)? {
         Some((urdf, source)) => {
             if !params.config_file.trim().is_empty() && !params.robot_description.trim().is_empty() {
