@@ -6,8 +6,13 @@ package name. The node they start answers on `com` with the numpy model's CoM
 (reference_model.py) for the JointState the test sends.
 
 The workspace's build folder of biped_dynamics is a symlink to the repository's target/
-(docs/colcon.md: the release build is not compiled a second time); BIPED_COLCON_OWN_TARGET=1
-builds in the workspace instead, as a user's first `colcon build` does.
+(docs/colcon.md: the release build is not compiled a second time), and the build asks for
+the test targets too (`--cargo-args --release --bins --tests`): then cargo resolves the
+dependencies' features as tests/run_all.sh's `cargo test --release --all-targets` did and
+finds every artifact up to date (a plain `--release` resolves them without the
+dev-dependencies' features and compiles the dependency tree again). BIPED_COLCON_OWN_TARGET=1
+builds in the workspace instead, with the documented `--cargo-args --release`, as a user's
+first `colcon build` does.
 """
 
 from __future__ import annotations
@@ -81,15 +86,17 @@ def ws(tmp_path_factory) -> Workspace:
     root = tmp_path_factory.mktemp("colcon_ws")
     (root / "src").mkdir()
     (root / "src" / "biped_dynamics").symlink_to(REPO, target_is_directory=True)
+    cargo_args = ["--release"]
     if os.environ.get("BIPED_COLCON_OWN_TARGET") != "1":
         (root / "build").mkdir()
         (root / "build" / "biped_dynamics").symlink_to(REPO / "target", target_is_directory=True)
+        cargo_args += ["--bins", "--tests"]
     w = Workspace(root)
     env = build_env()
     listed = w.run("colcon", "list", env=env)
     w.colcon_list = listed.stdout
     t0 = time.monotonic()
-    res = w.run("colcon", "build", "--cargo-args", "--release", env=env, timeout=3600, check=False)
+    res = w.run("colcon", "build", "--cargo-args", *cargo_args, env=env, timeout=3600, check=False)
     w.build_seconds = time.monotonic() - t0
     if res.returncode != 0:
         logs = "\n".join(f"--- {p} ---\n{p.read_text(errors='replace')[-3000:]}"
