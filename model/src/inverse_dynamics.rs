@@ -11,6 +11,7 @@ use crate::centre_of_mass::{gravity_from_moments, subtree_moments};
 use crate::data::{Data, Force, Motion};
 use crate::error::Error;
 use crate::kinematics::{body_poses, check_input, joint_transform};
+use crate::mimic::with_full;
 use crate::robot::{JointType, Robot};
 use crate::so3;
 use crate::transform::{rotate, rotate_transposed};
@@ -45,15 +46,26 @@ impl BaseState {
         so3::normalized_xyzw(&self.orientation).map(|_| ())
     }
 
+    /// The root's orientation in the world (the quaternion normalised).
+    pub fn rotation(&self) -> Result<nalgebra::Matrix3<f64>, Error> {
+        let unit = so3::normalized_xyzw(&self.orientation)?;
+        Ok(so3::matrix_from_xyzw(&unit))
+    }
+
+    /// The root's pose in the world.
+    pub fn pose(&self) -> Result<crate::transform::Transform, Error> {
+        crate::transform::Transform::from_position_xyzw(self.position, &self.orientation)
+    }
+
     /// Gravity's upward acceleration seen from the root: Rᵀ (0, 0, g).
-    fn gravity_up(&self, g: f64) -> Result<Vector3<f64>, Error> {
+    pub(crate) fn gravity_up(&self, g: f64) -> Result<Vector3<f64>, Error> {
         let unit = so3::normalized_xyzw(&self.orientation)?;
         Ok(so3::matrix_from_xyzw(&unit).transpose() * Vector3::new(0.0, 0.0, g))
     }
 }
 
 #[inline(always)]
-fn cross_motion_force(v: &Motion, f: &Force) -> Force {
+pub(crate) fn cross_motion_force(v: &Motion, f: &Force) -> Force {
     // v ×* f (RBDA eq 2.32, linear part first).
     Force { linear: v.angular.cross(&f.linear), angular: v.angular.cross(&f.angular) + v.linear.cross(&f.linear) }
 }
@@ -61,6 +73,15 @@ fn cross_motion_force(v: &Motion, f: &Force) -> Force {
 /// The recursion proper: root motion (v0, a0 with gravity folded in) → data.tau, and the
 /// root's total wrench.
 fn newton_euler(robot: &Robot, data: &mut Data, q: &[f64], qd: &[f64], qdd: &[f64], v0: Motion, a0: Motion, with_root: bool) -> Force {
+    forward_pass(robot, data, q, qd, qdd, v0, a0, with_root);
+    backward_pass(robot, data)
+}
+
+/// RNEA's forward sweep: per body its velocity, acceleration and net force I a + v ×* I v
+/// (body frame), and the joint transforms.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn forward_pass(robot: &Robot, data: &mut Data, q: &[f64], qd: &[f64], qdd: &[f64], v0: Motion, a0: Motion, with_root: bool) {
     data.velocity[0] = v0;
     data.acceleration[0] = a0;
     let root = &robot.bodies[0];
@@ -96,6 +117,11 @@ fn newton_euler(robot: &Robot, data: &mut Data, q: &[f64], qd: &[f64], qdd: &[f6
         let body = &robot.bodies[b];
         data.force[b] = if body.massless { Force::default() } else { body_force(&body.spatial, &v, &a) };
     }
+}
+
+/// RNEA's backward sweep: joint torques into `data.tau`, the root's total wrench returned.
+#[inline(always)]
+fn backward_pass(robot: &Robot, data: &mut Data) -> Force {
     for (j, joint) in robot.joints.iter().enumerate().rev() {
         let b = j + 1;
         let f = data.force[b];
@@ -117,11 +143,19 @@ fn newton_euler(robot: &Robot, data: &mut Data, q: &[f64], qd: &[f64], qdd: &[f6
 
 /// f = I a + v ×* I v (RBDA eq 5.9).
 #[inline(always)]
-fn body_force(inertia: &crate::data::SpatialInertia, v: &Motion, a: &Motion) -> Force {
+pub(crate) fn body_force(inertia: &crate::data::SpatialInertia, v: &Motion, a: &Motion) -> Force {
     let h = inertia.apply(v);
     let ia = inertia.apply(a);
     let c = cross_motion_force(v, &h);
     Force { linear: ia.linear + c.linear, angular: ia.angular + c.angular }
+}
+
+/// τ = Gᵀ τ_full after a full-coordinate pass (nothing to do without mimic joints).
+#[inline(always)]
+fn fold_tau(robot: &Robot, data: &mut Data) {
+    if !robot.mimic.is_identity() {
+        robot.mimic.fold_forces(data.full.tau.as_slice(), data.tau.as_mut_slice());
+    }
 }
 
 fn check_all(robot: &Robot, data: &Data, q: &[f64], qd: &[f64], qdd: &[f64]) -> Result<(), Error> {
@@ -146,7 +180,8 @@ pub fn rnea(robot: &Robot, data: &mut Data, q: &[f64], qd: &[f64], qdd: &[f64]) 
 pub(crate) fn rnea_in_gravity(robot: &Robot, data: &mut Data, gravity: f64, q: &[f64], qd: &[f64], qdd: &[f64]) -> Result<(), Error> {
     check_all(robot, data, q, qd, qdd)?;
     let a0 = Motion { linear: Vector3::new(0.0, 0.0, gravity), angular: Vector3::zeros() };
-    newton_euler(robot, data, q, qd, qdd, Motion::default(), a0, false);
+    with_full(robot, data, q, qd, qdd, |data, q, qd, qdd| newton_euler(robot, data, q, qd, qdd, Motion::default(), a0, false));
+    fold_tau(robot, data);
     check_output("joint torques", data.tau.as_slice())
 }
 
@@ -170,7 +205,8 @@ pub(crate) fn rnea_floating_in_gravity(
     let v0 = Motion::from_array(&base.velocity);
     let mut a0 = Motion::from_array(&base.acceleration);
     a0.linear += base.gravity_up(gravity)?;
-    let wrench = newton_euler(robot, data, q, qd, qdd, v0, a0, true).to_array();
+    let wrench = with_full(robot, data, q, qd, qdd, |data, q, qd, qdd| newton_euler(robot, data, q, qd, qdd, v0, a0, true)).to_array();
+    fold_tau(robot, data);
     data.base_wrench = wrench;
     check_output("joint torques", data.tau.as_slice())?;
     check_output("base wrench", &wrench)?;
@@ -184,9 +220,12 @@ pub fn gravity_torques(robot: &Robot, data: &mut Data, q: &[f64]) -> Result<(), 
 
 pub(crate) fn gravity_torques_in_gravity(robot: &Robot, data: &mut Data, gravity: f64, q: &[f64]) -> Result<(), Error> {
     check_input(robot, data, "q", q)?;
-    body_poses(robot, data, q);
-    subtree_moments(robot, data);
-    gravity_from_moments(robot, data, gravity);
+    with_full(robot, data, q, &[], &[], |data, q, _, _| {
+        body_poses(robot, data, q);
+        subtree_moments(robot, data);
+        gravity_from_moments(robot, data, gravity);
+    });
+    fold_tau(robot, data);
     check_output("gravity torques", data.tau.as_slice())
 }
 
@@ -198,11 +237,14 @@ pub fn gravity_torques_floating(robot: &Robot, data: &mut Data, base: &BaseState
     check_input(robot, data, "q", q)?;
     base.check()?;
     let up = base.gravity_up(robot.gravity)?;
-    body_poses(robot, data, q);
-    subtree_moments(robot, data);
-    for j in 0..robot.nq() {
-        data.tau[j] = crate::centre_of_mass::weighted_column(robot, data, j).dot(&up);
-    }
+    with_full(robot, data, q, &[], &[], |data, q, _, _| {
+        body_poses(robot, data, q);
+        subtree_moments(robot, data);
+        for j in 0..robot.njoints() {
+            data.tau[j] = crate::centre_of_mass::weighted_column(robot, data, j).dot(&up);
+        }
+    });
+    fold_tau(robot, data);
     let force = up * robot.total_mass;
     let moment = data.subtree_moment[0].cross(&up);
     let wrench = [force.x, force.y, force.z, moment.x, moment.y, moment.z];
