@@ -17,7 +17,7 @@ use crate::error::Error;
 use crate::frame_jacobian::set;
 use crate::inverse_dynamics::BaseState;
 use crate::kinematics::check_input;
-use crate::mimic::with_full;
+use crate::data::with_full;
 use crate::robot::Robot;
 use nalgebra::{Matrix3, Vector3};
 

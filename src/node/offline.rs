@@ -2,11 +2,9 @@
 //! same rules for what is published, with the messages handed to a [`Sink`] instead of
 //! publishers. `biped bag` runs recorded JointStates through it.
 
-use super::any::AnyCore;
+use super::engine::{Core, Heard};
 use super::input::Rejected;
-use super::outputs::Core;
-use super::settings::NodeParams;
-use super::{choose, Chosen};
+use super::settings::{self, NodeParams};
 use crate::msgs::{Imu, JointState, StringMsg, Time};
 use crate::params::ParameterValue;
 use serde::Serialize;
@@ -91,14 +89,9 @@ pub struct Sample {
     pub capture_point: Option<[f64; 3]>,
 }
 
-enum Engine {
-    Chain(Core),
-    Urdf(AnyCore),
-}
-
 /// The node's engine for the parameters `values`, without DDS.
 pub struct Offline {
-    engine: Engine,
+    core: Core,
     params: NodeParams,
 }
 
@@ -110,25 +103,19 @@ impl Offline {
     /// As the node starts: the same parameter checks, the same robot (returns the
     /// warnings the node would log).
     pub fn new(values: &[(String, ParameterValue)]) -> Result<(Offline, Vec<String>), String> {
-        let ((params, chosen), warnings) = choose(values)?;
-        let engine = match chosen {
-            Chosen::Chain(s) => Engine::Chain(Core::new(s)?),
-            Chosen::Urdf(s) => Engine::Urdf(AnyCore::new(s)),
-        };
-        Ok((Offline { engine, params }, warnings))
+        let (params, mut warnings) = NodeParams::from_values(values)?;
+        let (robot, more) = settings::choose(&params)?;
+        warnings.extend(more);
+        let mut core = Core::new(robot)?;
+        // Every output is written, as for a node whose every output is heard.
+        core.heard = Heard { link_poses: true, markers: true, tf: true };
+        Ok((Offline { core, params }, warnings))
     }
 
     /// The robot, in a few words: its name, where it came from, its joints.
     pub fn describe(&self) -> String {
-        match &self.engine {
-            Engine::Chain(c) => format!(
-                "robot '{}' from {} ({} joints)",
-                c.model().description.name,
-                c.settings().model_source,
-                c.model().joint_names().len()
-            ),
-            Engine::Urdf(c) => format!("robot '{}' from {} (URDF, {} joints)", c.robot().name, c.settings.source, c.robot().nq()),
-        }
+        let r = self.core.robot();
+        format!("robot '{}' from {} ({} joints)", r.name, self.core.settings().source, r.nv())
     }
 
     /// The frame of `com`, `capture_point` and the pivot: the root's, or with `use_imu`
@@ -137,10 +124,7 @@ impl Offline {
         if self.params.use_imu {
             return format!("{}{}", self.params.frame_prefix, self.params.footprint_frame);
         }
-        match &self.engine {
-            Engine::Chain(c) => c.base_frame_id().as_str().to_string(),
-            Engine::Urdf(c) => c.root_frame().as_str().to_string(),
-        }
+        self.core.root_frame().as_str().to_string()
     }
 
     pub fn uses_imu(&self) -> bool {
@@ -150,10 +134,7 @@ impl Offline {
     /// The topics this configuration publishes, as the node creates its publishers.
     pub fn topics(&self) -> Vec<Topic> {
         let p = &self.params;
-        let feet = match &self.engine {
-            Engine::Chain(_) => true,
-            Engine::Urdf(c) => c.has_feet(),
-        };
+        let feet = self.core.has_feet();
         Topic::ALL
             .into_iter()
             .filter(|t| match t {
@@ -169,33 +150,17 @@ impl Offline {
     /// What the node publishes once, at startup: the URDF and the fixed frames, these
     /// stamped `stamp`.
     pub fn latched(&mut self, stamp: Time, sink: &mut impl Sink) {
-        let (publish_tf, publish_description) = (self.params.publish_tf, self.params.publish_robot_description);
-        match &mut self.engine {
-            Engine::Chain(c) => {
-                if publish_description {
-                    sink.put(Topic::RobotDescription, &StringMsg { data: c.robot_description() });
-                }
-                if publish_tf {
-                    sink.put(Topic::TfStatic, &c.static_transforms(stamp));
-                }
-            }
-            Engine::Urdf(c) => {
-                if publish_description {
-                    sink.put(Topic::RobotDescription, &StringMsg { data: c.robot_description() });
-                }
-                if publish_tf {
-                    sink.put(Topic::TfStatic, &c.static_transforms(stamp));
-                }
-            }
+        if self.params.publish_robot_description {
+            sink.put(Topic::RobotDescription, &StringMsg { data: self.core.robot_description() });
+        }
+        if self.params.publish_tf {
+            sink.put(Topic::TfStatic, &self.core.static_transforms(stamp));
         }
     }
 
     /// An Imu, as the node's `imu` input (only with use_imu).
     pub fn imu(&mut self, m: &Imu) -> Result<(), String> {
-        match &mut self.engine {
-            Engine::Chain(c) => c.imu(m),
-            Engine::Urdf(c) => c.imu(m),
-        }
+        self.core.imu(m).map_err(|e| e.message)
     }
 
     /// One JointState: every message the node publishes for it, in the node's order, and
@@ -203,70 +168,37 @@ impl Offline {
     /// rates cannot be differenced (no velocities and a stamp not after the previous one).
     pub fn joint_state(&mut self, js: &JointState, sink: &mut impl Sink) -> Result<(Sample, bool), Rejected> {
         let (markers, tf) = (self.params.publish_markers, self.params.publish_tf);
-        // As Publishers::publish and AnyPublishers::publish with every output heard.
-        match &mut self.engine {
-            Engine::Chain(c) => {
-                let o = c.process(js)?;
-                sink.put(Topic::LinkPoses, &o.link_poses);
-                sink.put(Topic::Com, &o.com);
-                if o.has_com_velocity {
-                    sink.put(Topic::ComVelocity, &o.com_velocity);
-                }
-                sink.put(Topic::Pivot, &o.pivot);
-                sink.put(Topic::Coordinates, &o.coordinates);
-                if o.has_rates {
-                    sink.put(Topic::Rates, &o.rates);
-                }
-                if o.has_capture_point {
-                    sink.put(Topic::CapturePoint, &o.capture_point);
-                }
-                if markers {
-                    sink.put(Topic::Markers, &o.markers);
-                }
-                if tf {
-                    sink.put(Topic::Tf, &o.tf);
-                }
-                let sample = Sample {
-                    stamp: js.header.stamp,
-                    com: xyz(&o.com.point),
-                    pivot: Some(xyz(&o.pivot.point)),
-                    capture_point: o.has_capture_point.then(|| xyz(&o.capture_point.point)),
-                };
-                Ok((sample, o.stamp_not_increasing))
+        let feet = self.core.has_feet();
+        // As Publishers::publish with every output heard.
+        let o = self.core.process(js)?;
+        sink.put(Topic::LinkPoses, &o.link_poses);
+        sink.put(Topic::Com, &o.com);
+        if o.has_com_velocity {
+            sink.put(Topic::ComVelocity, &o.com_velocity);
+        }
+        if feet {
+            sink.put(Topic::Pivot, &o.pivot);
+            sink.put(Topic::Coordinates, &o.coordinates);
+            if o.has_rates {
+                sink.put(Topic::Rates, &o.rates);
             }
-            Engine::Urdf(c) => {
-                let feet = c.has_feet();
-                let o = c.process(js)?;
-                sink.put(Topic::LinkPoses, &o.link_poses);
-                sink.put(Topic::Com, &o.com);
-                if o.has_com_velocity {
-                    sink.put(Topic::ComVelocity, &o.com_velocity);
-                }
-                if feet {
-                    sink.put(Topic::Pivot, &o.pivot);
-                    sink.put(Topic::Coordinates, &o.coordinates);
-                    if o.has_rates {
-                        sink.put(Topic::Rates, &o.rates);
-                    }
-                    if o.has_capture_point {
-                        sink.put(Topic::CapturePoint, &o.capture_point);
-                    }
-                }
-                if markers {
-                    sink.put(Topic::Markers, &o.markers);
-                }
-                if tf {
-                    sink.put(Topic::Tf, &o.tf);
-                }
-                let sample = Sample {
-                    stamp: js.header.stamp,
-                    com: xyz(&o.com.point),
-                    pivot: feet.then(|| xyz(&o.pivot.point)),
-                    capture_point: (feet && o.has_capture_point).then(|| xyz(&o.capture_point.point)),
-                };
-                Ok((sample, o.stamp_not_increasing))
+            if o.has_capture_point {
+                sink.put(Topic::CapturePoint, &o.capture_point);
             }
         }
+        if markers {
+            sink.put(Topic::Markers, &o.markers);
+        }
+        if tf {
+            sink.put(Topic::Tf, &o.tf);
+        }
+        let sample = Sample {
+            stamp: js.header.stamp,
+            com: xyz(&o.com.point),
+            pivot: feet.then(|| xyz(&o.pivot.point)),
+            capture_point: (feet && o.has_capture_point).then(|| xyz(&o.capture_point.point)),
+        };
+        Ok((sample, o.stamp_not_increasing))
     }
 }
 
