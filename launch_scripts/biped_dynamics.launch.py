@@ -3,6 +3,7 @@
     ros2 launch biped_dynamics biped_dynamics.launch.py [demo:=true] [namespace:=/biped]
         [params_file:=FILE.yaml] [config_file:=ROBOT.yaml|ROBOT.urdf] [respawn:=true]
         [use_sim_time:=true] [bin_dir:=DIR]
+        [enclave:=/biped/biped_dynamics_node] [demo_enclave:=/biped/biped_demo_gait]
     ros2 launch launch_scripts/biped_dynamics.launch.py ...      (by path, in a clone)
 
 `ros2 launch ... --show-args` lists every argument with its description. Installed by
@@ -10,6 +11,11 @@ colcon (this file in <prefix>/share/biped_dynamics/launch_scripts/), it runs the
 executables and reads config/ from the package's share folder. Started by path from a
 clone, it runs the clone's `target/release/` binaries (cargo build --release) and reads the
 clone's config/. `bin_dir:=` runs the binaries of that folder instead, in either case.
+
+SROS2: with ROS_SECURITY_ENABLE=true and ROS_SECURITY_KEYSTORE set in the environment,
+`enclave:=` / `demo_enclave:=` give each program its enclave (`--enclave`), and
+`bin_dir:=target/security` the binaries built with `--features security`
+(docs/security.md).
 """
 
 import os
@@ -62,7 +68,13 @@ ARGUMENTS = [
     ("use_sim_time", "false", "true: stamp with /clock (rosgraph_msgs/Clock) instead of the system clock"),
     ("bin_dir", "" if INSTALLED else os.path.join(HOME, "target", "release"),
      "folder holding the biped_dynamics_node and biped_demo_gait binaries (cargo build --release); empty: the "
-     "installed package's executables (as `ros2 run biped_dynamics ...` finds them)"),
+     "installed package's executables (as `ros2 run biped_dynamics ...` finds them); target/security for the "
+     "SROS2 build"),
+    ("enclave", "",
+     "SROS2 enclave of the node (--enclave), e.g. /biped/biped_dynamics_node; used when ROS_SECURITY_ENABLE=true "
+     "(with ROS_SECURITY_KEYSTORE); empty = rcl's default, unless ROS_SECURITY_ENCLAVE_OVERRIDE is set"),
+    ("demo_enclave", "",
+     "SROS2 enclave of the demo gait (--enclave); empty = the node's enclave argument"),
 ]
 
 
@@ -75,6 +87,10 @@ def _executable(bin_dir, name):
     if bin_dir:
         return {"executable": os.path.join(bin_dir, name)}
     return {"package": PACKAGE, "executable": name}
+
+
+def _enclave(name):
+    return ["--enclave", name.strip()] if name.strip() else []
 
 
 def launch_setup(context):
@@ -95,6 +111,7 @@ def launch_setup(context):
             parameters=[v["params_file"], node_params],
             respawn=_true(v["respawn"]),
             respawn_delay=float(v["respawn_delay"]),
+            ros_arguments=_enclave(v["enclave"]),
             output="screen",
         )
     ]
@@ -105,6 +122,7 @@ def launch_setup(context):
                 name="biped_demo_gait",
                 namespace=v["namespace"],
                 parameters=[dict(common, echo=True)],
+                ros_arguments=_enclave(v["demo_enclave"] or v["enclave"]),
                 output="screen",
             )
         )

@@ -21,4 +21,5 @@ pub mod names;
 pub mod node;
 pub mod param_services;
 pub mod params;
+pub mod security;
 pub mod throttle;

@@ -6,10 +6,11 @@
 
 use super::engine::{Heard, Outputs};
 use super::settings::RobotSettings;
-use crate::endpoints::{latched, publisher, reliable_volatile, send};
+use crate::endpoints::{latched, reliable_volatile, send, try_publisher, unless_denied};
 use crate::logging::LogSink;
 use crate::msgs::*;
 use crate::names::Resolver;
+use crate::security::Denied;
 use crate::throttle::Throttle;
 use ros2_client::{Node, Publisher};
 
@@ -94,41 +95,88 @@ impl Names {
 /// A per-JointState output, written only while a subscriber is matched: the outputs are
 /// volatile, so a message nobody has matched is lost anyway, and serialising the nine
 /// outputs of every JointState is most of the node's CPU (tests/bench/README.md).
+/// Without a publisher (access control denied the topic) it is never heard.
 pub struct Output<M: serde::Serialize> {
-    publisher: Publisher<M>,
+    publisher: Option<Publisher<M>>,
     heard: bool,
 }
 
 impl<M: serde::Serialize> Output<M> {
-    fn new(publisher: Publisher<M>) -> Output<M> {
+    fn new(publisher: Option<Publisher<M>>) -> Output<M> {
         Output { publisher, heard: false }
     }
 
     /// Re-reads the matched subscriber count (ros2-client's, kept by the node's spinner).
     pub fn refresh(&mut self, node: &Node) {
-        self.heard = self.publisher.get_subscription_count(node) > 0;
+        self.heard = self.publisher.as_ref().is_some_and(|p| p.get_subscription_count(node) > 0);
     }
 
     pub fn send(&self, m: impl FnOnce() -> M, topic: &str, th: &mut Throttle<1>, log: &dyn LogSink) {
-        if self.heard {
-            send(&self.publisher, m(), topic, th, log);
+        if let (true, Some(p)) = (self.heard, &self.publisher) {
+            send(p, m(), topic, th, log);
         }
     }
 }
 
-/// A publisher that a setting (or the robot) may switch off.
-fn optional<M: serde::Serialize>(
-    on: bool,
-    node: &mut Node,
-    topic: &str,
-    package: &str,
-    ty: &str,
-    qos: ros2_client::QosProfile,
-) -> Result<Option<Publisher<M>>, String> {
-    if on {
-        Ok(Some(publisher(node, topic, package, ty, qos)?))
-    } else {
-        Ok(None)
+/// What creating the publishers needs besides the topic: the node, and where access
+/// control's refusals are noted.
+pub struct Make<'a> {
+    pub node: &'a mut Node,
+    pub denied: &'a mut Denied,
+}
+
+impl Make<'_> {
+    /// A publisher, or None when access control denies it.
+    fn publisher<M: serde::Serialize>(
+        &mut self,
+        topic: &str,
+        package: &str,
+        ty: &str,
+        qos: ros2_client::QosProfile,
+    ) -> Result<Option<Publisher<M>>, String> {
+        unless_denied(try_publisher(self.node, topic, package, ty, qos), self.denied, || format!("publish {topic}"))
+    }
+
+    fn output<M: serde::Serialize>(
+        &mut self,
+        topic: &str,
+        package: &str,
+        ty: &str,
+        qos: ros2_client::QosProfile,
+    ) -> Result<Output<M>, String> {
+        Ok(Output::new(self.publisher(topic, package, ty, qos)?))
+    }
+
+    /// An output that a setting (or the robot) may switch off.
+    fn optional_output<M: serde::Serialize>(
+        &mut self,
+        on: bool,
+        topic: &str,
+        package: &str,
+        ty: &str,
+        qos: ros2_client::QosProfile,
+    ) -> Result<Option<Output<M>>, String> {
+        if on {
+            Ok(Some(self.output(topic, package, ty, qos)?))
+        } else {
+            Ok(None)
+        }
+    }
+
+    /// A publisher that a setting may switch off.
+    fn optional<M: serde::Serialize>(
+        &mut self,
+        on: bool,
+        topic: &str,
+        package: &str,
+        ty: &str,
+        qos: ros2_client::QosProfile,
+    ) -> Result<Option<Publisher<M>>, String> {
+        if on {
+            self.publisher(topic, package, ty, qos)
+        } else {
+            Ok(None)
+        }
     }
 }
 
@@ -151,22 +199,22 @@ pub struct Publishers {
 }
 
 impl Publishers {
-    pub fn create(node: &mut Node, n: &Names, s: &RobotSettings) -> Result<Publishers, String> {
+    pub fn create(mut m: Make, n: &Names, s: &RobotSettings) -> Result<Publishers, String> {
         let q = || reliable_volatile(OUTPUT_DEPTH);
         let feet = s.feet.is_some();
         Ok(Publishers {
-            link_poses: Output::new(publisher(node, &n.link_poses, "geometry_msgs", "PoseArray", q())?),
-            com: Output::new(publisher(node, &n.com, "geometry_msgs", "PointStamped", q())?),
-            com_velocity: Output::new(publisher(node, &n.com_velocity, "geometry_msgs", "Vector3Stamped", q())?),
-            pivot: optional(feet, node, &n.pivot, "geometry_msgs", "PointStamped", q())?.map(Output::new),
-            coordinates: optional(feet, node, &n.coordinates, "geometry_msgs", "Vector3Stamped", q())?.map(Output::new),
-            rates: optional(feet, node, &n.rates, "geometry_msgs", "Vector3Stamped", q())?.map(Output::new),
-            capture_point: optional(feet, node, &n.capture_point, "geometry_msgs", "PointStamped", q())?.map(Output::new),
-            markers: optional(s.publish_markers, node, &n.markers, "visualization_msgs", "MarkerArray", q())?.map(Output::new),
+            link_poses: m.output(&n.link_poses, "geometry_msgs", "PoseArray", q())?,
+            com: m.output(&n.com, "geometry_msgs", "PointStamped", q())?,
+            com_velocity: m.output(&n.com_velocity, "geometry_msgs", "Vector3Stamped", q())?,
+            pivot: m.optional_output(feet, &n.pivot, "geometry_msgs", "PointStamped", q())?,
+            coordinates: m.optional_output(feet, &n.coordinates, "geometry_msgs", "Vector3Stamped", q())?,
+            rates: m.optional_output(feet, &n.rates, "geometry_msgs", "Vector3Stamped", q())?,
+            capture_point: m.optional_output(feet, &n.capture_point, "geometry_msgs", "PointStamped", q())?,
+            markers: m.optional_output(s.publish_markers, &n.markers, "visualization_msgs", "MarkerArray", q())?,
             // tf2_ros's TransformBroadcaster keeps 100.
-            tf: optional(s.publish_tf, node, &n.tf, "tf2_msgs", "TFMessage", reliable_volatile(100))?.map(Output::new),
-            tf_static: optional(s.publish_tf, node, &n.tf_static, "tf2_msgs", "TFMessage", latched())?,
-            robot_description: optional(s.publish_robot_description, node, &n.robot_description, "std_msgs", "String", latched())?,
+            tf: m.optional_output(s.publish_tf, &n.tf, "tf2_msgs", "TFMessage", reliable_volatile(100))?,
+            tf_static: m.optional(s.publish_tf, &n.tf_static, "tf2_msgs", "TFMessage", latched())?,
+            robot_description: m.optional(s.publish_robot_description, &n.robot_description, "std_msgs", "String", latched())?,
         })
     }
 
