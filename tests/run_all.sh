@@ -3,6 +3,7 @@
 #   1. the Rust suite (library, CLI, node unit tests; benchmarks compiled and run once),
 #   2. the ROS 2 Jazzy environment from PyPI (venv + our interface build; cached),
 #   3. SROS2's parts (Debian packages, the secured build, a secured Fast DDS peer; cached),
+#      and colcon with colcon-ros-cargo (PyPI; cached),
 #   4. the pytest suite on real rclpy, inside a loopback-only network namespace.
 # Usage: tests/run_all.sh        (BIPED_SKIP_ROS=1 runs step 1 only, for quick local work)
 set -euo pipefail
@@ -25,6 +26,9 @@ bash tests/ros/setup_ros_env.sh
 
 step "SROS2: Debian's Fast DDS and OpenSSL, sros2's Python deps, the secured binaries and peer"
 bash tests/ros/setup_security.sh
+
+step "colcon, colcon-ros-cargo and cargo-ament-build (PyPI; cached)"
+bash tests/ros/setup_colcon.sh
 
 step "ROS 2 suite on real rclpy, in a loopback-only network namespace"
 export BIPED_NODE_BIN="$PWD/target/release/biped_dynamics_node"
