@@ -1,10 +1,12 @@
 //! The ros2msg schemas of the node's outputs, as rosbag2 writes them into MCAP: the
 //! message's own definition, then each type it uses once, after a line of 80 `=` and
-//! `MSG: package/Type`. The .msg texts in `msg/` are ROS 2 Jazzy's (common_interfaces,
+//! `MSG: package/Type`. The node's own messages come from the interface package (`msg/` at
+//! the repository's root); the .msg texts in `src/bag/msg/` are ROS 2 Jazzy's (common_interfaces,
 //! rcl_interfaces' builtin_interfaces, geometry2's tf2_msgs; Apache-2.0), unchanged.
 
 /// (package/Type, definition)
 const DEFINITIONS: &[(&str, &str)] = &[
+    ("biped_dynamics_interfaces/CentroidalMomentum", include_str!("../../msg/msg/CentroidalMomentum.msg")),
     ("builtin_interfaces/Duration", include_str!("msg/builtin_interfaces/Duration.msg")),
     ("builtin_interfaces/Time", include_str!("msg/builtin_interfaces/Time.msg")),
     ("geometry_msgs/Point", include_str!("msg/geometry_msgs/Point.msg")),

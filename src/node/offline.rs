@@ -20,6 +20,7 @@ pub enum Topic {
     Coordinates,
     Rates,
     CapturePoint,
+    CentroidalMomentum,
     Markers,
     Tf,
     TfStatic,
@@ -27,7 +28,7 @@ pub enum Topic {
 }
 
 impl Topic {
-    pub const ALL: [Topic; 11] = [
+    pub const ALL: [Topic; 12] = [
         Topic::LinkPoses,
         Topic::Com,
         Topic::ComVelocity,
@@ -35,6 +36,7 @@ impl Topic {
         Topic::Coordinates,
         Topic::Rates,
         Topic::CapturePoint,
+        Topic::CentroidalMomentum,
         Topic::Markers,
         Topic::Tf,
         Topic::TfStatic,
@@ -52,6 +54,7 @@ impl Topic {
             Topic::Coordinates => "pendulum/coordinates",
             Topic::Rates => "pendulum/rates",
             Topic::CapturePoint => "capture_point",
+            Topic::CentroidalMomentum => "centroidal_momentum",
             Topic::Markers => "markers",
             Topic::Tf => "/tf",
             Topic::TfStatic => "/tf_static",
@@ -65,6 +68,7 @@ impl Topic {
             Topic::LinkPoses => "geometry_msgs/msg/PoseArray",
             Topic::Com | Topic::Pivot | Topic::CapturePoint => "geometry_msgs/msg/PointStamped",
             Topic::ComVelocity | Topic::Coordinates | Topic::Rates => "geometry_msgs/msg/Vector3Stamped",
+            Topic::CentroidalMomentum => "biped_dynamics_interfaces/msg/CentroidalMomentum",
             Topic::Markers => "visualization_msgs/msg/MarkerArray",
             Topic::Tf | Topic::TfStatic => "tf2_msgs/msg/TFMessage",
             Topic::RobotDescription => "std_msgs/msg/String",
@@ -108,7 +112,7 @@ impl Offline {
         warnings.extend(more);
         let mut core = Core::new(robot)?;
         // Every output is written, as for a node whose every output is heard.
-        core.heard = Heard { link_poses: true, markers: true, tf: true };
+        core.heard = Heard { link_poses: true, markers: true, tf: true, momentum: true };
         Ok((Offline { core, params }, warnings))
     }
 
@@ -186,6 +190,9 @@ impl Offline {
                 sink.put(Topic::CapturePoint, &o.capture_point);
             }
         }
+        if o.has_centroidal_momentum {
+            sink.put(Topic::CentroidalMomentum, &o.centroidal_momentum);
+        }
         if markers {
             sink.put(Topic::Markers, &o.markers);
         }
@@ -244,9 +251,9 @@ mod tests {
         assert_eq!([com.point.x, com.point.y, com.point.z], s.com);
         sink.0.clear();
         let (s, _) = o.joint_state(&thesis_js(2, q, Some([0.1; 8])), &mut sink).unwrap();
-        assert_eq!(sink.0.len(), 9);
+        assert_eq!(sink.0.len(), 10);
         assert!(s.capture_point.is_some());
-        assert_eq!(o.topics().len(), 11);
+        assert_eq!(o.topics().len(), 12);
     }
 
     #[test]

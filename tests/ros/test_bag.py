@@ -200,6 +200,7 @@ def test_thesis_output_topics_types_and_times(thesis_bag):
         "/com_velocity": "geometry_msgs/msg/Vector3Stamped", "/pendulum/pivot": "geometry_msgs/msg/PointStamped",
         "/pendulum/coordinates": "geometry_msgs/msg/Vector3Stamped",
         "/pendulum/rates": "geometry_msgs/msg/Vector3Stamped", "/capture_point": "geometry_msgs/msg/PointStamped",
+        "/centroidal_momentum": "biped_dynamics_interfaces/msg/CentroidalMomentum",
         "/markers": "visualization_msgs/msg/MarkerArray", "/tf": "tf2_msgs/msg/TFMessage",
         "/tf_static": "tf2_msgs/msg/TFMessage", "/robot_description": "std_msgs/msg/String",
     }, types
