@@ -169,7 +169,7 @@ impl Message for JointState {}
 
 /// Deserialises a JointState into one kept from message to message: its name strings
 /// and value vectors keep their capacity, so a stream of JointStates of the same joints
-/// allocates nothing after the first (the node's per-message path, issue 10). What the
+/// allocates nothing after the first (the node's per-message path). What the
 /// reader yields is only [`Refilled`]; the message is in the buffer.
 #[derive(Clone, Copy)]
 pub struct JointStateInto<'a>(pub &'a RefCell<JointState>);

@@ -635,7 +635,7 @@ pub(crate) mod tests {
 
     #[test]
     fn overflowing_velocities_are_refused_by_name() {
-        // Finite input (issue 10 item 6): 1e308 rad/s gives an infinite CoM velocity.
+        // Finite input: 1e308 rad/s gives an infinite CoM velocity.
         let mut c = core();
         let e = c.process(&joint_state(&Q, Some(&[1e308; 8]), 1, 0)).unwrap_err();
         assert_eq!(e.reason, Reason::Overflow, "{}", e.message);
