@@ -280,7 +280,7 @@ proptest! {
     }
 }
 
-// ---- ROS parameter files (issue 10 item 8) ----
+// ---- ROS parameter files ----
 
 /// One piece of a hostile parameter file.
 fn params_piece() -> impl Strategy<Value = Vec<u8>> {

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# RSS soak of biped_dynamics_node (issue 5): JointState at 1 kHz for 10 minutes from a
+# RSS soak of biped_dynamics_node: JointState at 1 kHz for 10 minutes from a
 # reliable rclpy publisher, VmRSS sampled every second, loss and latency over the window.
 #
 #   tests/bench/soak.sh [--soak-seconds S] [--soak-rate HZ] [--targets ours,baseline]

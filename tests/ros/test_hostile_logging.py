@@ -1,4 +1,4 @@
-"""The node's log output under hostile conditions (issue 10, items 1 and 9).
+"""The node's log output under hostile conditions.
 
 - A reader of its stderr that goes away (``node 2>&1 | head``) must not stop it: the next
   log line used to panic (exit 101).

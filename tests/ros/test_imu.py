@@ -1,4 +1,4 @@
-"""Gravity, not the pelvis, defines "vertical" (issue 9 item 4): with ``use_imu`` the node
+"""Gravity, not the pelvis, defines "vertical": with ``use_imu`` the node
 takes the base orientation from sensor_msgs/Imu and publishes the CoM, pivot, pendulum
 state and capture point in the REP-120 footprint frame, which it puts on /tf.
 

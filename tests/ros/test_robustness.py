@@ -1,4 +1,4 @@
-"""Robustness of biped_dynamics_node on real rclpy (Fast DDS), issue 5.
+"""Robustness of biped_dynamics_node on real rclpy (Fast DDS).
 
     cargo build --release --bin biped_dynamics_node
     bash tests/ros/setup_ros_env.sh
@@ -516,7 +516,7 @@ def test_node_never_stays_deaf_after_sigstop_sigcont(start_node, probe, executor
 
 
 # --------------------------------------------------------------------------------------
-# huge samples (issue 10 item 3)
+# huge samples
 # --------------------------------------------------------------------------------------
 
 MAX_SAMPLE_BYTES = 1 << 20  # src/node/input.rs
@@ -589,7 +589,7 @@ def test_huge_joint_states_are_refused_unread_and_memory_stays_at_baseline(start
 
 
 # --------------------------------------------------------------------------------------
-# restarts under load (issue 10 item 11)
+# restarts under load
 # --------------------------------------------------------------------------------------
 
 def test_long_lived_subscriber_gets_com_from_each_instance_after_kill_9_restarts(start_node, probe, executor):
