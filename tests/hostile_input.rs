@@ -1,4 +1,4 @@
-//! Hostile input to the model, the CLI and the node : scaled base
+//! Hostile input to the model, the CLI and the node: scaled base
 //! quaternions, descriptions whose derived quantities overflow, names that are XML, and
 //! config and ROS parameter files that are devices, pipes, huge or nested without end. Each is either
 //! handled exactly or refused with one line naming what is wrong.
