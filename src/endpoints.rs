@@ -108,6 +108,23 @@ pub fn try_best_effort_subscription<M: 'static>(
     node.create_subscription::<M>(&t, Some(qos)).map_err(|e| Refused::of(e, || format!("subscription on '{resolved}'")))
 }
 
+/// A reader with the QoS rclcpp's override parameters give it ([`ReaderQos`]), telling
+/// access control's refusal apart.
+pub fn try_subscription_with<M: 'static>(
+    node: &mut Node,
+    resolved: &str,
+    package: &str,
+    ty: &str,
+    q: crate::node::settings::ReaderQos,
+) -> Result<Subscription<M>, Refused> {
+    let qos = QosProfile::subscription_default()
+        .reliability(if q.reliable { Reliability::Reliable { when_full: WhenFull::DEFAULT } } else { Reliability::BestEffort })
+        .durability(if q.transient_local { Durability::TransientLocal } else { Durability::Volatile })
+        .history(if q.keep_all { History::KeepAll } else { History::KeepLast { depth: q.depth as _ } });
+    let t = try_topic(node, resolved, package, ty, &qos)?;
+    node.create_subscription::<M>(&t, Some(qos)).map_err(|e| Refused::of(e, || format!("subscription on '{resolved}'")))
+}
+
 /// A best-effort reader keeping the last `depth`: it matches reliable and best-effort
 /// writers alike, and never slows a reliable writer down.
 pub fn best_effort_subscription<M: 'static>(

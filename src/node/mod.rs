@@ -26,7 +26,7 @@ pub mod startup;
 
 use crate::app::{self, Program, Spin, Start, STOPPED};
 use crate::clock::Clock;
-use crate::endpoints::{send, suppressed, try_best_effort_subscription, try_server, unless_denied};
+use crate::endpoints::{send, suppressed, try_best_effort_subscription, try_server, try_subscription_with, unless_denied};
 use crate::logging::Logger;
 use crate::msgs::*;
 use crate::throttle::Throttle;
@@ -88,8 +88,10 @@ pub fn main(argv: &[String]) -> i32 {
 
 fn plan(start: &Start) -> Result<((NodeParams, RobotSettings), Vec<String>), String> {
     // Names first: a remapping that cannot work is bad input like a bad parameter.
-    Names::resolve(&start.resolver)?;
+    let names = Names::resolve(&start.resolver)?;
     let (params, mut warnings) = NodeParams::from_values(&start.values)?;
+    // rclcpp reads the overrides under the resolved topic name.
+    warnings.extend(settings::joint_states_qos(&params, &names.joint_states)?.1);
     let (robot, more) = settings::choose(&params)?;
     warnings.extend(more);
     Ok(((params, robot), warnings))
@@ -223,9 +225,14 @@ impl Wiring {
         // With SROS2, what the enclave's permissions deny is left out (and said once);
         // the node serves the rest.
         let mut denied = Denied::default();
-        // Input: a best-effort reader matches both reliable and best-effort writers.
+        // Input: a best-effort reader matches both reliable and best-effort writers, unless
+        // rclcpp's QoS-override parameters say otherwise (as robot_state_publisher's).
+        let (js_qos, _) = settings::joint_states_qos(params, &n.joint_states)?;
+        if js_qos.overridden {
+            log.info(&format!("{}: QoS from the qos_overrides parameters: {js_qos}", n.joint_states));
+        }
         let joint_states = unless_denied(
-            try_best_effort_subscription(&mut node, &n.joint_states, "sensor_msgs", "JointState", 10),
+            try_subscription_with(&mut node, &n.joint_states, "sensor_msgs", "JointState", js_qos),
             &mut denied,
             || format!("subscribe {}", n.joint_states),
         )?;

@@ -51,6 +51,9 @@ pub struct NodeParams {
     pub footprint_frame: String,
     /// base (REP-120: the base's yaw) | world (the IMU's heading)
     pub footprint_heading: String,
+    /// rclcpp's `qos_overrides.*` parameters as given, read against the resolved
+    /// joint_states topic by [`joint_states_qos`].
+    pub qos_overrides: Vec<(String, ParameterValue)>,
 }
 
 impl Default for NodeParams {
@@ -75,6 +78,7 @@ impl Default for NodeParams {
             imu_frame: String::new(),
             footprint_frame: "base_footprint".into(),
             footprint_heading: "base".into(),
+            qos_overrides: Vec::new(),
         }
     }
 }
@@ -133,6 +137,7 @@ impl NodeParams {
                 "imu_frame" => p.imu_frame = as_string(name, v)?,
                 "footprint_frame" => p.footprint_frame = as_string(name, v)?,
                 "footprint_heading" => p.footprint_heading = as_string(name, v)?,
+                n if n.starts_with("qos_overrides.") => p.qos_overrides.push((n.to_string(), v.clone())),
                 other => unknown.add(other),
             }
         }
@@ -171,6 +176,107 @@ impl NodeParams {
             ("footprint_frame", ParameterValue::String(self.footprint_frame.clone())),
             ("footprint_heading", ParameterValue::String(self.footprint_heading.clone())),
         ]
+    }
+}
+
+/// The joint_states reader's QoS: the node's default (best effort, volatile, keep last
+/// 10) with rclcpp's `qos_overrides.<resolved topic>.subscription.<policy>` parameters
+/// applied, as robot_state_publisher takes them; a bad value is one line naming the
+/// parameter. The other `qos_overrides.*` parameters give one warning naming them.
+pub fn joint_states_qos(p: &NodeParams, resolved: &str) -> Result<(ReaderQos, Option<String>), String> {
+    let mut qos = ReaderQos::default();
+    let mut others = UnknownParameters::default();
+    let prefix = format!("qos_overrides.{resolved}.subscription.");
+    for (name, v) in &p.qos_overrides {
+        let Some(policy) = name.strip_prefix(&prefix) else {
+            others.add(name);
+            continue;
+        };
+        let choice = |choices: &[&'static str]| -> Result<&'static str, String> {
+            match v {
+                ParameterValue::String(s) => choices.iter().copied().find(|c| *c == s.as_str()),
+                _ => None,
+            }
+            .ok_or_else(|| {
+                format!("parameter '{name}': expected one of {}, got {}", choices.join(", "), shown(v))
+            })
+        };
+        match policy {
+            "reliability" => qos.reliable = choice(&["reliable", "best_effort"])? == "reliable",
+            "durability" => qos.transient_local = choice(&["volatile", "transient_local"])? == "transient_local",
+            "history" => qos.keep_all = choice(&["keep_last", "keep_all"])? == "keep_all",
+            "depth" => {
+                qos.depth = match v {
+                    ParameterValue::Integer(d) if (1..=ReaderQos::MAX_DEPTH as i64).contains(d) => *d as usize,
+                    _ => {
+                        return Err(format!(
+                            "parameter '{name}': expected an integer from 1 to {}, got {}",
+                            ReaderQos::MAX_DEPTH,
+                            shown(v)
+                        ))
+                    }
+                }
+            }
+            _ => {
+                return Err(format!(
+                    "parameter '{name}': unknown QoS policy '{policy}' (the joint_states subscription takes reliability, durability, history, depth)"
+                ))
+            }
+        }
+        qos.overridden = true;
+    }
+    let known = [format!("{prefix}{{reliability,durability,history,depth}}")];
+    let known: Vec<&str> = known.iter().map(String::as_str).collect();
+    Ok((qos, others.warning(&known)))
+}
+
+/// A parameter value as the user wrote it, shortened.
+fn shown(v: &ParameterValue) -> String {
+    let s = match v {
+        ParameterValue::String(s) => format!("'{s}'"),
+        ParameterValue::Integer(i) => i.to_string(),
+        other => crate::params::type_name(other).to_string(),
+    };
+    if s.chars().count() > 64 {
+        format!("{}…", s.chars().take(64).collect::<String>())
+    } else {
+        s
+    }
+}
+
+/// A subscription's QoS, in the terms of rclcpp's QoS-override parameters.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ReaderQos {
+    pub reliable: bool,
+    pub transient_local: bool,
+    pub keep_all: bool,
+    pub depth: usize,
+    /// Some qos_overrides parameter applied.
+    pub overridden: bool,
+}
+
+impl ReaderQos {
+    /// Bounds what a keep-last reader may hold (each sample up to the input size limit).
+    pub const MAX_DEPTH: usize = 10_000;
+}
+
+impl Default for ReaderQos {
+    /// Best effort matches reliable and best-effort writers alike and never slows a
+    /// reliable writer down.
+    fn default() -> Self {
+        ReaderQos { reliable: false, transient_local: false, keep_all: false, depth: 10, overridden: false }
+    }
+}
+
+impl std::fmt::Display for ReaderQos {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let r = if self.reliable { "reliable" } else { "best_effort" };
+        let d = if self.transient_local { "transient_local" } else { "volatile" };
+        if self.keep_all {
+            write!(f, "{r}, {d}, keep_all")
+        } else {
+            write!(f, "{r}, {d}, keep_last {}", self.depth)
+        }
     }
 }
 
