@@ -4,7 +4,7 @@
 //! and the markers. Everything is sized at startup and filled in place.
 
 use super::gravity::Gravity;
-use super::input::{check_outputs, read_joints, Reason, Rejected};
+use super::input::{check_outputs, no_positions, read_joints, Reason, Rejected};
 use super::markers::Drawing;
 use super::settings::RobotSettings;
 use crate::msgs::*;
@@ -215,6 +215,9 @@ impl Core {
     /// state: the next sample is differenced against the latest accepted one.
     pub fn process(&mut self, js: &JointState) -> Result<&Outputs, Rejected> {
         let robot = &self.settings.robot;
+        if js.position.is_empty() {
+            no_positions(&js.name)?;
+        }
         read_joints(robot, &mut self.seen, &js.name, &js.position, "position", true, &mut self.q_new)?;
         let stamp_ns = js.header.stamp.to_nanos();
         let velocities = if !js.velocity.is_empty() {

@@ -74,9 +74,29 @@ pub enum Reason {
     NoImu = 6,
     /// Finite inputs whose outputs are not (velocities of 1e308).
     Overflow = 7,
+    /// Names but no positions (a velocity- or effort-only JointState).
+    NoPositions = 8,
 }
 
-pub const NUM_REASONS: usize = 8;
+pub const NUM_REASONS: usize = 9;
+
+/// As robot_state_publisher: a JointState that names joints but gives no positions
+/// (velocities or efforts only) updates nothing. Every output here is a function of the
+/// positions (TF, poses, CoM, pendulum; velocities are taken at a configuration), so the
+/// sample is refused whole rather than published against stale positions.
+pub fn no_positions(names: &[String]) -> Result<(), Rejected> {
+    if names.is_empty() {
+        return Ok(());
+    }
+    fail(
+        Reason::NoPositions,
+        format!(
+            "no positions (a velocity- or effort-only JointState about {}): TF, link poses, CoM and the other outputs \
+             need positions and are not updated",
+            some_names(names.iter().map(String::as_str), names.len())
+        ),
+    )
+}
 
 /// An input refused: why (its throttle slot) and the line that says it.
 #[derive(Clone, Debug, PartialEq)]
