@@ -3,6 +3,7 @@
     ros2 launch launch_scripts/biped_dynamics.launch.py [demo:=true] [namespace:=/biped]
         [params_file:=config/node_params.yaml] [config_file:=config/small_biped.yaml]
         [respawn:=true] [use_sim_time:=true] [bin_dir:=target/release]
+        [tf_owner:=biped|robot_state_publisher]
         [enclave:=/biped/biped_dynamics_node] [demo_enclave:=/biped/biped_demo_gait]
 
 `ros2 launch ... --show-args` lists every argument with its description. The binaries are
@@ -37,6 +38,10 @@ ARGUMENTS = [
      "URDF of the robot: its text becomes the node's robot_description parameter (as robot_state_publisher's "
      "launch files pass it) and wins over config_file for the node; the demo gait drives only the thesis/YAML "
      "robots"),
+    ("tf_owner", "biped",
+     "who publishes TF and robot_description: biped = this node (/tf, /tf_static, robot_description); "
+     "robot_state_publisher = a robot_state_publisher already running for this robot owns them, so the node "
+     "publishes neither (publish_tf:=false, publish_robot_description:=false)"),
     ("demo", "false",
      "true: also run biped_demo_gait, which publishes a walking motion on <namespace>/joint_states and prints "
      "what the node computes from it"),
@@ -73,6 +78,13 @@ def launch_setup(context):
         with open(v["urdf_file"], encoding="utf-8") as f:
             node_params["robot_description"] = f.read()
         node_params.pop("config_file", None)
+    owner = v["tf_owner"].strip()
+    if owner not in ("biped", "robot_state_publisher"):
+        raise ValueError(f"launch argument 'tf_owner': expected biped or robot_state_publisher, got '{owner}'")
+    if owner == "robot_state_publisher":
+        # Last in the list, so it wins over the parameter file.
+        node_params["publish_tf"] = False
+        node_params["publish_robot_description"] = False
     actions = [
         Node(
             executable=os.path.join(v["bin_dir"], "biped_dynamics_node"),
