@@ -562,6 +562,23 @@ mod tests {
     use crate::params::params_from_file;
 
     #[test]
+    fn qos_overrides_from_a_parameter_file_under_the_resolved_topic() {
+        let text = "/**:\n  ros__parameters:\n    qos_overrides:\n      /biped/joint_states:\n        subscription:\n          \
+                    reliability: reliable\n          depth: 4\n          history: keep_all\n      /joint_states:\n        \
+                    subscription:\n          depth: 3\n";
+        let values = params_from_file(text, "p.yaml", "/biped/biped_dynamics_node").unwrap();
+        let (p, w) = NodeParams::from_values(&values).unwrap();
+        assert!(w.is_empty(), "{w:?}");
+        let (q, warning) = joint_states_qos(&p, "/biped/joint_states").unwrap();
+        assert_eq!(q, ReaderQos { reliable: true, transient_local: false, keep_all: true, depth: 4, overridden: true });
+        assert!(warning.unwrap().contains("'qos_overrides./joint_states.subscription.depth'"));
+        let (q, _) = joint_states_qos(&p, "/joint_states").unwrap();
+        assert_eq!(q, ReaderQos { depth: 3, overridden: true, ..ReaderQos::default() });
+        let (q, none) = joint_states_qos(&NodeParams::default(), "/joint_states").unwrap();
+        assert_eq!((q, none), (ReaderQos::default(), None));
+    }
+
+    #[test]
     fn typed_parameters() {
         let (p, w) = NodeParams::from_values(&[]).unwrap();
         assert_eq!(p, NodeParams::default());
