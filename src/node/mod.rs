@@ -1,7 +1,7 @@
 //! `biped_dynamics_node`: the ROS 2 face of the model.
 //!
-//! Subscribes `joint_states` (sensor_msgs/JointState, best-effort reader: matches reliable
-//! and best-effort publishers) and publishes, stamped with each input's stamp, the link
+//! Subscribes `joint_states` (sensor_msgs/JointState, best-effort reader unless rclcpp's
+//! qos_overrides parameters say otherwise: matches reliable and best-effort publishers) and publishes, stamped with each input's stamp, the link
 //! poses, the whole-body CoM and its velocity, the inverted-pendulum pivot, coordinates
 //! and rates, the capture point, RViz markers, TF (`/tf`, and `/tf_static` once,
 //! transient-local) and the URDF on `robot_description` (once, transient-local). Offers the services
@@ -74,7 +74,9 @@ parameters   robot_description (URDF text), config_file ('' | FILE.urdf | FILE.y
              publish_tf (true), publish_robot_description (true), publish_markers (true),
              use_sim_time (false; true: /tf_static stamped with /clock),
              use_imu (false), imu_frame (root link), footprint_frame (base_footprint),
-             footprint_heading (base | world)
+             footprint_heading (base | world),
+             qos_overrides.<joint_states topic>.subscription.{reliability,durability,history,depth}
+             (rclcpp's, as robot_state_publisher's; default best_effort, volatile, keep_last 10)
 environment  ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE (LOCALHOST keeps DDS on 127.0.0.1);
              SROS2 (a build with --features security): ROS_SECURITY_ENABLE=true, ROS_SECURITY_KEYSTORE,
              ROS_SECURITY_ENCLAVE_OVERRIDE or --enclave, ROS_SECURITY_STRATEGY=Enforce (docs/security.md);
