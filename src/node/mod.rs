@@ -19,6 +19,7 @@ pub mod gravity;
 pub mod hot;
 pub mod input;
 pub mod markers;
+pub mod offline;
 pub mod publishers;
 pub mod services;
 pub mod settings;
