@@ -2,7 +2,7 @@
 
     ros2 launch biped_dynamics biped_dynamics.launch.py [demo:=true] [namespace:=/biped]
         [params_file:=FILE.yaml] [config_file:=ROBOT.yaml|ROBOT.urdf] [respawn:=true]
-        [use_sim_time:=true] [bin_dir:=DIR]
+        [use_sim_time:=true] [bin_dir:=DIR] [tf_owner:=biped|robot_state_publisher]
         [enclave:=/biped/biped_dynamics_node] [demo_enclave:=/biped/biped_demo_gait]
     ros2 launch launch_scripts/biped_dynamics.launch.py ...      (by path, in a clone)
 
@@ -59,6 +59,10 @@ ARGUMENTS = [
      "URDF of the robot: its text becomes the node's robot_description parameter (as robot_state_publisher's "
      "launch files pass it) and wins over config_file for the node; the demo gait drives only the thesis/YAML "
      "robots"),
+    ("tf_owner", "biped",
+     "who publishes TF and robot_description: biped = this node (/tf, /tf_static, robot_description); "
+     "robot_state_publisher = a robot_state_publisher already running for this robot owns them, so the node "
+     "publishes neither (publish_tf:=false, publish_robot_description:=false)"),
     ("demo", "false",
      "true: also run biped_demo_gait, which publishes a walking motion on <namespace>/joint_states and prints "
      "what the node computes from it"),
@@ -103,6 +107,13 @@ def launch_setup(context):
         with open(v["urdf_file"], encoding="utf-8") as f:
             node_params["robot_description"] = f.read()
         node_params.pop("config_file", None)
+    owner = v["tf_owner"].strip()
+    if owner not in ("biped", "robot_state_publisher"):
+        raise ValueError(f"launch argument 'tf_owner': expected biped or robot_state_publisher, got '{owner}'")
+    if owner == "robot_state_publisher":
+        # Last in the list, so it wins over the parameter file.
+        node_params["publish_tf"] = False
+        node_params["publish_robot_description"] = False
     actions = [
         Node(
             **_executable(v["bin_dir"], "biped_dynamics_node"),

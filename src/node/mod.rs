@@ -1,7 +1,7 @@
 //! `biped_dynamics_node`: the ROS 2 face of the model.
 //!
-//! Subscribes `joint_states` (sensor_msgs/JointState, best-effort reader: matches reliable
-//! and best-effort publishers) and publishes, stamped with each input's stamp, the link
+//! Subscribes `joint_states` (sensor_msgs/JointState, best-effort reader unless rclcpp's
+//! qos_overrides parameters say otherwise: matches reliable and best-effort publishers) and publishes, stamped with each input's stamp, the link
 //! poses, the whole-body CoM and its velocity, the inverted-pendulum pivot, coordinates
 //! and rates, the capture point, RViz markers, TF (`/tf`, and `/tf_static` once,
 //! transient-local) and the URDF on `robot_description` (once, transient-local). Offers the services
@@ -27,7 +27,7 @@ pub mod startup;
 
 use crate::app::{self, Program, Spin, Start, STOPPED};
 use crate::clock::Clock;
-use crate::endpoints::{send, suppressed, try_best_effort_subscription, try_server, unless_denied};
+use crate::endpoints::{send, suppressed, try_best_effort_subscription, try_server, try_subscription_with, unless_denied};
 use crate::logging::Logger;
 use crate::msgs::*;
 use crate::throttle::Throttle;
@@ -76,7 +76,9 @@ parameters   robot_description (URDF text), config_file ('' | FILE.urdf | FILE.y
              publish_tf (true), publish_robot_description (true), publish_markers (true),
              use_sim_time (false; true: /tf_static stamped with /clock),
              use_imu (false), imu_frame (root link), footprint_frame (base_footprint),
-             footprint_heading (base | world)
+             footprint_heading (base | world),
+             qos_overrides.<joint_states topic>.subscription.{reliability,durability,history,depth}
+             (rclcpp's, as robot_state_publisher's; default best_effort, volatile, keep_last 10)
 environment  ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE (LOCALHOST keeps DDS on 127.0.0.1);
              SROS2 (a build with --features security): ROS_SECURITY_ENABLE=true, ROS_SECURITY_KEYSTORE,
              ROS_SECURITY_ENCLAVE_OVERRIDE or --enclave, ROS_SECURITY_STRATEGY=Enforce (docs/security.md);
@@ -90,8 +92,10 @@ pub fn main(argv: &[String]) -> i32 {
 
 fn plan(start: &Start) -> Result<((NodeParams, RobotSettings), Vec<String>), String> {
     // Names first: a remapping that cannot work is bad input like a bad parameter.
-    Names::resolve(&start.resolver)?;
+    let names = Names::resolve(&start.resolver)?;
     let (params, mut warnings) = NodeParams::from_values(&start.values)?;
+    // rclcpp reads the overrides under the resolved topic name.
+    warnings.extend(settings::joint_states_qos(&params, &names.joint_states)?.1);
     let (robot, more) = settings::choose(&params)?;
     warnings.extend(more);
     Ok(((params, robot), warnings))
@@ -225,9 +229,14 @@ impl Wiring {
         // With SROS2, what the enclave's permissions deny is left out (and said once);
         // the node serves the rest.
         let mut denied = Denied::default();
-        // Input: a best-effort reader matches both reliable and best-effort writers.
+        // Input: a best-effort reader matches both reliable and best-effort writers, unless
+        // rclcpp's QoS-override parameters say otherwise (as robot_state_publisher's).
+        let (js_qos, _) = settings::joint_states_qos(params, &n.joint_states)?;
+        if js_qos.overridden {
+            log.info(&format!("{}: QoS from the qos_overrides parameters: {js_qos}", n.joint_states));
+        }
         let joint_states = unless_denied(
-            try_best_effort_subscription(&mut node, &n.joint_states, "sensor_msgs", "JointState", 10),
+            try_subscription_with(&mut node, &n.joint_states, "sensor_msgs", "JointState", js_qos),
             &mut denied,
             || format!("subscribe {}", n.joint_states),
         )?;
