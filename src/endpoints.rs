@@ -108,6 +108,22 @@ pub fn try_best_effort_subscription<M: 'static>(
     node.create_subscription::<M>(&t, Some(qos)).map_err(|e| Refused::of(e, || format!("subscription on '{resolved}'")))
 }
 
+/// A subscription's QoS, in the terms of rclcpp's QoS-override parameters.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ReaderQos {
+    pub reliable: bool,
+    pub transient_local: bool,
+    pub keep_all: bool,
+    pub depth: usize,
+    /// Some qos_overrides parameter applied.
+    pub overridden: bool,
+}
+
+impl ReaderQos {
+    /// Bounds what a keep-last reader may hold (each sample up to the input size limit).
+    pub const MAX_DEPTH: usize = 10_000;
+}
+
 /// A reader with the QoS rclcpp's override parameters give it ([`ReaderQos`]), telling
 /// access control's refusal apart.
 pub fn try_subscription_with<M: 'static>(
@@ -115,7 +131,7 @@ pub fn try_subscription_with<M: 'static>(
     resolved: &str,
     package: &str,
     ty: &str,
-    q: crate::node::settings::ReaderQos,
+    q: ReaderQos,
 ) -> Result<Subscription<M>, Refused> {
     let qos = QosProfile::subscription_default()
         .reliability(if q.reliable { Reliability::Reliable { when_full: WhenFull::DEFAULT } } else { Reliability::BestEffort })

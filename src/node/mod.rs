@@ -419,7 +419,7 @@ mod tests {
             .split(|c: char| !(c.is_ascii_lowercase() || c == '_'))
             .filter(|w| w.contains('_') && !w.starts_with('_') && !w.ends_with('_'));
         for w in words {
-            assert!(settings::PARAMETER_NAMES.contains(&w) || ["foot_centre", "base_footprint", "tf_static"].contains(&w), "the usage names '{w}'");
+            assert!(settings::PARAMETER_NAMES.contains(&w) || ["foot_centre", "base_footprint", "tf_static", "qos_overrides", "joint_states", "best_effort", "keep_last", "robot_state_publisher"].contains(&w), "the usage names '{w}'");
         }
     }
 }

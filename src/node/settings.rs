@@ -244,21 +244,7 @@ fn shown(v: &ParameterValue) -> String {
     }
 }
 
-/// A subscription's QoS, in the terms of rclcpp's QoS-override parameters.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct ReaderQos {
-    pub reliable: bool,
-    pub transient_local: bool,
-    pub keep_all: bool,
-    pub depth: usize,
-    /// Some qos_overrides parameter applied.
-    pub overridden: bool,
-}
-
-impl ReaderQos {
-    /// Bounds what a keep-last reader may hold (each sample up to the input size limit).
-    pub const MAX_DEPTH: usize = 10_000;
-}
+pub use crate::endpoints::ReaderQos;
 
 impl Default for ReaderQos {
     /// Best effort matches reliable and best-effort writers alike and never slows a
