@@ -86,9 +86,10 @@ def test_biped_interfaces_field_lists_literal():
         "f_x", "f_y", "q_alpha", "q_phi", "f_l", "q_used", "q_dot_used", "success", "message"]
     assert list(JointTorques.Request.get_fields_and_field_types()) == [
         "use_current_state", "name", "position", "velocity", "acceleration",
-        "floating_base", "base_pose", "base_velocity", "base_acceleration"]
+        "floating_base", "base_pose", "base_velocity", "base_acceleration",
+        "contacts", "mu", "sole_length", "sole_width"]
     assert list(JointTorques.Response.get_fields_and_field_types()) == [
-        "name", "effort", "base_wrench", "success", "message"]
+        "name", "effort", "base_wrench", "success", "message", "contact_wrenches"]
     assert PendulumForces.Request.get_fields_and_field_types()["q"] == "double[5]"
     assert JointTorques.Request.get_fields_and_field_types()["base_pose"] == "geometry_msgs/Pose"
 
