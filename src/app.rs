@@ -275,6 +275,11 @@ impl Spin {
         Ok(Spin { executor })
     }
 
+    /// Runs `f` beside the spinner until it ends; the spinner keeps running.
+    pub fn run<T>(&self, f: impl Future<Output = T>) -> T {
+        smol::block_on(self.executor.run(f))
+    }
+
     /// Runs `main_loop` beside the spinner until it ends, then stops the spinner.
     pub fn run_until(&self, node: &Node, main_loop: impl Future<Output = ()>) {
         smol::block_on(self.executor.run(main_loop));

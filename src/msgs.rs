@@ -619,6 +619,7 @@ pub mod marker {
     pub const LINE_LIST: i32 = 5;
     pub const ADD: i32 = 0;
     pub const DELETE: i32 = 2;
+    pub const DELETEALL: i32 = 3;
 }
 
 /// biped_dynamics_interfaces/srv/PendulumForces request (msg/srv/PendulumForces.srv).

@@ -1,7 +1,8 @@
 //! The six rcl_interfaces parameter services, served by the program itself.
 //!
 //! Every parameter is read once at startup, so while the program runs the values are
-//! fixed: get, list and describe answer from the values the program was started with,
+//! fixed (but for one the program keeps up to date: the node's `link_names` after a new
+//! robot): get, list and describe answer from the values the program was started with,
 //! and every set is refused with the reason, `use_sim_time` included. ros2-client's own
 //! services accept any boolean for `use_sim_time` whatever the node's validator says
 //! (its store checks that one parameter itself), and so answered "Set parameter
@@ -14,6 +15,7 @@ use ros2_client::parameters::raw;
 use ros2_client::rcl_interfaces::*;
 use ros2_client::{Name, Node, Server, ServiceMapping, ServiceTypeName};
 use std::collections::BTreeMap;
+use std::sync::{Arc, Mutex};
 
 /// The parameters as they were at startup, by name.
 #[derive(Clone, Debug, Default)]
@@ -87,6 +89,14 @@ impl Frozen {
             .collect()
     }
 
+    /// A value that follows the program's state (the node's `link_names` after a new
+    /// robot); a name not declared at startup is left out.
+    pub fn update(&mut self, name: &str, value: ParameterValue) {
+        if let Some(v) = self.values.get_mut(name) {
+            *v = value;
+        }
+    }
+
     /// Every set is refused: an unknown name as rclcpp refuses it, a known one as
     /// read-only.
     pub fn set(&self, name: &str) -> raw::SetParametersResult {
@@ -101,7 +111,8 @@ impl Frozen {
 
 /// The six servers; [`ParamServices::serve`] answers them until dropped.
 pub struct ParamServices {
-    frozen: Frozen,
+    /// Shared with the program, for [`Frozen::update`].
+    frozen: Arc<Mutex<Frozen>>,
     get: Server<GetParametersRequest, GetParametersResponse>,
     types: Server<GetParameterTypesRequest, GetParameterTypesResponse>,
     set: Server<SetParametersRequest, SetParametersResponse>,
@@ -127,7 +138,7 @@ impl ParamServices {
     pub fn new(node: &mut Node, frozen: Frozen) -> Result<ParamServices, String> {
         let fqn = node.fully_qualified_name();
         Ok(ParamServices {
-            frozen,
+            frozen: Arc::new(Mutex::new(frozen)),
             get: server(node, &fqn, "get_parameters", "GetParameters")?,
             types: server(node, &fqn, "get_parameter_types", "GetParameterTypes")?,
             set: server(node, &fqn, "set_parameters", "SetParameters")?,
@@ -137,10 +148,16 @@ impl ParamServices {
         })
     }
 
+    /// The values the services answer with.
+    pub fn values(&self) -> Arc<Mutex<Frozen>> {
+        Arc::clone(&self.frozen)
+    }
+
     /// Answers every request; a request that cannot be read or answered is dropped
     /// (the client times out, as with any lost reply).
     pub async fn serve(self) {
-        let f = &self.frozen;
+        // Never held across an await: the guard is taken for one answer.
+        let f = || self.frozen.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
         let mut get = self.get.receive_request_stream();
         let mut types = self.types.receive_request_stream();
         let mut set = self.set.receive_request_stream();
@@ -150,28 +167,32 @@ impl ParamServices {
         loop {
             futures::select! {
                 r = get.select_next_some() => if let Ok((id, q)) = r {
-                    let _ = self.get.async_send_response(id, GetParametersResponse { values: f.get(&q.names) }).await;
+                    let values = f().get(&q.names);
+                    let _ = self.get.async_send_response(id, GetParametersResponse { values }).await;
                 },
                 r = types.select_next_some() => if let Ok((id, q)) = r {
-                    let _ = self.types.async_send_response(id, GetParameterTypesResponse { values: f.types(&q.names) }).await;
+                    let values = f().types(&q.names);
+                    let _ = self.types.async_send_response(id, GetParameterTypesResponse { values }).await;
                 },
                 r = set.select_next_some() => if let Ok((id, q)) = r {
-                    let results = q.parameter.iter().map(|p| f.set(&p.name)).collect();
+                    let results = q.parameter.iter().map(|p| f().set(&p.name)).collect();
                     let _ = self.set.async_send_response(id, SetParametersResponse { results }).await;
                 },
                 r = set_atomically.select_next_some() => if let Ok((id, q)) = r {
                     // All or nothing: the first refusal refuses the whole set.
-                    let result = q.parameter.iter().map(|p| f.set(&p.name)).next().unwrap_or(raw::SetParametersResult {
+                    let result = q.parameter.iter().map(|p| f().set(&p.name)).next().unwrap_or(raw::SetParametersResult {
                         successful: true,
                         reason: String::new(),
                     });
                     let _ = self.set_atomically.async_send_response(id, SetParametersAtomicallyResponse { result }).await;
                 },
                 r = list.select_next_some() => if let Ok((id, q)) = r {
-                    let _ = self.list.async_send_response(id, ListParametersResponse { result: f.list(&q.prefixes, q.depth) }).await;
+                    let result = f().list(&q.prefixes, q.depth);
+                    let _ = self.list.async_send_response(id, ListParametersResponse { result }).await;
                 },
                 r = describe.select_next_some() => if let Ok((id, q)) = r {
-                    let _ = self.describe.async_send_response(id, DescribeParametersResponse { values: f.describe(&q.names) }).await;
+                    let values = f().describe(&q.names);
+                    let _ = self.describe.async_send_response(id, DescribeParametersResponse { values }).await;
                 },
                 complete => break,
             }

@@ -129,6 +129,18 @@ impl Hot {
         }
     }
 
+    /// A new robot, between two JointStates: the engine replaced (which outputs are heard
+    /// is the graph's, kept), the old robot's markers cleared. Returns the old engine, to
+    /// be dropped outside the lock.
+    pub fn rebuild(&mut self, core: Core, log: &dyn LogSink) -> Core {
+        let heard = self.core.heard;
+        let old = std::mem::replace(&mut self.core, core);
+        self.core.heard = heard;
+        self.first = true;
+        self.publishers.clear_markers(old.root_frame(), &self.names, &mut self.publish_throttle, log);
+        old
+    }
+
     /// Which outputs have a subscriber, after a change of the graph.
     pub fn refresh(&mut self, node: &ros2_client::Node) {
         self.core.heard = self.publishers.refresh(node);

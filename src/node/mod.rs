@@ -14,6 +14,7 @@
 //! [`crate::app`]. The inputs are handled on RustDDS's event-loop thread ([`hot`]);
 //! services, parameters, /clock, signals and the watchdog run on the main thread's executor.
 
+pub mod description;
 pub mod engine;
 pub mod gravity;
 pub mod hot;
@@ -37,7 +38,7 @@ use hot::{lock, Hot};
 use crate::security::Denied;
 use publishers::{Make, Names, Publishers};
 use ros2_client::{Message, Publisher, Server, Subscription};
-use settings::{NodeParams, RobotSettings};
+use settings::{DescriptionSource, NodeParams, RobotSettings};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -64,11 +65,14 @@ publishes    link_poses             geometry_msgs/PoseArray (the links of parame
              pendulum/rates         geometry_msgs/Vector3Stamped (alpha', phi', l')
              capture_point          geometry_msgs/PointStamped (xi = c + c'/omega, omega = sqrt(g/h))
              markers                visualization_msgs/MarkerArray (links, CoM, pendulum, capture point)
-             robot_description      std_msgs/String (the URDF, without frame_prefix; transient local, once)
+             robot_description      std_msgs/String (the URDF, without frame_prefix; transient local, once;
+                                    with description_source topic read instead, never published)
              /tf, /tf_static        tf2_msgs/TFMessage
 services     ~/pendulum_forces      biped_dynamics_interfaces/srv/PendulumForces
              ~/joint_torques        biped_dynamics_interfaces/srv/JointTorques
 parameters   robot_description (URDF text), config_file ('' | FILE.urdf | FILE.yaml),
+             description_source (auto: those, else the thesis robot | topic: wait for the URDF on
+             robot_description, rebuild on a new one),
              left_foot_frame, right_foot_frame (URDF links), left_foot_contact, right_foot_contact
              ([x, y, z] in the foot frame), link_names (read-only),
              axis_convention ('' | chained; thesis is the CLI's), stance_side (auto),
@@ -90,15 +94,32 @@ pub fn main(argv: &[String]) -> i32 {
     app::main(&PROGRAM, argv, plan, serve)
 }
 
-fn plan(start: &Start) -> Result<((NodeParams, RobotSettings), Vec<String>), String> {
+/// The parameters, and the robot unless it comes from the `robot_description` topic.
+type Plan = (NodeParams, Option<RobotSettings>);
+
+fn plan(start: &Start) -> Result<(Plan, Vec<String>), String> {
     // Names first: a remapping that cannot work is bad input like a bad parameter.
     let names = Names::resolve(&start.resolver)?;
-    let (params, mut warnings) = NodeParams::from_values(&start.values)?;
+    let (mut params, mut warnings) = NodeParams::from_values(&start.values)?;
     // rclcpp reads the overrides under the resolved topic name.
     warnings.extend(settings::joint_states_qos(&params, &names.joint_states)?.1);
+    if params.source()? == DescriptionSource::Topic {
+        warnings.extend(settings::check_for_topic(&params)?);
+        // The URDF's owner is whoever publishes it; publishing it back would be a second
+        // owner, and the node would hear itself.
+        if params.publish_robot_description && start.values.iter().any(|(name, _)| name == "publish_robot_description") {
+            warnings.push(format!(
+                "publish_robot_description true is ignored with description_source topic: the node reads {} and \
+                 does not publish it",
+                names.robot_description
+            ));
+        }
+        params.publish_robot_description = false;
+        return Ok(((params, None), warnings));
+    }
     let (robot, more) = settings::choose(&params)?;
     warnings.extend(more);
-    Ok(((params, robot), warnings))
+    Ok(((params, Some(robot)), warnings))
 }
 
 /// The transient-local outputs, written from the async side only and never under the
@@ -209,6 +230,10 @@ struct Wiring {
     joint_torques: Service<JointTorquesRequest, JointTorquesResponse>,
     clock: Clock,
     clock_sub: Option<Subscription<ClockMsg>>,
+    /// With description_source topic: the URDFs after the first.
+    description: Option<Subscription<StringMsg>>,
+    /// The values the parameter services answer with (`link_names` follows the robot).
+    parameters: Arc<Mutex<crate::param_services::Frozen>>,
     spin: Spin,
     node: ros2_client::Node,
     joined: app::Joined,
@@ -218,17 +243,52 @@ struct Wiring {
 }
 
 impl Wiring {
-    /// The node on the graph, its URDF sent; the inputs for the event-loop hook.
-    fn create(start: &Start, params: &NodeParams, robot: RobotSettings, n: &Names, log: &mut Logger) -> Result<(Wiring, hot::Inputs), String> {
+    /// The node on the graph, its URDF sent; the inputs for the event-loop hook. Without
+    /// a robot, waits for the first valid URDF on `robot_description` (None: a signal
+    /// came first).
+    fn create(
+        start: &Start,
+        params: &NodeParams,
+        robot: Option<RobotSettings>,
+        n: &Names,
+        log: &mut Logger,
+        signals: &mut futures::stream::Fuse<async_signal::Signals>,
+    ) -> Result<Option<(Wiring, hot::Inputs)>, String> {
         // Read-only: the robot's links in link_poses order, for clients to name the poses.
         let mut declared = params.declared();
-        declared.push(("link_names", crate::params::ParameterValue::StringArray(robot.link_names())));
+        let links = robot.as_ref().map_or_else(Vec::new, RobotSettings::link_names);
+        declared.push(("link_names", crate::params::ParameterValue::StringArray(links)));
         let clock = Clock::new(params.use_sim_time);
         input::refuse_oversize_samples(log.stderr_name(), THROTTLE_PERIOD);
         let (context, mut node, joined, parameters) = app::join(log, start, declared)?;
+        let values = parameters.values();
         // With SROS2, what the enclave's permissions deny is left out (and said once);
         // the node serves the rest.
         let mut denied = Denied::default();
+        let (robot, description, spin) = match robot {
+            Some(robot) => (robot, None, Err(parameters)),
+            None => {
+                // As robot_state_publisher latches it: the one it sent is received.
+                let qos = settings::ReaderQos { reliable: true, transient_local: true, keep_all: false, depth: 1, overridden: false };
+                let sub = try_subscription_with::<StringMsg>(&mut node, &n.robot_description, "std_msgs", "String", qos)
+                    .map_err(String::from)?;
+                // The parameter services answer while the node waits.
+                let spin = Spin::start(&mut node, PROGRAM.name, parameters)?;
+                log.info(&format!(
+                    "description_source topic: waiting for the robot's URDF on {} (std_msgs/String, transient local)",
+                    n.robot_description
+                ));
+                let Some(robot) = spin.run(first_description(&sub, params, &n.robot_description, signals, log)) else {
+                    node.stop_spinner();
+                    return Ok(None);
+                };
+                values.lock().unwrap_or_else(std::sync::PoisonError::into_inner).update(
+                    "link_names",
+                    crate::params::ParameterValue::StringArray(robot.link_names()),
+                );
+                (robot, Some(sub), Ok(spin))
+            }
+        };
         // Input: a best-effort reader matches both reliable and best-effort writers, unless
         // rclcpp's QoS-override parameters say otherwise (as robot_state_publisher's).
         let (js_qos, _) = settings::joint_states_qos(params, &n.joint_states)?;
@@ -262,19 +322,89 @@ impl Wiring {
         let joint_torques =
             Service::create(Make { node: &mut node, denied: &mut denied }, &n.joint_torques, "JointTorques", |c, r| c.joint_torques(r), torques_refused)?;
         let clock_sub = app::clock_input(&mut node, &clock)?;
-        let spin = Spin::start(&mut node, PROGRAM.name, parameters)?;
+        let spin = match spin {
+            Ok(spin) => spin,
+            Err(parameters) => Spin::start(&mut node, PROGRAM.name, parameters)?,
+        };
         let latched = Latched::take(&core, &mut publishers, &n.robot_description, &mut Throttle::new(THROTTLE_PERIOD), log);
         let mut hot = Hot::new(core, publishers, n.clone());
         hot.refresh(&node);
         let inputs = hot::Inputs { joint_states, buffer: Default::default(), imu, imu_buffer: Default::default() };
         let hot = Arc::new(Mutex::new(hot));
-        Ok((Wiring { hot, latched, pendulum_forces, joint_torques, clock, clock_sub, spin, node, joined, denied, _context: context }, inputs))
+        let parameters = values;
+        let w = Wiring { hot, latched, pendulum_forces, joint_torques, clock, clock_sub, description, parameters, spin, node, joined, denied, _context: context };
+        Ok(Some((w, inputs)))
+    }
+
+    /// A URDF on `robot_description` after the first: the same is ignored, a bad one
+    /// refused (the robot kept), a new one built outside the lock and swapped in between
+    /// two JointStates, its fixed joints sent on /tf_static.
+    fn new_description(&self, text: &str, params: &NodeParams, n: &Names, th: &mut Throttle<1>, log: &Logger) {
+        let (same, name) = {
+            let hot = lock(&self.hot);
+            (hot.core.settings().urdf == text, hot.core.robot().name.clone())
+        };
+        if same {
+            log.info(&format!("the URDF on {} is the one served (robot '{name}'): nothing to rebuild", n.robot_description));
+            return;
+        }
+        let core = match settings::topic_robot(params, text, &n.robot_description).and_then(Core::new) {
+            Ok(core) => core,
+            Err(e) => {
+                log.warn(&format!("refused the URDF on {}: {e}; still serving robot '{name}'", n.robot_description));
+                return;
+            }
+        };
+        let links = core.settings().link_names();
+        let old = lock(&self.hot).rebuild(core, log);
+        let change = description::changes(old.robot(), lock(&self.hot).core.robot());
+        drop(old);
+        self.parameters
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .update("link_names", crate::params::ParameterValue::StringArray(links));
+        log.info(&format!("rebuilt the robot from a new URDF on {}: {change}", n.robot_description));
+        // Before the first /clock, that one sends them.
+        if self.clock.has_time() {
+            self.latched.send_static(&self.hot, self.clock.now(), &n.tf_static, th, log);
+        }
     }
 }
 
-fn serve(start: Start, (params, robot): (NodeParams, RobotSettings), signals: async_signal::Signals, log: &mut Logger) -> Result<(), String> {
+/// The first URDF on `robot_description` that makes a robot; the bad ones before it are
+/// refused, one line each. None when a signal comes first.
+async fn first_description(
+    sub: &Subscription<StringMsg>,
+    params: &NodeParams,
+    topic: &str,
+    signals: &mut futures::stream::Fuse<async_signal::Signals>,
+    log: &Logger,
+) -> Option<RobotSettings> {
+    let stream = sub.async_stream();
+    futures::pin_mut!(stream);
+    loop {
+        futures::select! {
+            m = stream.select_next_some() => match m {
+                Ok((m, _)) => match settings::topic_robot(params, &m.data, topic) {
+                    Ok(robot) => return Some(robot),
+                    Err(e) => log.warn(&format!("refused the URDF on {topic}: {e}; still waiting for one")),
+                },
+                Err(e) => log.warn(&format!("could not read a URDF on {topic}: {e}")),
+            },
+            signal = signals.select_next_some() => {
+                log.info(&format!("received {} while waiting for the URDF on {topic}: shutting down", app::signal_name(&signal)));
+                return None;
+            }
+        }
+    }
+}
+
+fn serve(start: Start, (params, robot): Plan, signals: async_signal::Signals, log: &mut Logger) -> Result<(), String> {
     let n = Names::resolve(&start.resolver)?;
-    let (w, inputs) = Wiring::create(&start, &params, robot, &n, log)?;
+    let mut signals = signals.fuse();
+    let Some((w, inputs)) = Wiring::create(&start, &params, robot, &n, log, &mut signals)? else {
+        return Ok(());
+    };
     let (lines, warnings) = startup::lines(&start.resolver.node_fqn(), w.joined.domain, &w.joined.range, &lock(&w.hot).core, &params, &n);
     for line in lines {
         log.info(&line);
@@ -308,14 +438,14 @@ fn serve(start: Start, (params, robot): (NodeParams, RobotSettings), signals: as
         let pf_stream = w.pendulum_forces.requests();
         let jt_stream = w.joint_torques.requests();
         let clock_stream = app::stream_of(&w.clock_sub);
+        let description_stream = app::stream_of(&w.description);
         // Subscriber counts change only on graph events; the spinner updates them before
         // it sends the event. The channel drops events when full, so the watchdog's tick
         // refreshes too.
         let graph = futures::stream::iter(w.node.status_receiver()).flatten().fuse();
         let mut hook_log = hook_log.fuse();
-        let mut signals = signals.fuse();
         let mut watchdog = StreamExt::fuse(smol::Timer::interval(WATCHDOG_PERIOD));
-        futures::pin_mut!(pf_stream, jt_stream, clock_stream, graph);
+        futures::pin_mut!(pf_stream, jt_stream, clock_stream, description_stream, graph);
         loop {
             futures::select! {
                 line = hook_log.select_next_some() => log_ref.log(line.0, &line.1),
@@ -326,6 +456,10 @@ fn serve(start: Start, (params, robot): (NodeParams, RobotSettings), signals: as
                     if w.clock.set(m.clock) {
                         w.latched.send_static(&w.hot, w.clock.now(), &n.tf_static, &mut publish_throttle, log_ref);
                     }
+                },
+                m = description_stream.select_next_some() => match m {
+                    Ok((m, _)) => w.new_description(&m.data, &params, &n, &mut publish_throttle, log_ref),
+                    Err(e) => log_ref.warn(&format!("could not read a URDF on {}: {e}", n.robot_description)),
                 },
                 signal = signals.select_next_some() => {
                     log_ref.info(&format!("received {}: shutting down", app::signal_name(&signal)));

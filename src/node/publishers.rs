@@ -243,6 +243,19 @@ impl Publishers {
         }
     }
 
+    /// One DELETEALL marker: RViz keeps every marker until told, and a new robot may have
+    /// fewer lines than the one drawn.
+    pub fn clear_markers(&self, frame: &FrameId, n: &Names, th: &mut Throttle<1>, log: &dyn LogSink) {
+        if let Some(p) = &self.markers {
+            let clear = Marker {
+                header: OutHeader { stamp: Time::ZERO, frame_id: frame.clone() },
+                action: marker::DELETEALL,
+                ..Marker::default()
+            };
+            p.send(|| MarkerList { markers: SharedSeq::new(vec![clear]) }, &n.markers, th, log);
+        }
+    }
+
     pub fn publish(&self, out: &Outputs, n: &Names, th: &mut Throttle<1>, log: &dyn LogSink) {
         self.link_poses.send(|| out.link_poses.clone(), &n.link_poses, th, log);
         self.com.send(|| out.com.clone(), &n.com, th, log);

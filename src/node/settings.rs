@@ -17,6 +17,8 @@ pub struct NodeParams {
     pub config_file: String,
     /// The URDF itself, as robot_state_publisher takes it.
     pub robot_description: String,
+    /// auto | topic: where the robot comes from ([`DescriptionSource`]).
+    pub description_source: String,
     /// The pendulum's feet (URDF link names); empty = the robot's own (the thesis
     /// robot's left_foot and right_foot; none for a URDF).
     pub left_foot_frame: String,
@@ -61,6 +63,7 @@ impl Default for NodeParams {
         NodeParams {
             config_file: String::new(),
             robot_description: String::new(),
+            description_source: "auto".into(),
             left_foot_frame: String::new(),
             right_foot_frame: String::new(),
             left_foot_contact: Vec::new(),
@@ -83,9 +86,10 @@ impl Default for NodeParams {
     }
 }
 
-pub const PARAMETER_NAMES: [&str; 20] = [
+pub const PARAMETER_NAMES: [&str; 21] = [
     "config_file",
     "robot_description",
+    "description_source",
     "left_foot_frame",
     "right_foot_frame",
     "left_foot_contact",
@@ -116,6 +120,7 @@ impl NodeParams {
             match name.as_str() {
                 "config_file" => p.config_file = as_string(name, v)?,
                 "robot_description" => p.robot_description = as_string(name, v)?,
+                "description_source" => p.description_source = as_string(name, v)?,
                 "left_foot_frame" => p.left_foot_frame = as_string(name, v)?,
                 "right_foot_frame" => p.right_foot_frame = as_string(name, v)?,
                 "left_foot_contact" => p.left_foot_contact = as_point(name, v)?,
@@ -145,19 +150,39 @@ impl NodeParams {
         if p.base_frame.trim().is_empty() {
             return Err("parameter 'base_frame' must not be empty".into());
         }
+        if p.source()? == DescriptionSource::Topic {
+            for (param, given) in [("robot_description", &p.robot_description), ("config_file", &p.config_file)] {
+                if !given.trim().is_empty() {
+                    return Err(format!(
+                        "parameter 'description_source' is 'topic' but '{param}' is set too: the robot comes from \
+                         one of them; leave '{param}' empty, or use description_source auto"
+                    ));
+                }
+            }
+        }
         Ok((p, warnings))
     }
 
-    /// (name, value) of every parameter, for declaring them on the node.
+    /// Where the robot comes from, checked.
+    pub fn source(&self) -> Result<DescriptionSource, String> {
+        match self.description_source.trim() {
+            "auto" => Ok(DescriptionSource::Auto),
+            "topic" => Ok(DescriptionSource::Topic),
+            other => Err(format!("parameter 'description_source': expected auto or topic, got '{other}'")),
+        }
+    }
+
     /// The IMU parameters, checked; None without `use_imu`.
     pub fn imu(&self) -> Result<Option<ImuSettings>, String> {
         ImuSettings::from_params(self.use_imu, &self.imu_frame, &self.footprint_frame, &self.footprint_heading)
     }
 
+    /// (name, value) of every parameter, for declaring them on the node.
     pub fn declared(&self) -> Vec<(&'static str, ParameterValue)> {
         vec![
             ("config_file", ParameterValue::String(self.config_file.clone())),
             ("robot_description", ParameterValue::String(self.robot_description.clone())),
+            ("description_source", ParameterValue::String(self.description_source.clone())),
             ("left_foot_frame", ParameterValue::String(self.left_foot_frame.clone())),
             ("right_foot_frame", ParameterValue::String(self.right_foot_frame.clone())),
             ("left_foot_contact", ParameterValue::DoubleArray(self.left_foot_contact.clone())),
@@ -177,6 +202,18 @@ impl NodeParams {
             ("footprint_heading", ParameterValue::String(self.footprint_heading.clone())),
         ]
     }
+}
+
+/// Where the node's robot comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DescriptionSource {
+    /// `robot_description` or `config_file` when given, else the embedded thesis robot;
+    /// the `robot_description` topic is not read (the node publishes its own there).
+    Auto,
+    /// The URDF on the `robot_description` topic (transient local), as Jazzy's
+    /// controller_manager takes it: the node waits for the first valid one and rebuilds
+    /// the robot on a different one.
+    Topic,
 }
 
 /// The joint_states reader's QoS: the node's default (best effort, volatile, keep last
@@ -373,16 +410,31 @@ pub fn choose(p: &NodeParams) -> Result<(RobotSettings, Vec<String>), String> {
                     p.base_frame
                 ));
             }
-            let s = RobotSettings::from_urdf(p, urdf, source)?;
-            crate::names::check_frame_ids("link", &p.frame_prefix, s.robot.links.iter().map(|l| l.name.as_str()))?;
-            s
+            urdf_robot(p, urdf, source)?
         }
         None => {
             let s = RobotSettings::from_description(p)?;
             crate::names::check_frame_ids("parameter 'base_frame'", &p.frame_prefix, [p.base_frame.as_str()])?;
+            check_servable(&s)?;
             s
         }
     };
+    if p.use_imu {
+        crate::names::check_frame_ids("parameter 'footprint_frame'", &p.frame_prefix, [p.footprint_frame.trim()])?;
+    }
+    Ok((settings, warnings))
+}
+
+/// A URDF robot as the node serves it: its links valid frame ids with the prefix, and a
+/// JointState naming all its joints within what the node reads of one sample.
+pub fn urdf_robot(p: &NodeParams, urdf: String, source: String) -> Result<RobotSettings, String> {
+    let s = RobotSettings::from_urdf(p, urdf, source)?;
+    crate::names::check_frame_ids("link", &p.frame_prefix, s.robot.links.iter().map(|l| l.name.as_str()))?;
+    check_servable(&s)?;
+    Ok(s)
+}
+
+fn check_servable(settings: &RobotSettings) -> Result<(), String> {
     let smallest = super::input::smallest_joint_state_bytes(settings.robot.joint_names());
     if smallest > u64::from(super::input::MAX_SAMPLE_BYTES) {
         return Err(format!(
@@ -393,10 +445,36 @@ pub fn choose(p: &NodeParams) -> Result<(RobotSettings, Vec<String>), String> {
             super::input::MAX_SAMPLE_BYTES
         ));
     }
+    Ok(())
+}
+
+/// With description_source `topic`, the parameters' checks that need no robot, at
+/// start-up (the rest are the received URDF's); the warnings worth a line.
+pub fn check_for_topic(p: &NodeParams) -> Result<Vec<String>, String> {
+    Stance::parse(&p.stance_side).map_err(|e| format!("parameter {e}"))?;
+    p.imu()?;
     if p.use_imu {
         crate::names::check_frame_ids("parameter 'footprint_frame'", &p.frame_prefix, [p.footprint_frame.trim()])?;
     }
-    Ok((settings, warnings))
+    let mut warnings = Vec::new();
+    if p.base_frame != NodeParams::default().base_frame {
+        warnings.push(format!("base_frame '{}' is ignored for a URDF robot: its frames are its link names", p.base_frame));
+    }
+    Ok(warnings)
+}
+
+/// The robot of a URDF received on the `robot_description` topic (`topic`, resolved),
+/// checked as a `robot_description` parameter is: not empty, within the size limit, a
+/// tree the node can serve with the node's parameters (feet, IMU link).
+pub fn topic_robot(p: &NodeParams, urdf: &str, topic: &str) -> Result<RobotSettings, String> {
+    if urdf.trim().is_empty() {
+        return Err("the URDF is empty".into());
+    }
+    let max = biped_model::description::MAX_DESCRIPTION_BYTES;
+    if urdf.len() as u64 > max {
+        return Err(format!("the URDF is {} bytes, more than the maximum of {max} bytes (16 MiB, as for config_file)", urdf.len()));
+    }
+    urdf_robot(p, urdf.to_string(), format!("topic {topic}"))
 }
 
 impl RobotSettings {
