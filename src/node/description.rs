@@ -14,17 +14,20 @@ pub fn changes(old: &Robot, new: &Robot) -> String {
     let joints = |r: &Robot| r.joint_names().map(str::to_string).collect::<Vec<_>>();
     let links = |r: &Robot| r.links.iter().map(|l| l.name.clone()).collect::<Vec<_>>();
     let fixed = |r: &Robot| r.fixed_joints.iter().map(|j| j.name.clone()).collect::<Vec<_>>();
+    let mass = if old.total_mass == new.total_mass {
+        format!("total mass {} kg", new.total_mass)
+    } else {
+        format!("total mass {} kg (was {})", new.total_mass, old.total_mass)
+    };
     format!(
-        "{name}: {}, {}, {}, total mass {} kg (was {})",
+        "{name}: {}, {}, {}, {mass}",
         counted("joints", &joints(old), &joints(new)),
         counted("links", &links(old), &links(new)),
         counted("fixed joints", &fixed(old), &fixed(new)),
-        new.total_mass,
-        old.total_mass
     )
 }
 
-/// "N what (was M; +added, -removed)", or "N what (unchanged)" when the names are the same.
+/// "N what (was M; +added, -removed)", or "N what (same names)" when the names are the same.
 fn counted(what: &str, old: &[String], new: &[String]) -> String {
     let added: Vec<&str> = new.iter().filter(|n| !old.contains(n)).map(String::as_str).collect();
     let removed: Vec<&str> = old.iter().filter(|n| !new.contains(n)).map(String::as_str).collect();

@@ -65,8 +65,7 @@ publishes    link_poses             geometry_msgs/PoseArray (the links of parame
              pendulum/rates         geometry_msgs/Vector3Stamped (alpha', phi', l')
              capture_point          geometry_msgs/PointStamped (xi = c + c'/omega, omega = sqrt(g/h))
              markers                visualization_msgs/MarkerArray (links, CoM, pendulum, capture point)
-             robot_description      std_msgs/String (the URDF, without frame_prefix; transient local, once;
-                                    with description_source topic read instead, never published)
+             robot_description      std_msgs/String (the URDF, no frame_prefix, transient local; description_source topic: read)
              /tf, /tf_static        tf2_msgs/TFMessage
 services     ~/pendulum_forces      biped_dynamics_interfaces/srv/PendulumForces
              ~/joint_torques        biped_dynamics_interfaces/srv/JointTorques
@@ -363,11 +362,11 @@ impl Wiring {
             .lock()
             .unwrap_or_else(std::sync::PoisonError::into_inner)
             .update("link_names", crate::params::ParameterValue::StringArray(links));
-        log.info(&format!("rebuilt the robot from a new URDF on {}: {change}", n.robot_description));
         // Before the first /clock, that one sends them.
         if self.clock.has_time() {
             self.latched.send_static(&self.hot, self.clock.now(), &n.tf_static, th, log);
         }
+        log.info(&format!("rebuilt the robot from a new URDF on {}: {change}", n.robot_description));
     }
 }
 

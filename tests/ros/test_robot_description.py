@@ -1,0 +1,142 @@
+"""The robot from the graph (`description_source:=topic`), on real rclpy: the URDF a
+transient-local `robot_description` publisher latched before the node started, or sends
+after; a new URDF mid-run (Bolt, then the 29-joint humanoid) rebuilds the robot; a bad
+one is refused by name and the running robot kept. Expected values are Pinocchio's
+(tests/data/gold/urdf/gold.json), never the node's own.
+
+    cargo build --release --bin biped_dynamics_node
+    bash tests/ros/netns.sh python -m pytest -q -c tests/ros/pytest.ini tests/ros/test_robot_description.py
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from conftest import spin_until
+from node_harness import Inbox, run_node_to_exit
+from test_any_robot import GOLD, GOLD_DIR, check_case, joint_state, read_link_names, subscribe
+from test_node import TIMEOUT, js_publisher, publish_until
+
+TOPIC = "/robot_description"
+
+
+def latched_qos():
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    return QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def description_publisher(probe):
+    """robot_state_publisher's robot_description writer: reliable, transient local, depth 1."""
+    from std_msgs.msg import String
+
+    return probe.create_publisher(String, TOPIC, latched_qos())
+
+
+def send(pub, text):
+    from std_msgs.msg import String
+
+    pub.publish(String(data=text))
+
+
+def urdf_of(robot):
+    return (GOLD_DIR / GOLD[robot]["file"]).read_text()
+
+
+def wait_log(executor, node, needle, count=1):
+    """Spins until the node's log holds `needle` `count` times; returns those lines."""
+    assert spin_until(executor, lambda: node.log().count(needle) >= count or not node.running(), TIMEOUT), node.log()
+    lines = [line for line in node.log().splitlines() if needle in line]
+    assert len(lines) >= count, node.log()
+    return lines
+
+
+def serves(executor, probe, node, robot, stamp0):
+    """The node answers every gold case of `robot` on com, link_poses and TF (the
+    /tf_static it latched now is this robot's) with Pinocchio's values."""
+    inbox = Inbox()
+    subscribe(probe, inbox)
+    pub = js_publisher(probe)
+    link_names = read_link_names(executor, probe)
+    assert link_names == list(GOLD[robot]["cases"][0]["links"]) or set(link_names) == set(GOLD[robot]["cases"][0]["links"])
+    for k, case in enumerate(GOLD[robot]["cases"]):
+        stamp = (stamp0 + k, 7)
+        msg = joint_state(case["q"], case["qd"], stamp)
+        assert publish_until(executor, pub, msg, lambda: all(
+            inbox.with_stamp(t, stamp) for t in ("/link_poses", "/com", "/tf")) and inbox["/tf_static"]), node.log()
+        check_case(inbox, robot, case, stamp, link_names)
+    probe.destroy_publisher(pub)
+    return link_names
+
+
+def test_a_urdf_latched_before_the_node_starts_it(start_node, probe, executor):
+    """robot_state_publisher latched the URDF before the node started: the node takes it,
+    serves that robot, and does not publish robot_description itself."""
+    desc = description_publisher(probe)
+    send(desc, urdf_of("bolt"))
+    node = start_node("-p", "description_source:=topic")
+    (started,) = wait_log(executor, node, "started ")
+    assert "robot 'bolt' from topic /robot_description (URDF)" in started, started
+    assert "URDF off (publish_robot_description false)" in node.log(), node.log()
+    serves(executor, probe, node, "bolt", 40)
+    # one writer on robot_description: ours; the node only reads it
+    assert probe.count_publishers(TOPIC) == 1
+    assert probe.count_subscribers(TOPIC) >= 1
+    assert node.running(), node.log()
+
+
+def test_the_node_waits_then_rebuilds_on_a_new_urdf_and_refuses_bad_ones(start_node, probe, executor):
+    """Started first, the node waits (its parameter services answer); a broken URDF before
+    the first good one is refused; Bolt starts it; a broken and an empty one are refused
+    and Bolt keeps being served; the humanoid rebuilds it, which is then served."""
+    node = start_node("-p", "description_source:=topic", "-p", "publish_robot_description:=true")
+    wait_log(executor, node, "waiting for the robot's URDF on /robot_description")
+    assert "publish_robot_description true is ignored with description_source topic" in node.log(), node.log()
+    assert read_link_names(executor, probe) == []  # no robot yet, but the node answers
+    desc = description_publisher(probe)
+    send(desc, "<robot name='broken'><link name='a'/>")
+    (refused,) = wait_log(executor, node, "refused the URDF on /robot_description")
+    assert "robot from topic /robot_description:" in refused and "still waiting for one" in refused, refused
+    assert "started " not in node.log()
+
+    send(desc, urdf_of("bolt"))
+    (started,) = wait_log(executor, node, "started ")
+    assert "robot 'bolt' from topic /robot_description" in started, started
+    serves(executor, probe, node, "bolt", 50)
+
+    # bad ones: refused by name, Bolt kept
+    for k, (text, why) in enumerate([("<robot name='broken'><link name='a'/>", "robot from topic /robot_description:"),
+                                     ("", "the URDF is empty")]):
+        send(desc, text)
+        lines = wait_log(executor, node, "refused the URDF on /robot_description", count=2 + k)
+        assert why in lines[-1] and "still serving robot 'bolt'" in lines[-1], lines[-1]
+    serves(executor, probe, node, "bolt", 60)
+
+    # the humanoid: rebuilt, its joints and links named, then served
+    send(desc, urdf_of("simple_humanoid_classical"))
+    (rebuilt,) = wait_log(executor, node, "rebuilt the robot from a new URDF on /robot_description")
+    humanoid, bolt = GOLD["simple_humanoid_classical"], GOLD["bolt"]
+    assert "robot 'bolt' -> 'simple_humanoid_classical'" in rebuilt, rebuilt
+    assert f"{len(humanoid['joints'])} joints (was {len(bolt['joints'])}; +{len(humanoid['joints'])} [" in rebuilt, rebuilt
+    assert all(j in rebuilt for j in bolt["joints"]), rebuilt  # every removed joint by name
+    links = serves(executor, probe, node, "simple_humanoid_classical", 70)
+    assert len(links) == len(humanoid["cases"][0]["links"])
+
+    # the same URDF again changes nothing
+    send(desc, urdf_of("simple_humanoid_classical"))
+    wait_log(executor, node, "is the one served (robot 'simple_humanoid_classical'): nothing to rebuild")
+    assert node.log().count("rebuilt the robot") == 1
+    assert node.running(), node.log()
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["-p", "description_source:=topic", "-p", "config_file:=x.urdf"],
+     "parameter 'description_source' is 'topic' but 'config_file' is set too"),
+    (["-p", "description_source:=graph"], "parameter 'description_source': expected auto or topic, got 'graph'"),
+])
+def test_bad_description_source_is_one_line_and_exit_2(args, needle):
+    code, out = run_node_to_exit(["--ros-args", *args])
+    assert code == 2, out
+    errors = [line for line in out.splitlines() if line.startswith(("[FATAL]", "[ERROR]"))]
+    assert len(errors) == 1 and needle in errors[0], out
+    assert "panicked" not in out, out
