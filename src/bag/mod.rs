@@ -372,6 +372,9 @@ pub fn run(o: &Options) -> Result<serde_json::Value, String> {
     if let Some(c) = &o.config {
         values.push(("config_file".into(), ParameterValue::String(c.clone())));
         values.push(("robot_description".into(), ParameterValue::String(String::new())));
+        // The node's description_source topic (a parameters file of a node reading the
+        // graph's URDF): here the robot is --config's.
+        values.push(("description_source".into(), ParameterValue::String("auto".into())));
     }
     let set = |name: &str| values.iter().rev().find(|(n, _)| n == name).is_some_and(|(_, v)| !matches!(v, ParameterValue::String(s) if s.trim().is_empty()) && !matches!(v, ParameterValue::NotSet));
     let mut robot_from = "parameters";
@@ -388,6 +391,7 @@ pub fn run(o: &Options) -> Result<serde_json::Value, String> {
             let urdf: crate::msgs::StringMsg = from_cdr(&data)
                 .map_err(|e| format!("{}: the first message on '{topic}' is not a std_msgs/msg/String: {e}", input.display()))?;
             values.push(("robot_description".into(), ParameterValue::String(urdf.data)));
+            values.push(("description_source".into(), ParameterValue::String("auto".into())));
             robot_from = "the recorded robot_description";
         }
     }

@@ -108,6 +108,11 @@ impl Offline {
     /// warnings the node would log).
     pub fn new(values: &[(String, ParameterValue)]) -> Result<(Offline, Vec<String>), String> {
         let (params, mut warnings) = NodeParams::from_values(values)?;
+        if params.source()? == settings::DescriptionSource::Topic {
+            return Err("parameter 'description_source' is 'topic', and there is no robot_description to read: \
+                        give the robot (a URDF) as config_file or robot_description"
+                .into());
+        }
         let (robot, more) = settings::choose(&params)?;
         warnings.extend(more);
         let mut core = Core::new(robot)?;
