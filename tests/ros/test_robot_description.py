@@ -112,13 +112,25 @@ def test_the_node_waits_then_rebuilds_on_a_new_urdf_and_refuses_bad_ones(start_n
         assert why in lines[-1] and "still serving robot 'bolt'" in lines[-1], lines[-1]
     serves(executor, probe, node, "bolt", 60)
 
-    # the humanoid: rebuilt, its joints and links named, then served
+    # the humanoid: rebuilt, its joints and links named, then served; RViz is told to
+    # forget Bolt's markers first (visualization_msgs DELETEALL = 3)
+    from visualization_msgs.msg import MarkerArray
+
+    markers = Inbox()
+    probe.create_subscription(MarkerArray, "/markers", markers.callback("/markers"), 50)
+    # the node writes an output only while a subscriber is matched: give its graph
+    # refresh (on discovery, and every second) time to see this one
+    spin_until(executor, lambda: False, 1.2)
     send(desc, urdf_of("simple_humanoid_classical"))
     (rebuilt,) = wait_log(executor, node, "rebuilt the robot from a new URDF on /robot_description")
     humanoid, bolt = GOLD["simple_humanoid_classical"], GOLD["bolt"]
     assert "robot 'bolt' -> 'simple_humanoid_classical'" in rebuilt, rebuilt
     assert f"{len(humanoid['joints'])} joints (was {len(bolt['joints'])}; +{len(humanoid['joints'])} [" in rebuilt, rebuilt
     assert all(j in rebuilt for j in bolt["joints"]), rebuilt  # every removed joint by name
+    assert spin_until(executor, lambda: any(len(m.markers) == 1 and m.markers[0].action == 3
+                                            for m in markers["/markers"]), TIMEOUT), node.log()
+    (clear,) = [m for m in markers["/markers"] if len(m.markers) == 1]
+    assert clear.markers[0].header.frame_id == GOLD["bolt"]["root"]
     links = serves(executor, probe, node, "simple_humanoid_classical", 70)
     assert len(links) == len(humanoid["cases"][0]["links"])
 
