@@ -81,7 +81,11 @@ def test_a_urdf_latched_before_the_node_starts_it(start_node, probe, executor):
     serves(executor, probe, node, "bolt", 40)
     # one writer on robot_description: ours; the node only reads it
     assert probe.count_publishers(TOPIC) == 1
-    assert probe.count_subscribers(TOPIC) >= 1
+    readers = [i for i in probe.get_subscriptions_info_by_topic(TOPIC) if i.node_name == "biped_dynamics_node"]
+    assert len(readers) == 1, readers
+    from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+    assert readers[0].qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+    assert readers[0].qos_profile.reliability == ReliabilityPolicy.RELIABLE
     assert node.running(), node.log()
 
 
@@ -152,3 +156,33 @@ def test_bad_description_source_is_one_line_and_exit_2(args, needle):
     errors = [line for line in out.splitlines() if line.startswith(("[FATAL]", "[ERROR]"))]
     assert len(errors) == 1 and needle in errors[0], out
     assert "panicked" not in out, out
+
+
+def test_auto_keeps_its_own_robot_and_does_not_listen(start_node, probe, executor):
+    """description_source auto (the default), nothing given: the thesis robot, published by
+    the node; a URDF another node latched on robot_description is not read."""
+    from std_msgs.msg import String
+
+    desc = description_publisher(probe)
+    send(desc, urdf_of("bolt"))
+    node = start_node()
+    (started,) = wait_log(executor, node, "started ")
+    assert "robot 'thesis_biped'" in started and "from topic" not in started, started
+    got = []
+    probe.create_subscription(String, TOPIC, got.append, latched_qos())
+    # two writers latch there: ours (Bolt) and the node's own (the thesis robot)
+    assert spin_until(executor, lambda: any('<robot name="thesis_biped"' in m.data for m in got), TIMEOUT)
+    readers = [i for i in probe.get_subscriptions_info_by_topic(TOPIC) if i.node_name == "biped_dynamics_node"]
+    assert readers == [], readers
+    spin_until(executor, lambda: False, 0.5)
+    assert "rebuilt" not in node.log() and "refused the URDF" not in node.log(), node.log()
+
+
+def test_a_signal_while_waiting_stops_cleanly(start_node, executor):
+    import signal
+
+    node = start_node("-p", "description_source:=topic")
+    wait_log(executor, node, "waiting for the robot's URDF")
+    code, _ = node.stop(signal.SIGINT)
+    assert code == 0, node.log()
+    assert "received SIGINT while waiting for the URDF on /robot_description: shutting down" in node.log(), node.log()
