@@ -18,74 +18,9 @@ mod common;
 use biped_model::inverse_dynamics::{self, BaseState};
 use biped_model::urdf_import::robot_from_urdf;
 use biped_model::{centre_of_mass, crba, kinematics, Data, Robot};
+use common::random_tree::{random_tree, Tree};
 use common::Rng;
 use nalgebra::{DVector, Isometry3, Translation3, UnitQuaternion, Vector3};
-
-#[derive(Clone, Debug)]
-struct Spec {
-    kind: &'static str,
-    parent: usize,
-    xyz: [f64; 3],
-    rpy: [f64; 3],
-    axis: [f64; 3],
-}
-
-struct Tree {
-    urdf: String,
-    /// Per link (index = link number, 0 the root): the joint that carries it.
-    joints: Vec<Option<Spec>>,
-}
-
-fn random_tree(rng: &mut Rng, n_links: usize) -> Tree {
-    let mut joints: Vec<Option<Spec>> = vec![None];
-    let mut urdf = String::from("<?xml version=\"1.0\"?>\n<robot name=\"random\">\n");
-    let inertial = |rng: &mut Rng, massless: bool| -> String {
-        if massless {
-            return String::new();
-        }
-        // A physical inertia: principal moments obeying the triangle inequality, turned.
-        let (a, b) = (rng.uniform(0.01, 0.5), rng.uniform(0.01, 0.5));
-        let c = rng.uniform((a - b).abs() + 1e-3, a + b);
-        let r = UnitQuaternion::from_euler_angles(rng.uniform(-3.0, 3.0), rng.uniform(-1.5, 1.5), rng.uniform(-3.0, 3.0));
-        let m = r.to_rotation_matrix().into_inner() * nalgebra::Matrix3::from_diagonal(&Vector3::new(a, b, c)) * r.to_rotation_matrix().into_inner().transpose();
-        format!(
-            "<inertial><origin xyz=\"{:?} {:?} {:?}\" rpy=\"{:?} {:?} {:?}\"/><mass value=\"{:?}\"/>\
-             <inertia ixx=\"{:?}\" ixy=\"{:?}\" ixz=\"{:?}\" iyy=\"{:?}\" iyz=\"{:?}\" izz=\"{:?}\"/></inertial>",
-            rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2),
-            rng.uniform(-3.0, 3.0), rng.uniform(-1.5, 1.5), rng.uniform(-3.0, 3.0),
-            rng.uniform(0.2, 3.0), m[(0, 0)], m[(0, 1)], m[(0, 2)], m[(1, 1)], m[(1, 2)], m[(2, 2)]
-        )
-    };
-    urdf += &format!("<link name=\"l0\">{}</link>\n", inertial(rng, false));
-    for l in 1..n_links {
-        let kind = match rng.next_u64() % 8 {
-            0 | 1 | 2 => "revolute",
-            3 | 4 => "continuous",
-            5 => "prismatic",
-            _ => "fixed",
-        };
-        let axis = match rng.next_u64() % 5 {
-            0 => [1.0, 0.0, 0.0],
-            1 => [0.0, -1.0, 0.0],
-            2 => [0.0, 0.0, 1.0],
-            _ => [rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0)],
-        };
-        let rpy = if rng.next_u64() % 2 == 0 { [0.0; 3] } else { [rng.uniform(-3.0, 3.0), rng.uniform(-1.5, 1.5), rng.uniform(-3.0, 3.0)] };
-        let spec = Spec { kind, parent: (rng.next_u64() % l as u64) as usize, xyz: [rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5)], rpy, axis };
-        // Massless links only where a fixed joint hangs them, so that M stays definite.
-        let massless = kind == "fixed" && rng.next_u64() % 2 == 0;
-        urdf += &format!("<link name=\"l{l}\">{}</link>\n", inertial(rng, massless));
-        urdf += &format!(
-            "<joint name=\"j{l}\" type=\"{kind}\"><parent link=\"l{}\"/><child link=\"l{l}\"/>\
-             <origin xyz=\"{:?} {:?} {:?}\" rpy=\"{:?} {:?} {:?}\"/><axis xyz=\"{:?} {:?} {:?}\"/>\
-             <limit lower=\"-3\" upper=\"3\" effort=\"10\" velocity=\"5\"/></joint>\n",
-            spec.parent, spec.xyz[0], spec.xyz[1], spec.xyz[2], spec.rpy[0], spec.rpy[1], spec.rpy[2], spec.axis[0], spec.axis[1], spec.axis[2]
-        );
-        joints.push(Some(spec));
-    }
-    urdf += "</robot>\n";
-    Tree { urdf, joints }
-}
 
 /// Link l's pose by walking the URDF from the root: origin ∘ joint motion, composed.
 fn reference_pose(tree: &Tree, robot: &Robot, q: &[f64], l: usize) -> Isometry3<f64> {
@@ -115,7 +50,7 @@ fn trees() -> Vec<(Tree, Robot)> {
     let mut rng = Rng(2024);
     (0..40)
         .map(|k| {
-            let tree = random_tree(&mut rng, 2 + k % 14);
+            let tree = random_tree(&mut rng, 2 + k % 14, false);
             let robot = robot_from_urdf(&tree.urdf).unwrap_or_else(|e| panic!("tree {k}: {e}\n{}", tree.urdf));
             (tree, robot)
         })

@@ -1,6 +1,8 @@
 //! Shared by the integration tests: the gold reference file and model construction.
 #![allow(dead_code)]
 
+pub mod random_tree;
+
 use biped_model::{Convention, Model, RobotDescription};
 use serde_json::Value;
 
