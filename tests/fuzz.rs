@@ -230,7 +230,7 @@ fn all_finite(v: &[f64]) -> bool {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 3_000, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 10_000, ..ProptestConfig::default() })]
 
     /// Mutated reference URDFs: refused with an error, or a robot whose every algorithm,
     /// on finite input, gives finite results or an overflow error. Never a panic.
@@ -329,5 +329,116 @@ proptest! {
         if code == Some(1) {
             prop_assert!(err.contains("ROS_DOMAIN_ID"), "{}", err);
         }
+    }
+}
+
+/// A contact name: the robot's feet (flat or point), and what a caller gets wrong.
+fn contact_name() -> impl Strategy<Value = String> {
+    prop_oneof![
+        3 => Just("FL_FOOT".to_string()),
+        3 => Just("FR_FOOT:point".to_string()),
+        2 => Just("FR_FOOT".to_string()),
+        1 => Just("FL_FOOT:edge".to_string()),
+        1 => Just(String::new()),
+        1 => Just(":point".to_string()),
+        1 => "\\PC{0,12}",
+    ]
+}
+
+fn torques_request() -> impl Strategy<Value = biped_dynamics::msgs::JointTorquesRequest> {
+    use biped_dynamics::msgs::{Accel, JointTorquesRequest, Pose, Quaternion, Twist, Vector3};
+    let joints = ["FL_HAA", "FL_HFE", "FL_KFE", "FR_HAA", "FR_HFE", "FR_KFE"];
+    let v3 = || {
+        let c = || prop_oneof![6 => -2.0f64..2.0, 1 => any_f64()];
+        (c(), c(), c()).prop_map(|(x, y, z)| Vector3 { x, y, z })
+    };
+    let feet = prop_oneof![
+        Just(vec![]),
+        Just(vec!["FL_FOOT".to_string()]),
+        Just(vec!["FL_FOOT".to_string(), "FR_FOOT".to_string()]),
+        Just(vec!["FL_FOOT:point".to_string(), "FR_FOOT".to_string()]),
+        Just(vec!["FR_FOOT:point".to_string()]),
+    ];
+    (
+        (
+            prop_oneof![1 => Just(true), 7 => Just(false)],
+            prop_oneof![4 => Just(true), 1 => Just(false)],
+            prop_oneof![6 => Just(6usize), 1 => 0usize..8],
+            prop_oneof![6 => proptest::collection::vec(-2.0f64..2.0, 6), 1 => proptest::collection::vec(any_f64(), 0..8)],
+            prop_oneof![2 => Just(vec![]), 2 => proptest::collection::vec(-5.0f64..5.0, 6), 1 => proptest::collection::vec(any_f64(), 0..8)],
+        ),
+        (prop_oneof![3 => Just((0.0, 0.0, 0.0, 1.0)), 1 => (any_f64(), any_f64(), any_f64(), any_f64())], v3(), v3(), v3()),
+        (prop_oneof![4 => feet, 1 => proptest::collection::vec(contact_name(), 0..4)], prop_oneof![3 => Just(0.0), 3 => 0.1f64..1.5, 1 => any_f64()]),
+        (prop_oneof![3 => Just((0.0, 0.0)), 3 => (0.02f64..0.3, 0.02f64..0.2), 1 => (any_f64(), any_f64())]),
+    )
+        .prop_map(move |((current, floating, n, pos, vel), ((qx, qy, qz, qw), p, w, a), (contacts, mu), (sl, sw))| {
+            let name: Vec<String> = joints.iter().cycle().take(n).map(|s| s.to_string()).collect();
+            JointTorquesRequest {
+                use_current_state: current,
+                name,
+                position: pos,
+                velocity: vel,
+                acceleration: vec![],
+                floating_base: floating,
+                base_pose: Pose { position: biped_dynamics::msgs::Point { x: p.x, y: p.y, z: p.z }, orientation: Quaternion { x: qx, y: qy, z: qz, w: qw } },
+                base_velocity: Twist { linear: w.clone(), angular: a.clone() },
+                base_acceleration: Accel { linear: a, angular: w },
+                contacts,
+                mu,
+                sole_length: sl,
+                sole_width: sw,
+            }
+        })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 10_000, ..ProptestConfig::default() })]
+
+    /// Any JointTorques request (contacts named right or wrong, any friction and sole, any
+    /// base pose): an answer with finite numbers, one per contact, or a refusal of one
+    /// line; and the next good request is answered as by a node that never saw it.
+    #[test]
+    fn joint_torques_survives_any_request(req in torques_request()) {
+        use biped_dynamics::msgs::JointTorquesRequest;
+        use biped_dynamics::node::engine::Core;
+        use biped_dynamics::node::settings::{NodeParams, RobotSettings};
+        thread_local! {
+            static CORES: std::cell::RefCell<Option<(Core, Vec<f64>)>> = const { std::cell::RefCell::new(None) };
+        }
+        let good = JointTorquesRequest {
+            name: ["FL_HAA", "FL_HFE", "FL_KFE", "FR_HAA", "FR_HFE", "FR_KFE"].map(String::from).to_vec(),
+            position: vec![0.1, 0.6, -1.2, -0.1, 0.5, -1.1],
+            floating_base: true,
+            base_pose: biped_dynamics::msgs::Pose { orientation: biped_dynamics::msgs::Quaternion { w: 1.0, ..Default::default() }, ..Default::default() },
+            contacts: vec!["FL_FOOT".into(), "FR_FOOT".into()],
+            ..Default::default()
+        };
+        CORES.with(|c| -> Result<(), TestCaseError> {
+            let mut c = c.borrow_mut();
+            let (core, want) = c.get_or_insert_with(|| {
+                let urdf = include_str!("data/gold/urdf/bolt.urdf").to_string();
+                let mut core = Core::new(RobotSettings::from_urdf(&NodeParams::default(), urdf, "fuzz".into()).unwrap()).unwrap();
+                let r = core.joint_torques(&good);
+                assert!(r.success, "{}", r.message);
+                (core, r.effort)
+            });
+            let r = core.joint_torques(&req);
+            if r.success {
+                prop_assert_eq!(r.effort.len(), r.name.len());
+                prop_assert!(all_finite(&r.effort), "efforts {:?} for {:?}", r.effort, req);
+                prop_assert_eq!(r.contact_wrenches.len(), req.contacts.len());
+                for w in &r.contact_wrenches {
+                    prop_assert!(all_finite(&[w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z]), "{:?}", r.contact_wrenches);
+                }
+            } else {
+                prop_assert!(!r.message.is_empty() && !r.message.contains('\n') && r.message.len() < 600, "{:?}", r.message);
+            }
+            let again = core.joint_torques(&good);
+            prop_assert!(again.success, "{}", again.message);
+            for (g, w) in again.effort.iter().zip(want.iter()) {
+                prop_assert!((g - w).abs() <= 1e-9 * w.abs().max(1.0), "after {:?}: {:?} != {:?}", req, again.effort, want);
+            }
+            Ok(())
+        })?;
     }
 }

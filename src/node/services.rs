@@ -41,14 +41,14 @@ fn read_contacts(robot: &Robot, prefix: &str, req: &JointTorquesRequest) -> Resu
     let mu = match req.mu {
         0.0 => None,
         m if m.is_finite() && m > 0.0 => Some(m),
-        m => return Err(format!("rejected: mu must be a finite friction coefficient >= 0 (0 = no friction limit), got {m}")),
+        m => return Err(format!("rejected: mu must be a finite friction coefficient >= 0 (0 = no friction limit), got {m:?}")),
     };
     let sole = match (req.sole_length, req.sole_width) {
         (0.0, 0.0) => None,
         (l, w) if l.is_finite() && w.is_finite() && l > 0.0 && w > 0.0 => Some(Sole { length: l, width: w }),
         (l, w) => {
             return Err(format!(
-                "rejected: sole_length and sole_width must both be finite and > 0 (m), or both 0 for no sole limit; got {l} x {w}"
+                "rejected: sole_length and sole_width must both be finite and > 0 (m), or both 0 for no sole limit; got {l:?} x {w:?}"
             ))
         }
     };
