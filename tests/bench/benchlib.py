@@ -41,6 +41,22 @@ def joint_velocities(stamp_ns: int) -> np.ndarray:
     return _AMP * _OMEGA * np.cos(_OMEGA * t + _PHASE)
 
 
+def joint_angles_n(stamp_ns: int, n: int) -> np.ndarray:
+    """n joints: the first eight as joint_angles (a relay's check reads those), the rest the
+    same pattern with shifted phases and smaller amplitudes."""
+    t = stamp_ns * 1e-9
+    k = np.arange(n)
+    amp, omega, phase = 0.8 ** (k // 8) * _AMP[k % 8], _OMEGA[k % 8], _PHASE[k % 8] + 0.7 * (k // 8)
+    return amp * np.sin(omega * t + phase)
+
+
+def joint_velocities_n(stamp_ns: int, n: int) -> np.ndarray:
+    t = stamp_ns * 1e-9
+    k = np.arange(n)
+    amp, omega, phase = 0.8 ** (k // 8) * _AMP[k % 8], _OMEGA[k % 8], _PHASE[k % 8] + 0.7 * (k // 8)
+    return amp * omega * np.cos(omega * t + phase)
+
+
 def split_stamp(ns: int) -> tuple[int, int]:
     return ns // 1_000_000_000, ns % 1_000_000_000
 

@@ -37,6 +37,10 @@ def main() -> int:
     ap.add_argument("--out", required=True)
     ap.add_argument("--no-velocity", action="store_true")
     ap.add_argument("--match-timeout", type=float, default=20.0)
+    ap.add_argument("--names", help="comma-separated joint names (default: the thesis robot's 8)")
+    ap.add_argument("--imu", metavar="TOPIC", help="also an Imu (at rest, upright) with every JointState")
+    ap.add_argument("--wrench", metavar="TOPIC:FRAME:FZ", action="append", default=[],
+                    help="also a WrenchStamped (force FZ N along FRAME's z) with every JointState")
     args = ap.parse_args()
     bl.require_netns()
 
@@ -50,6 +54,23 @@ def main() -> int:
     node = rclpy.create_node(f"bench_js_pub_{os.getpid()}")
     qos = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
     pub = node.create_publisher(JointState, args.topic, qos)
+    names = args.names.split(",") if args.names else list(bl.JOINT_NAMES)
+    extra = []  # (publisher, message): sent with every JointState, stamped alike
+    if args.imu:
+        from sensor_msgs.msg import Imu
+
+        imu = Imu()
+        imu.orientation.w = 1.0
+        imu.linear_acceleration.z = 9.81
+        extra.append((node.create_publisher(Imu, args.imu, qos), imu))
+    for spec in args.wrench:
+        from geometry_msgs.msg import WrenchStamped
+
+        topic, frame, fz = spec.rsplit(":", 2)
+        w = WrenchStamped()
+        w.header.frame_id = frame
+        w.wrench.force.z = float(fz)
+        extra.append((node.create_publisher(WrenchStamped, topic, qos), w))
     summary: dict = {"topic": args.topic, "rate": args.rate, "seconds": args.seconds, "ok": False}
 
     deadline = time.monotonic() + args.match_timeout
@@ -61,7 +82,7 @@ def main() -> int:
         time.sleep(0.01)
 
     msg = JointState()
-    msg.name = list(bl.JOINT_NAMES)
+    msg.name = names
     msg.header.frame_id = ""
     with_vel = not args.no_velocity
     mono = time.monotonic_ns
@@ -70,9 +91,17 @@ def main() -> int:
     def publish_one() -> int:
         t = mono()
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t, 1_000_000_000)
-        msg.position = bl.joint_angles(t).tolist()
-        if with_vel:
-            msg.velocity = bl.joint_velocities(t).tolist()
+        if args.names:
+            msg.position = bl.joint_angles_n(t, len(names)).tolist()
+            if with_vel:
+                msg.velocity = bl.joint_velocities_n(t, len(names)).tolist()
+        else:
+            msg.position = bl.joint_angles(t).tolist()
+            if with_vel:
+                msg.velocity = bl.joint_velocities(t).tolist()
+        for p, m in extra:
+            m.header.stamp = msg.header.stamp
+            p.publish(m)
         pub.publish(msg)
         return t
 
