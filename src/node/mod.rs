@@ -4,7 +4,8 @@
 //! qos_overrides parameters say otherwise: matches reliable and best-effort publishers) and publishes, stamped with each input's stamp, the link
 //! poses, the whole-body CoM and its velocity, the inverted-pendulum pivot, coordinates
 //! and rates, the capture point, RViz markers, TF (`/tf`, and `/tf_static` once,
-//! transient-local) and the URDF on `robot_description` (once, transient-local). Offers the services
+//! transient-local) and the URDF on `robot_description` (once, transient-local; with
+//! `description_source topic` it reads the URDF there instead, [`description`]). Offers the services
 //! `~/pendulum_forces` and `~/joint_torques`, and the usual parameter services.
 //!
 //! Every robot (a URDF, the thesis robot, a YAML description) runs through the one engine
@@ -264,7 +265,9 @@ impl Wiring {
         // With SROS2, what the enclave's permissions deny is left out (and said once);
         // the node serves the rest.
         let mut denied = Denied::default();
-        let (robot, description, spin) = match robot {
+        // `spin`: the spinner, started early when the node waits for its robot (so that
+        // the parameter services answer meanwhile), or the services for it to start later.
+        let (robot, description, spin): (_, _, Result<Spin, _>) = match robot {
             Some(robot) => (robot, None, Err(parameters)),
             None => {
                 // As robot_state_publisher latches it: the one it sent is received.
