@@ -186,3 +186,18 @@ def test_a_signal_while_waiting_stops_cleanly(start_node, executor):
     code, _ = node.stop(signal.SIGINT)
     assert code == 0, node.log()
     assert "received SIGINT while waiting for the URDF on /robot_description: shutting down" in node.log(), node.log()
+
+
+def test_a_urdf_over_the_size_limit_is_refused_and_bolt_kept(start_node, probe, executor):
+    """16 MiB is the limit of config_file and the robot_description parameter: a larger URDF
+    on the topic is refused by its size, and Bolt keeps being served."""
+    desc = description_publisher(probe)
+    send(desc, urdf_of("bolt"))
+    node = start_node("-p", "description_source:=topic")
+    wait_log(executor, node, "started ")
+    big = urdf_of("bolt").replace("</robot>", "<!--" + "x" * (16 * 1024 * 1024) + "--></robot>")
+    send(desc, big)
+    (refused,) = wait_log(executor, node, "refused the URDF on /robot_description")
+    assert f"the URDF is {len(big)} bytes, more than the maximum of 16777216 bytes" in refused, refused
+    assert "still serving robot 'bolt'" in refused, refused
+    serves(executor, probe, node, "bolt", 90)
