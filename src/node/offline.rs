@@ -239,6 +239,19 @@ mod tests {
         }
     }
 
+    /// A node's `description_source topic` has no topic here: the robot must be given,
+    /// never silently the thesis robot.
+    #[test]
+    fn description_source_topic_needs_the_robot_given() {
+        let s = |v: &str| ParameterValue::String(v.into());
+        let e = Offline::new(&[("description_source".into(), s("topic"))]).err().unwrap();
+        assert!(e.contains("'description_source' is 'topic'") && e.contains("config_file"), "{e}");
+        let bolt = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/gold/urdf/bolt.urdf")).unwrap();
+        let given = [("description_source".into(), s("topic")), ("robot_description".into(), s(&bolt)), ("description_source".into(), s("auto"))];
+        let (o, _) = Offline::new(&given).unwrap();
+        assert!(o.describe().starts_with("robot 'bolt' from parameter robot_description"), "{}", o.describe());
+    }
+
     #[test]
     fn publishes_what_the_node_publishes_in_its_order() {
         let (mut o, warnings) = Offline::new(&[]).unwrap();
