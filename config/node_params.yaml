@@ -3,6 +3,7 @@
 /**:
   ros__parameters:
     config_file: ""            # robot description YAML; "" = the embedded thesis robot
+    description_source: auto   # auto | topic (the URDF on robot_description, e.g. robot_state_publisher's)
     axis_convention: ""        # chained; "" = the description's (the thesis convention is the CLI's: biped fk --convention thesis)
     stance_side: auto          # left | right | auto (the lower foot)
     pivot: foot_centre         # foot_centre | ankle | toe

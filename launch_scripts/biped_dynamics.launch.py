@@ -3,6 +3,7 @@
     ros2 launch biped_dynamics biped_dynamics.launch.py [demo:=true] [namespace:=/biped]
         [params_file:=FILE.yaml] [config_file:=ROBOT.yaml|ROBOT.urdf] [respawn:=true]
         [use_sim_time:=true] [bin_dir:=DIR] [tf_owner:=biped|robot_state_publisher]
+        [description_source:=auto|topic]
         [enclave:=/biped/biped_dynamics_node] [demo_enclave:=/biped/biped_demo_gait]
     ros2 launch launch_scripts/biped_dynamics.launch.py ...      (by path, in a clone)
 
@@ -63,6 +64,10 @@ ARGUMENTS = [
      "who publishes TF and robot_description: biped = this node (/tf, /tf_static, robot_description); "
      "robot_state_publisher = a robot_state_publisher already running for this robot owns them, so the node "
      "publishes neither (publish_tf:=false, publish_robot_description:=false)"),
+    ("description_source", "auto",
+     "where the node's robot comes from: auto = urdf_file, config_file or the params file's, else the thesis robot; "
+     "topic = the URDF on <namespace>/robot_description (robot_state_publisher's), waited for and rebuilt on a "
+     "change; give neither urdf_file nor config_file then (docs/robot_description.md)"),
     ("demo", "false",
      "true: also run biped_demo_gait, which publishes a walking motion on <namespace>/joint_states and prints "
      "what the node computes from it"),
@@ -107,6 +112,9 @@ def launch_setup(context):
         with open(v["urdf_file"], encoding="utf-8") as f:
             node_params["robot_description"] = f.read()
         node_params.pop("config_file", None)
+    source = v["description_source"].strip()
+    if source != "auto":
+        node_params["description_source"] = source
     owner = v["tf_owner"].strip()
     if owner not in ("biped", "robot_state_publisher"):
         raise ValueError(f"launch argument 'tf_owner': expected biped or robot_state_publisher, got '{owner}'")

@@ -26,11 +26,11 @@ def latched_qos():
     return QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
-def description_publisher(probe):
+def description_publisher(probe, topic=TOPIC):
     """robot_state_publisher's robot_description writer: reliable, transient local, depth 1."""
     from std_msgs.msg import String
 
-    return probe.create_publisher(String, TOPIC, latched_qos())
+    return probe.create_publisher(String, topic, latched_qos())
 
 
 def send(pub, text):
@@ -201,3 +201,20 @@ def test_a_urdf_over_the_size_limit_is_refused_and_bolt_kept(start_node, probe, 
     assert f"the URDF is {len(big)} bytes, more than the maximum of 16777216 bytes" in refused, refused
     assert "still serving robot 'bolt'" in refused, refused
     serves(executor, probe, node, "bolt", 90)
+
+
+def test_launch_beside_robot_state_publisher_reads_its_urdf(tmp_path, probe, executor):
+    """The launch file's tf_owner:=robot_state_publisher description_source:=topic: the node
+    takes the URDF latched on <namespace>/robot_description, publishes neither TF nor it."""
+    from test_ros2_tools import Launch
+
+    desc = description_publisher(probe, "/biped/robot_description")
+    send(desc, urdf_of("bolt"))
+    run = Launch(tmp_path, "tf_owner:=robot_state_publisher", "description_source:=topic")
+    try:
+        assert run.wait_for(lambda t: "started /biped/biped_dynamics_node" in t or "FATAL" in t), run.text()[-3000:]
+        assert "robot 'bolt' from topic /biped/robot_description (URDF)" in run.text(), run.text()[-3000:]
+        for topic in ("/tf", "/tf_static", "/biped/robot_description"):
+            assert not [i for i in probe.get_publishers_info_by_topic(topic) if i.node_name == "biped_dynamics_node"], topic
+    finally:
+        assert run.stop() == 0, run.text()[-3000:]
