@@ -10,6 +10,7 @@ one is refused by name and the running robot kept. Expected values are Pinocchio
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from conftest import spin_until
@@ -218,3 +219,45 @@ def test_launch_beside_robot_state_publisher_reads_its_urdf(tmp_path, probe, exe
             assert not [i for i in probe.get_publishers_info_by_topic(topic) if i.node_name == "biped_dynamics_node"], topic
     finally:
         assert run.stop() == 0, run.text()[-3000:]
+
+
+def test_a_rebuild_during_a_stream_serves_each_joint_state_with_one_robot(start_node, probe, executor):
+    """JointStates of Bolt at ~200 Hz while the humanoid's URDF arrives: every com the node
+    publishes is Pinocchio's for one robot — Bolt's up to the rebuild, then (Bolt's being
+    dropped, naming the joints the humanoid misses) the humanoid's; none is a mix."""
+    from geometry_msgs.msg import PointStamped
+
+    desc = description_publisher(probe)
+    send(desc, urdf_of("bolt"))
+    node = start_node("-p", "description_source:=topic")
+    wait_log(executor, node, "started ")
+    com = Inbox()
+    probe.create_subscription(PointStamped, "/com", com.callback("/com"), 1000)
+    pub = js_publisher(probe)
+    bolt, humanoid = GOLD["bolt"]["cases"][0], GOLD["simple_humanoid_classical"]["cases"][0]
+    assert publish_until(executor, pub, joint_state(bolt["q"], bolt["qd"], (100, 0)), lambda: com["/com"]), node.log()
+    sec = 101
+    for k in range(300):
+        if k == 100:
+            send(desc, urdf_of("simple_humanoid_classical"))
+        case = bolt if k < 200 else humanoid
+        pub.publish(joint_state(case["q"], case["qd"], (sec, 0)))
+        sec += 1
+        executor.spin_once(timeout_sec=0.005)
+    assert spin_until(executor, lambda: any(m.header.stamp.sec >= 300 for m in com["/com"]), TIMEOUT), node.log()
+    rebuilt = node.log().find("rebuilt the robot")
+    assert rebuilt > 0, node.log()
+    served = {}
+    for m in com["/com"]:
+        got = np.array([m.point.x, m.point.y, m.point.z])
+        robot = "bolt" if np.allclose(got, bolt["com"], atol=1e-9) else (
+            "humanoid" if np.allclose(got, humanoid["com"], atol=1e-9) else None)
+        assert robot is not None, (m.header.stamp.sec, got)
+        served[m.header.stamp.sec] = robot
+    # Bolt's before, the humanoid's after, in stamp order: one switch
+    order = [served[s] for s in sorted(served)]
+    switch = order.index("humanoid")
+    assert set(order[:switch]) == {"bolt"} and set(order[switch:]) == {"humanoid"}, order
+    assert all(s >= 301 for s, r in served.items() if r == "humanoid")
+    assert "dropped a JointState on /joint_states" in node.log()[rebuilt:], node.log()
+    assert node.running(), node.log()
