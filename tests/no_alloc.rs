@@ -153,3 +153,22 @@ fn centroidal_frames_and_contacts_do_not_allocate() {
         assert_eq!(n, 0, "{n} allocations in the centroidal, frame and contact algorithms for {file}");
     }
 }
+
+/// The centre of pressure of a foot's wrench and the ZMP of both: no allocation.
+#[test]
+fn centre_of_pressure_and_zmp_do_not_allocate() {
+    use biped_model::centre_of_pressure::{centre_of_pressure, zero_moment_point, Plane, PointWrench};
+    use nalgebra::Vector3;
+    let floor = Plane { point: Vector3::new(0.0, 0.0, -0.9), normal: Vector3::z() };
+    let feet = [
+        PointWrench { point: Vector3::new(0.0, 0.1, -0.85), force: Vector3::new(1.0, 2.0, 300.0), torque: Vector3::new(0.5, -1.0, 0.1) },
+        PointWrench { point: Vector3::new(0.05, -0.1, -0.86), force: Vector3::new(-1.0, 0.5, 100.0), torque: Vector3::new(-0.2, 0.3, 0.0) },
+    ];
+    let n = allocations(|| {
+        for _ in 0..100 {
+            std::hint::black_box(centre_of_pressure(&floor, &feet[0]));
+            std::hint::black_box(zero_moment_point(&floor, std::hint::black_box(&feet)));
+        }
+    });
+    assert_eq!(n, 0, "{n} allocations in the centre of pressure and the ZMP");
+}

@@ -19,6 +19,7 @@
 //! ```
 
 pub mod centre_of_mass;
+pub mod centre_of_pressure;
 pub mod centroidal_map;
 pub mod centroidal_momentum_rate;
 pub mod chain;
