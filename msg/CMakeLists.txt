@@ -8,6 +8,7 @@ find_package(std_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/CentroidalMomentum.msg"
+  "msg/Contacts.msg"
   "srv/PendulumForces.srv"
   "srv/JointTorques.srv"
   DEPENDENCIES geometry_msgs std_msgs

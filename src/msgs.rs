@@ -235,6 +235,41 @@ impl<'de> Visitor<'de> for ImuInto<'_> {
     }
 }
 
+/// geometry_msgs/WrenchStamped, as received (a foot's force/torque sensor).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct InWrenchStamped {
+    pub header: Header,
+    pub wrench: Wrench,
+}
+impl Message for InWrenchStamped {}
+
+/// As [`JointStateInto`], for geometry_msgs/WrenchStamped: only its frame_id could
+/// allocate, and a sensor repeats the same one.
+#[derive(Clone, Copy)]
+pub struct WrenchInto<'a>(pub &'a RefCell<InWrenchStamped>);
+
+impl<'de> DeserializeSeed<'de> for WrenchInto<'_> {
+    type Value = Refilled;
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<Refilled, D::Error> {
+        d.deserialize_struct("WrenchStamped", &["header", "wrench"], self)
+    }
+}
+
+impl<'de> Visitor<'de> for WrenchInto<'_> {
+    type Value = Refilled;
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("a geometry_msgs/WrenchStamped")
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Refilled, A::Error> {
+        let mut m = self.0.borrow_mut();
+        let m = &mut *m;
+        let missing = |i: usize| de::Error::invalid_length(i, &"the 2 fields of a WrenchStamped");
+        seq.next_element_seed(HeaderInto(&mut m.header))?.ok_or_else(|| missing(0))?;
+        m.wrench = seq.next_element()?.ok_or_else(|| missing(1))?;
+        Ok(Refilled)
+    }
+}
+
 struct HeaderInto<'a>(&'a mut Header);
 
 impl<'de> DeserializeSeed<'de> for HeaderInto<'_> {
@@ -398,6 +433,19 @@ pub struct CentroidalMomentum {
     pub header: OutHeader,
     pub linear: Vector3,
     pub angular: Vector3,
+}
+
+/// biped_dynamics_interfaces/msg/Contacts (msg/msg/Contacts.msg). The two strings are
+/// shared constants: filling the message does not allocate.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Contacts {
+    pub header: OutHeader,
+    pub left_in_contact: bool,
+    pub right_in_contact: bool,
+    pub left_normal_force: f64,
+    pub right_normal_force: f64,
+    pub source: FrameId,
+    pub zmp_source: FrameId,
 }
 
 /// geometry_msgs/TransformStamped
@@ -897,6 +945,36 @@ mod tests {
         let n = crate::node::engine::tests::counting::allocations(|| stream.iter().for_each(|b| read(b).unwrap()));
         assert_eq!(n, 0);
         assert_eq!(*buf.borrow(), imu(29.0, "imu_link"));
+    }
+
+    #[test]
+    fn wrench_into_reads_what_the_derive_reads_without_allocating() {
+        let w = |k: f64, frame: &str| InWrenchStamped {
+            header: Header { stamp: Time::new(k as i32, 7), frame_id: frame.into() },
+            wrench: Wrench { force: Vector3 { x: k, y: -2.0, z: 300.0 }, torque: Vector3 { x: 0.5, y: -k, z: 0.1 } },
+        };
+        let buf = RefCell::new(InWrenchStamped::default());
+        let read = |bytes: &[u8]| {
+            rustdds::serialization::deserialize_from_cdr_with_decoder_and_rep_id(
+                bytes,
+                RepresentationIdentifier::CDR_LE,
+                WrenchInto(&buf),
+            )
+            .map(|_| ())
+        };
+        for (k, frame) in [(1.0, "FL_FOOT"), (2.0, ""), (3.0, "a_longer_sensor_frame")] {
+            let bytes = cdr(&w(k, frame));
+            read(&bytes).unwrap();
+            let derived: InWrenchStamped = CDRDeserializerAdapter::from_bytes(&bytes, RepresentationIdentifier::CDR_LE).unwrap();
+            assert_eq!(*buf.borrow(), derived);
+        }
+        let good = cdr(&w(4.0, "FL_FOOT"));
+        assert!(read(&good[..good.len() - 8]).is_err());
+        let stream: Vec<Vec<u8>> = (5..30).map(|k| cdr(&w(k as f64, "FL_FOOT"))).collect();
+        read(&stream[0]).unwrap();
+        let n = crate::node::engine::tests::counting::allocations(|| stream.iter().for_each(|b| read(b).unwrap()));
+        assert_eq!(n, 0);
+        assert_eq!(*buf.borrow(), w(29.0, "FL_FOOT"));
     }
 
     #[test]

@@ -3,6 +3,7 @@
 //! velocity, the pendulum when the robot has feet, TF as robot_state_publisher gives it,
 //! and the markers. Everything is sized at startup and filled in place.
 
+use super::feet::{FeetState, Stand, WrenchRefused};
 use super::gravity::Gravity;
 use super::input::{check_outputs, no_positions, read_joints, Reason, Rejected};
 use super::markers::Drawing;
@@ -53,6 +54,20 @@ pub struct Outputs {
     /// With the joint velocities known, and heard.
     pub centroidal_momentum: CentroidalMomentum,
     pub has_centroidal_momentum: bool,
+    /// Only with feet: which feet touch the ground.
+    pub contacts: Contacts,
+    pub has_contacts: bool,
+    /// [left, right]: each foot's CoP on its sole plane, when measured and in contact.
+    pub foot_cop: [PointStamped; 2],
+    pub has_foot_cop: [bool; 2],
+    /// The ZMP (with `foot_wrenches`: of the measured wrenches).
+    pub zmp: PointStamped,
+    pub has_zmp: bool,
+    /// With `foot_wrenches`, per foot: Some(age, s; infinite when none came) when its
+    /// latest wrench was too old for this JointState (the contacts are the kinematics').
+    pub wrench_stale: [Option<f64>; 2],
+    /// Per foot: the normal force when the ground pulls the foot (a reversed sign?).
+    pub wrench_pulling: [Option<f64>; 2],
     /// The movable joints' transforms, then with an IMU the footprint frame's.
     pub tf: TfList,
     /// Filled only with `publish_markers`.
@@ -111,6 +126,10 @@ pub struct Core {
     /// With `use_imu`: the latest base orientation; the pendulum outputs are then in its
     /// footprint frame.
     gravity: Option<Gravity>,
+    /// The feet's sensors and the contact state (`feet_in_contact`).
+    feet_state: FeetState,
+    /// `contacts.source`: "force", "kinematics" (shared: no allocation per message).
+    sources: [FrameId; 2],
     /// The outputs to fill; the others are left as they were (nobody would get them).
     pub heard: Heard,
 }
@@ -133,7 +152,10 @@ impl Core {
         let mut out = Outputs::default();
         out.link_poses.header = base.clone();
         out.link_poses.poses = SharedSeq::new(vec![Pose::default(); settings.published.len()]);
-        for h in [&mut out.com.header, &mut out.pivot.header, &mut out.capture_point.header] {
+        out.contacts.header = ground.clone();
+        out.contacts.source = FrameId::new("kinematics");
+        out.contacts.zmp_source = FrameId::new(if settings.contacts.wrenches { "force" } else { "model" });
+        for h in [&mut out.com.header, &mut out.pivot.header, &mut out.capture_point.header, &mut out.zmp.header] {
             *h = ground.clone();
         }
         for h in [&mut out.com_velocity.header, &mut out.coordinates.header, &mut out.rates.header, &mut out.centroidal_momentum.header] {
@@ -149,6 +171,9 @@ impl Core {
             .collect();
         if let Some(g) = &gravity {
             tf.push(TransformStamped { header: base.clone(), child_frame_id: g.frame_id.clone(), transform: Default::default() });
+        }
+        for c in &mut out.foot_cop {
+            c.header = ground.clone();
         }
         out.tf.transforms = SharedSeq::new(tf);
         let mut data = Data::without_mass_matrices(robot);
@@ -175,6 +200,8 @@ impl Core {
             out,
             latest: None,
             gravity,
+            feet_state: FeetState::new(settings.contacts.clone()),
+            sources: [FrameId::new("force"), FrameId::new("kinematics")],
             heard: Heard::default(),
             settings,
         })
@@ -275,22 +302,41 @@ impl Core {
         let mut pendulum = None;
         let mut ground = None;
         let mut attitude = None;
+        let mut stand: Option<Stand> = None;
         if let Some(feet) = &self.settings.feet {
             let pivots = [0, 1].map(|s| data.link_pose[feet.links[s]].act(&feet.contacts[s]));
             if let Some(g) = &self.gravity {
                 let att = g
                     .attitude(&data.link_pose[g.link].rotation)
                     .ok_or_else(|| Rejected { reason: Reason::NoImu, message: g.waiting() })?;
-                ground = Some(Footprint::new(&att.0, g.settings.heading, &pivots));
                 attitude = Some(att);
             }
-            let height = |p: &V3<f64>| ground.as_ref().map_or(p.z, |f| f.height(p));
-            let side = match self.settings.stance {
-                Stance::Left => 0,
-                Stance::Right => 1,
-                Stance::Auto => usize::from(height(&pivots[0]) >= height(&pivots[1])),
+            // Against gravity with an IMU (the world's z in the root frame), else the root's z.
+            let up = attitude.as_ref().map_or(V3::z(), |(a, _)| a.rotation.row(2).transpose());
+            let fixed = match self.settings.stance {
+                Stance::Left => Some(0),
+                Stance::Right => Some(1),
+                Stance::Auto => None,
             };
-            let a = pivots[side];
+            let st = self.feet_state.stand(data, feet, &pivots, &up, stamp_ns, fixed);
+            if let (Some(g), Some(att)) = (&self.gravity, &attitude) {
+                // Measured single support puts the footprint under the foot that carries
+                // the robot; otherwise it is between both soles (REP-120).
+                let soles = match (st.from_force, st.in_contact) {
+                    (true, [true, false]) => [pivots[0]; 2],
+                    (true, [false, true]) => [pivots[1]; 2],
+                    _ => pivots,
+                };
+                ground = Some(Footprint::new(&att.0, g.settings.heading, &soles));
+            }
+            let lower = usize::from(up.dot(&pivots[0]) >= up.dot(&pivots[1]));
+            let side = st.stance(fixed, self.latest.as_ref().map(|l| l.side), lower);
+            // The thesis's support point A is where the ground pushes: the measured CoP.
+            let a = match st.cop[side] {
+                Some(c) if st.from_force && self.settings.contacts.pivot_from_cop => c,
+                _ => pivots[side],
+            };
+            stand = Some(st);
             let pivot_vel = || point_velocity(robot, data, robot.links[feet.links[side]].body, &a, &self.qd_new);
             pendulum = Some(match &ground {
                 Some(f) => {
@@ -370,6 +416,9 @@ impl Core {
             rates,
             attitude,
         });
+        if let Some(st) = &stand {
+            self.feet_state.commit(st);
+        }
 
         let stamp = js.header.stamp;
         let data = &self.data;
@@ -406,6 +455,34 @@ impl Core {
             out.has_capture_point = xi.is_some();
             out.capture_point.header.stamp = stamp;
             out.capture_point.point = point(&xi.unwrap_or_default());
+        }
+        out.has_contacts = stand.is_some();
+        out.has_zmp = false;
+        out.has_foot_cop = [false; 2];
+        out.wrench_stale = [None; 2];
+        out.wrench_pulling = [None; 2];
+        if let Some(st) = &stand {
+            // Published in the frame of `com`.
+            let to_out = |p: &V3<f64>| ground.as_ref().map_or(*p, |f| f.point(p));
+            let c = &mut out.contacts;
+            c.header.stamp = stamp;
+            [c.left_in_contact, c.right_in_contact] = st.in_contact;
+            [c.left_normal_force, c.right_normal_force] = st.normal_force;
+            c.source = if st.from_force { self.sources[0].clone() } else { self.sources[1].clone() };
+            for side in 0..2 {
+                if let Some(p) = &st.cop[side] {
+                    out.foot_cop[side].header.stamp = stamp;
+                    out.foot_cop[side].point = point(&to_out(p));
+                    out.has_foot_cop[side] = true;
+                }
+            }
+            if let Some(z) = &st.zmp {
+                out.zmp.header.stamp = stamp;
+                out.zmp.point = point(&to_out(z));
+                out.has_zmp = true;
+            }
+            out.wrench_stale = st.stale;
+            out.wrench_pulling = st.pulling;
         }
         if self.settings.publish_tf && self.heard.tf {
             let tf = out.tf.transforms.fill();
@@ -462,6 +539,19 @@ impl Core {
                 Ok((data.centroidal_momentum.linear, data.centroidal_momentum.angular))
             }
         }
+    }
+
+    /// One foot's force/torque sensor message (0 left, 1 right): the latest wrench for
+    /// the next JointStates.
+    pub fn foot_wrench(&mut self, side: usize, m: &InWrenchStamped) -> Result<(), WrenchRefused> {
+        self.feet_state.update(side, m, &self.settings.robot, &self.settings.frame_prefix)
+    }
+
+    /// Which feet ([left, right]) the latest accepted JointState had in contact: measured
+    /// with `foot_wrenches` (hysteresis on the normal force), else from the kinematics.
+    #[allow(dead_code)] // for the support polygon and the standing torques
+    pub(super) fn feet_in_contact(&self) -> [bool; 2] {
+        self.feet_state.in_contact
     }
 
     /// An Imu message: the base orientation for the next JointStates.

@@ -11,12 +11,13 @@
 //! go to /rosout, and a write that can block does not belong on the event-loop thread.
 
 use super::engine::Core;
+use super::feet::{WrenchReason, NUM_WRENCH_REASONS};
 use super::gravity::NUM_IMU_REASONS;
 use super::input::{Rejected, NUM_REASONS};
 use super::publishers::{Names, Publishers};
 use crate::endpoints::suppressed;
 use crate::logging::{LogLevel, LogSink};
-use crate::msgs::{Imu, ImuInto, JointState, JointStateInto, Refilled, Time};
+use crate::msgs::{Imu, ImuInto, InWrenchStamped, JointState, JointStateInto, Refilled, Time, WrenchInto};
 use crate::throttle::Throttle;
 use futures::channel::mpsc::{UnboundedReceiver, UnboundedSender};
 use ros2_client::Subscription;
@@ -42,14 +43,17 @@ pub struct Hot {
     publish_throttle: Throttle<1>,
     drop_throttle: Throttle<NUM_REASONS>,
     rates_throttle: Throttle<1>,
-    read_throttle: Throttle<2>,
+    read_throttle: Throttle<4>,
     imu_throttle: Throttle<NUM_IMU_REASONS>,
+    /// [left, right] × reason.
+    wrench_throttle: [Throttle<NUM_WRENCH_REASONS>; 2],
     first: bool,
     first_imu: bool,
 }
 
-/// The readers the hook takes from. The Imu (only with use_imu) comes first in each
-/// wake-up: a JointState is resolved with the latest orientation.
+/// The readers the hook takes from. The Imu (only with use_imu) and the foot wrenches
+/// (only with foot_wrenches) come first in each wake-up: a JointState is resolved with
+/// the latest orientation and wrenches.
 pub struct Inputs {
     /// Taken into `buffer` ([`JointStateInto`]): no allocation per message.
     /// None when access control denies the subscription: the services still run.
@@ -58,6 +62,9 @@ pub struct Inputs {
     /// With use_imu; taken into `imu_buffer` ([`ImuInto`]).
     pub imu: Option<Subscription<Refilled>>,
     pub imu_buffer: RefCell<Imu>,
+    /// With foot_wrenches: [left, right] sensors, taken into `wrench_buffers`.
+    pub wrenches: [Option<Subscription<Refilled>>; 2],
+    pub wrench_buffers: [RefCell<InWrenchStamped>; 2],
 }
 
 /// A poisoned lock means a panic on the other side, which already stops the node (the
@@ -79,6 +86,7 @@ impl Hot {
             rates_throttle: Throttle::new(THROTTLE_PERIOD),
             read_throttle: Throttle::new(THROTTLE_PERIOD),
             imu_throttle: Throttle::new(THROTTLE_PERIOD),
+            wrench_throttle: [Throttle::new(THROTTLE_PERIOD), Throttle::new(THROTTLE_PERIOD)],
             first: true,
             first_imu: true,
         }
@@ -87,9 +95,42 @@ impl Hot {
     /// One JointState through the engine, its outputs published, what is worth saying logged.
     pub fn joint_state(&mut self, js: &JointState, log: &dyn LogSink) {
         let n = &self.names;
+        let max_age = self.core.settings().contacts.max_age_ns as f64 * 1e-9;
         match self.core.process(js) {
             Ok(out) => {
                 self.publishers.publish(out, n, &mut self.publish_throttle, log);
+                for side in 0..2 {
+                    let topic = &n.foot_wrench[side];
+                    if let Some(age) = out.wrench_stale[side] {
+                        if let Some(k) = self.wrench_throttle[side].check(WrenchReason::Stale as usize, Instant::now()) {
+                            let what = if age.is_finite() {
+                                format!("the latest wrench on {topic} is {age:.3} s older than the JointState")
+                            } else {
+                                format!("no valid wrench has arrived on {topic}")
+                            };
+                            log.log(
+                                LogLevel::Warn,
+                                &format!(
+                                    "{what} (foot_wrench_max_age {} s): contacts from the kinematics, no CoP or ZMP{}",
+                                    max_age,
+                                    suppressed(k)
+                                ),
+                            );
+                        }
+                    }
+                    if let Some(f) = out.wrench_pulling[side] {
+                        if let Some(k) = self.wrench_throttle[side].check(WrenchReason::Pulling as usize, Instant::now()) {
+                            log.log(
+                                LogLevel::Warn,
+                                &format!(
+                                    "the wrench on {topic} pulls the foot into the ground (normal force {f:.1} N): \
+                                     is the sensor mounted the other way? (foot_wrench_sign flips it){}",
+                                    suppressed(k)
+                                ),
+                            );
+                        }
+                    }
+                }
                 if self.first {
                     self.first = false;
                     log.log(
@@ -154,6 +195,24 @@ impl Hot {
         }
     }
 
+    /// One foot's wrench (0 left, 1 right): the latest for the JointStates that follow.
+    pub fn foot_wrench(&mut self, side: usize, m: &InWrenchStamped, log: &dyn LogSink) {
+        if let Err(e) = self.core.foot_wrench(side, m) {
+            if let Some(k) = self.wrench_throttle[side].check(e.reason as usize, Instant::now()) {
+                log.log(
+                    LogLevel::Warn,
+                    &format!("dropped a wrench on {}: {}{}", self.names.foot_wrench[side], e.message, suppressed(k)),
+                );
+            }
+        }
+    }
+
+    fn wrench_read_error(&mut self, side: usize, e: &dyn std::fmt::Display, log: &dyn LogSink) {
+        if let Some(k) = self.read_throttle.check(2 + side, Instant::now()) {
+            log.log(LogLevel::Warn, &format!("could not read a wrench on {}: {e}{}", self.names.foot_wrench[side], suppressed(k)));
+        }
+    }
+
     fn read_error(&mut self, imu: bool, e: &dyn std::fmt::Display, log: &dyn LogSink) {
         let (slot, what, topic) =
             if imu { (1, "an Imu", &self.names.imu) } else { (0, "a JointState", &self.names.joint_states) };
@@ -174,6 +233,18 @@ pub fn on_traffic(hot: &Mutex<Hot>, inputs: &Inputs, log: &QueuedLog) {
                 Ok(Some((Refilled, _info))) => guard.get_or_insert_with(|| lock(hot)).imu(&inputs.imu_buffer.borrow(), log),
                 Ok(None) => break,
                 Err(e) => guard.get_or_insert_with(|| lock(hot)).read_error(true, &e, log),
+            }
+        }
+    }
+    for (side, reader) in inputs.wrenches.iter().enumerate() {
+        let Some(reader) = reader else { continue };
+        for _ in 0..MAX_TAKES_PER_WAKE {
+            match reader.take_seed(WrenchInto(&inputs.wrench_buffers[side])) {
+                Ok(Some((Refilled, _info))) => {
+                    guard.get_or_insert_with(|| lock(hot)).foot_wrench(side, &inputs.wrench_buffers[side].borrow(), log)
+                }
+                Ok(None) => break,
+                Err(e) => guard.get_or_insert_with(|| lock(hot)).wrench_read_error(side, &e, log),
             }
         }
     }

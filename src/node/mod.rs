@@ -15,6 +15,7 @@
 //! services, parameters, /clock, signals and the watchdog run on the main thread's executor.
 
 pub mod engine;
+pub mod feet;
 pub mod gravity;
 pub mod hot;
 pub mod input;
@@ -55,6 +56,8 @@ usage: biped_dynamics_node [--ros-args [-r FROM:=TO] [-p NAME:=VALUE] [--params-
 
 subscribes   joint_states           sensor_msgs/JointState (mapped by joint name)
              imu                    sensor_msgs/Imu (only with use_imu: the base orientation, ENU)
+             left_foot/wrench       geometry_msgs/WrenchStamped (only with foot_wrenches: the ground's wrench on the foot)
+             right_foot/wrench      geometry_msgs/WrenchStamped (as left_foot/wrench)
 publishes    link_poses             geometry_msgs/PoseArray (the links of parameter link_names, in its order)
              com                    geometry_msgs/PointStamped
              com_velocity           geometry_msgs/Vector3Stamped
@@ -63,6 +66,10 @@ publishes    link_poses             geometry_msgs/PoseArray (the links of parame
              pendulum/coordinates   geometry_msgs/Vector3Stamped (x = alpha, y = phi, z = l)
              pendulum/rates         geometry_msgs/Vector3Stamped (alpha', phi', l')
              capture_point          geometry_msgs/PointStamped (xi = c + c'/omega, omega = sqrt(g/h))
+             contacts               biped_dynamics_interfaces/Contacts (which feet touch the ground, and from what)
+             left_foot/cop          geometry_msgs/PointStamped (with foot_wrenches: the foot's centre of pressure)
+             right_foot/cop         geometry_msgs/PointStamped (as left_foot/cop)
+             zmp                    geometry_msgs/PointStamped (with foot_wrenches: the measured ZMP on the floor)
              markers                visualization_msgs/MarkerArray (links, CoM, pendulum, capture point)
              robot_description      std_msgs/String (the URDF, without frame_prefix; transient local, once)
              /tf, /tf_static        tf2_msgs/TFMessage
@@ -77,6 +84,9 @@ parameters   robot_description (URDF text), config_file ('' | FILE.urdf | FILE.y
              use_sim_time (false; true: /tf_static stamped with /clock),
              use_imu (false), imu_frame (root link), footprint_frame (base_footprint),
              footprint_heading (base | world),
+             foot_wrenches (false), foot_wrench_sign (1.0 | -1.0), foot_wrench_max_age (0.1 s),
+             contact_load_on (0.1), contact_load_off (0.05) (fractions of the robot's weight),
+             contact_height_band (0.005 m), pivot_from_cop (true),
              qos_overrides.<joint_states topic>.subscription.{reliability,durability,history,depth}
              (rclcpp's, as robot_state_publisher's; default best_effort, volatile, keep_last 10)
 environment  ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE (LOCALHOST keeps DDS on 127.0.0.1);
@@ -249,6 +259,17 @@ impl Wiring {
             )?,
             None => None,
         };
+        // Sensor data too: best effort matches both kinds of force/torque publishers.
+        let mut wrenches = [None, None];
+        if robot.contacts.wrenches && robot.feet.is_some() {
+            for (slot, topic) in wrenches.iter_mut().zip(&n.foot_wrench) {
+                *slot = unless_denied(
+                    try_best_effort_subscription::<Refilled>(&mut node, topic, "geometry_msgs", "WrenchStamped", 5),
+                    &mut denied,
+                    || format!("subscribe {topic}"),
+                )?;
+            }
+        }
         let core = Core::new(robot)?;
         let mut publishers = Publishers::create(Make { node: &mut node, denied: &mut denied }, n, core.settings())?;
         fn forces_refused(r: &PendulumForcesResponse) -> Option<&str> {
@@ -266,7 +287,14 @@ impl Wiring {
         let latched = Latched::take(&core, &mut publishers, &n.robot_description, &mut Throttle::new(THROTTLE_PERIOD), log);
         let mut hot = Hot::new(core, publishers, n.clone());
         hot.refresh(&node);
-        let inputs = hot::Inputs { joint_states, buffer: Default::default(), imu, imu_buffer: Default::default() };
+        let inputs = hot::Inputs {
+            joint_states,
+            buffer: Default::default(),
+            imu,
+            imu_buffer: Default::default(),
+            wrenches,
+            wrench_buffers: Default::default(),
+        };
         let hot = Arc::new(Mutex::new(hot));
         Ok((Wiring { hot, latched, pendulum_forces, joint_torques, clock, clock_sub, spin, node, joined, denied, _context: context }, inputs))
     }
@@ -371,6 +399,7 @@ mod tests {
         let mut v: Vec<String> = [
             &n.joint_states, &n.imu, &n.link_poses, &n.com, &n.com_velocity, &n.pivot, &n.coordinates, &n.rates,
             &n.capture_point, &n.centroidal_momentum, &n.markers, &n.robot_description, &n.tf, &n.tf_static,
+            &n.foot_wrench[0], &n.foot_wrench[1], &n.contacts, &n.foot_cop[0], &n.foot_cop[1], &n.zmp,
         ]
         .iter()
         .map(|s| topic(s))

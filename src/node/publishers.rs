@@ -38,6 +38,12 @@ pub struct Names {
     pub pendulum_forces: String,
     pub joint_torques: String,
     pub imu: String,
+    /// [left, right] foot force/torque sensors (with foot_wrenches).
+    pub foot_wrench: [String; 2],
+    pub contacts: String,
+    /// [left, right]
+    pub foot_cop: [String; 2],
+    pub zmp: String,
 }
 
 impl Names {
@@ -60,6 +66,10 @@ impl Names {
             pendulum_forces: r.resolve("~/pendulum_forces")?,
             joint_torques: r.resolve("~/joint_torques")?,
             imu: r.resolve("imu")?,
+            foot_wrench: [r.resolve("left_foot/wrench")?, r.resolve("right_foot/wrench")?],
+            contacts: r.resolve("contacts")?,
+            foot_cop: [r.resolve("left_foot/cop")?, r.resolve("right_foot/cop")?],
+            zmp: r.resolve("zmp")?,
         };
         n.check_types()?;
         Ok(n)
@@ -77,6 +87,12 @@ impl Names {
             topic("/clock", &clock, "rosgraph_msgs/msg/Clock"),
             topic("joint_states", &self.joint_states, "sensor_msgs/msg/JointState"),
             topic("imu", &self.imu, "sensor_msgs/msg/Imu"),
+            topic("left_foot/wrench", &self.foot_wrench[0], "geometry_msgs/msg/WrenchStamped"),
+            topic("right_foot/wrench", &self.foot_wrench[1], "geometry_msgs/msg/WrenchStamped"),
+            topic("contacts", &self.contacts, "biped_dynamics_interfaces/msg/Contacts"),
+            topic("left_foot/cop", &self.foot_cop[0], "geometry_msgs/msg/PointStamped"),
+            topic("right_foot/cop", &self.foot_cop[1], "geometry_msgs/msg/PointStamped"),
+            topic("zmp", &self.zmp, "geometry_msgs/msg/PointStamped"),
             topic("link_poses", &self.link_poses, "geometry_msgs/msg/PoseArray"),
             topic("com", &self.com, "geometry_msgs/msg/PointStamped"),
             topic("com_velocity", &self.com_velocity, "geometry_msgs/msg/Vector3Stamped"),
@@ -197,6 +213,11 @@ pub struct Publishers {
     centroidal_momentum: Output<CentroidalMomentum>,
     markers: Option<Output<MarkerList>>,
     tf: Option<Output<TfList>>,
+    /// With feet.
+    contacts: Option<Output<Contacts>>,
+    /// With foot_wrenches: [left, right] CoP and the measured ZMP.
+    foot_cop: [Option<Output<PointStamped>>; 2],
+    zmp: Option<Output<PointStamped>>,
     /// One message holding every static transform, as tf2_ros's StaticTransformBroadcaster.
     pub tf_static: Option<Publisher<TfList>>,
     pub robot_description: Option<Publisher<StringMsg>>,
@@ -206,7 +227,14 @@ impl Publishers {
     pub fn create(mut m: Make, n: &Names, s: &RobotSettings) -> Result<Publishers, String> {
         let q = || reliable_volatile(OUTPUT_DEPTH);
         let feet = s.feet.is_some();
+        let sensed = feet && s.contacts.wrenches;
         Ok(Publishers {
+            contacts: m.optional_output(feet, &n.contacts, "biped_dynamics_interfaces", "Contacts", q())?,
+            foot_cop: [
+                m.optional_output(sensed, &n.foot_cop[0], "geometry_msgs", "PointStamped", q())?,
+                m.optional_output(sensed, &n.foot_cop[1], "geometry_msgs", "PointStamped", q())?,
+            ],
+            zmp: m.optional_output(sensed, &n.zmp, "geometry_msgs", "PointStamped", q())?,
             link_poses: m.output(&n.link_poses, "geometry_msgs", "PoseArray", q())?,
             com: m.output(&n.com, "geometry_msgs", "PointStamped", q())?,
             com_velocity: m.output(&n.com_velocity, "geometry_msgs", "Vector3Stamped", q())?,
@@ -233,6 +261,11 @@ impl Publishers {
         }
         self.link_poses.refresh(node);
         self.centroidal_momentum.refresh(node);
+        self.contacts.iter_mut().for_each(|o| o.refresh(node));
+        let [l, r] = &mut self.foot_cop;
+        for o in [l.as_mut(), r.as_mut(), self.zmp.as_mut()].into_iter().flatten() {
+            o.refresh(node);
+        }
         self.markers.iter_mut().for_each(|o| o.refresh(node));
         self.tf.iter_mut().for_each(|o| o.refresh(node));
         Heard {
@@ -263,6 +296,17 @@ impl Publishers {
         }
         if out.has_centroidal_momentum {
             self.centroidal_momentum.send(|| out.centroidal_momentum.clone(), &n.centroidal_momentum, th, log);
+        }
+        if let (Some(p), true) = (&self.contacts, out.has_contacts) {
+            p.send(|| out.contacts.clone(), &n.contacts, th, log);
+        }
+        for side in 0..2 {
+            if let (Some(p), true) = (&self.foot_cop[side], out.has_foot_cop[side]) {
+                p.send(|| out.foot_cop[side].clone(), &n.foot_cop[side], th, log);
+            }
+        }
+        if let (Some(p), true) = (&self.zmp, out.has_zmp) {
+            p.send(|| out.zmp.clone(), &n.zmp, th, log);
         }
         if let Some(p) = &self.markers {
             p.send(|| out.markers.clone(), &n.markers, th, log);

@@ -1,7 +1,7 @@
 //! The node's parameters and what they select.
 
 use super::gravity::ImuSettings;
-use crate::params::{as_bool, as_string, load_robot, ParameterValue, UnknownParameters};
+use crate::params::{as_bool, as_double, as_string, load_robot, ParameterValue, UnknownParameters};
 use biped_model::pendulum::{Pivot, Stance};
 use biped_model::urdf::urdf;
 use biped_model::urdf_import::robot_from_urdf;
@@ -54,6 +54,20 @@ pub struct NodeParams {
     /// rclcpp's `qos_overrides.*` parameters as given, read against the resolved
     /// joint_states topic by [`joint_states_qos`].
     pub qos_overrides: Vec<(String, ParameterValue)>,
+    /// Subscribe the feet's force/torque sensors (`left_foot/wrench`, `right_foot/wrench`).
+    pub foot_wrenches: bool,
+    /// 1.0: the sensors report the ground's wrench on the foot; -1.0: the foot's on the ground.
+    pub foot_wrench_sign: f64,
+    /// Seconds a wrench may be older than the JointState it is used with.
+    pub foot_wrench_max_age: f64,
+    /// Fractions of the robot's weight: a foot comes into contact above the first, leaves
+    /// it below the second.
+    pub contact_load_on: f64,
+    pub contact_load_off: f64,
+    /// Without sensors: both feet are in contact when their heights differ by at most this (m).
+    pub contact_height_band: f64,
+    /// With sensors: the pendulum's pivot is the stance foot's measured CoP.
+    pub pivot_from_cop: bool,
 }
 
 impl Default for NodeParams {
@@ -79,11 +93,18 @@ impl Default for NodeParams {
             footprint_frame: "base_footprint".into(),
             footprint_heading: "base".into(),
             qos_overrides: Vec::new(),
+            foot_wrenches: false,
+            foot_wrench_sign: 1.0,
+            foot_wrench_max_age: 0.1,
+            contact_load_on: 0.1,
+            contact_load_off: 0.05,
+            contact_height_band: 0.005,
+            pivot_from_cop: true,
         }
     }
 }
 
-pub const PARAMETER_NAMES: [&str; 20] = [
+pub const PARAMETER_NAMES: [&str; 27] = [
     "config_file",
     "robot_description",
     "left_foot_frame",
@@ -104,6 +125,13 @@ pub const PARAMETER_NAMES: [&str; 20] = [
     "imu_frame",
     "footprint_frame",
     "footprint_heading",
+    "foot_wrenches",
+    "foot_wrench_sign",
+    "foot_wrench_max_age",
+    "contact_load_on",
+    "contact_load_off",
+    "contact_height_band",
+    "pivot_from_cop",
 ];
 
 impl NodeParams {
@@ -137,6 +165,13 @@ impl NodeParams {
                 "imu_frame" => p.imu_frame = as_string(name, v)?,
                 "footprint_frame" => p.footprint_frame = as_string(name, v)?,
                 "footprint_heading" => p.footprint_heading = as_string(name, v)?,
+                "foot_wrenches" => p.foot_wrenches = as_bool(name, v)?,
+                "foot_wrench_sign" => p.foot_wrench_sign = as_double(name, v)?,
+                "foot_wrench_max_age" => p.foot_wrench_max_age = as_double(name, v)?,
+                "contact_load_on" => p.contact_load_on = as_double(name, v)?,
+                "contact_load_off" => p.contact_load_off = as_double(name, v)?,
+                "contact_height_band" => p.contact_height_band = as_double(name, v)?,
+                "pivot_from_cop" => p.pivot_from_cop = as_bool(name, v)?,
                 n if n.starts_with("qos_overrides.") => p.qos_overrides.push((n.to_string(), v.clone())),
                 other => unknown.add(other),
             }
@@ -175,6 +210,13 @@ impl NodeParams {
             ("imu_frame", ParameterValue::String(self.imu_frame.clone())),
             ("footprint_frame", ParameterValue::String(self.footprint_frame.clone())),
             ("footprint_heading", ParameterValue::String(self.footprint_heading.clone())),
+            ("foot_wrenches", ParameterValue::Boolean(self.foot_wrenches)),
+            ("foot_wrench_sign", ParameterValue::Double(self.foot_wrench_sign)),
+            ("foot_wrench_max_age", ParameterValue::Double(self.foot_wrench_max_age)),
+            ("contact_load_on", ParameterValue::Double(self.contact_load_on)),
+            ("contact_load_off", ParameterValue::Double(self.contact_load_off)),
+            ("contact_height_band", ParameterValue::Double(self.contact_height_band)),
+            ("pivot_from_cop", ParameterValue::Boolean(self.pivot_from_cop)),
         ]
     }
 }
@@ -336,6 +378,8 @@ pub struct RobotSettings {
     pub publish_markers: bool,
     /// With `use_imu`: the IMU parameters and the index of the IMU's link.
     pub imu: Option<(ImuSettings, usize)>,
+    /// The feet's sensors and how contacts are decided (used only with feet).
+    pub contacts: super::feet::ContactSettings,
 }
 
 /// NodeParams has checked the values: empty or three finite numbers.
@@ -504,7 +548,21 @@ impl RobotSettings {
                 Some((s, link))
             }
         };
+        let contacts = super::feet::ContactSettings::from_params(
+            p.foot_wrenches,
+            p.foot_wrench_sign,
+            p.foot_wrench_max_age,
+            p.contact_load_on,
+            p.contact_load_off,
+            p.contact_height_band,
+            p.pivot_from_cop,
+            robot.total_mass * robot.gravity,
+        )?;
+        if p.foot_wrenches && feet.is_none() {
+            return Err("parameter 'foot_wrenches': the sensors are the feet's; set left_foot_frame and right_foot_frame too".into());
+        }
         Ok(RobotSettings {
+            contacts,
             robot,
             urdf,
             source,

@@ -78,6 +78,33 @@ pub fn lines(fqn: &str, domain: u16, range: &str, core: &Core, params: &NodePara
             }
         ));
     }
+    if core.has_feet() {
+        let c = &s.contacts;
+        lines.push(if c.wrenches {
+            format!(
+                "foot_wrenches: contacts on {} from the force/torque sensors on {} and {} (the ground's wrench on the foot{}; \
+                 in contact above {:.3} N, out below {:.3} N; a wrench older than {} s before the JointState is stale), \
+                 the CoP on {} and {}, the ZMP on {} from the measured wrenches; pendulum pivot {}",
+                n.contacts,
+                n.foot_wrench[0],
+                n.foot_wrench[1],
+                if c.sign < 0.0 { ", the messages' sign flipped by foot_wrench_sign" } else { "" },
+                c.force_on,
+                c.force_off,
+                c.max_age_ns as f64 * 1e-9,
+                n.foot_cop[0],
+                n.foot_cop[1],
+                n.zmp,
+                if c.pivot_from_cop { "at the stance foot's measured CoP" } else { "at the contact point (pivot_from_cop false)" }
+            )
+        } else {
+            format!(
+                "contacts on {} from the kinematics: the lower foot, and both within {} m of each other's height \
+                 (foot_wrenches false: no CoP, no measured ZMP)",
+                n.contacts, c.height_band
+            )
+        });
+    }
     warnings.retain(|w| !w.is_empty());
     (lines, warnings)
 }
