@@ -1169,11 +1169,11 @@ pub(crate) mod tests {
 
     const GOLD: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/gold/urdf/");
 
-    fn gold() -> Value {
+    pub(crate) fn gold() -> Value {
         serde_json::from_str(&std::fs::read_to_string(format!("{GOLD}gold.json")).unwrap()).unwrap()
     }
 
-    fn core_for(file: &str, p: NodeParams) -> Core {
+    pub(crate) fn core_for(file: &str, p: NodeParams) -> Core {
         let urdf = std::fs::read_to_string(format!("{GOLD}{file}")).unwrap();
         Core::new(RobotSettings::from_urdf(&p, urdf, file.into()).unwrap()).unwrap()
     }
@@ -1356,7 +1356,7 @@ pub(crate) mod tests {
         v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
     }
 
-    fn urdf_joint_state(values: &Value, velocities: Option<&Value>, sec: i32) -> JointState {
+    pub(crate) fn urdf_joint_state(values: &Value, velocities: Option<&Value>, sec: i32) -> JointState {
         let m = values.as_object().unwrap();
         let mut js = JointState::default();
         js.header.stamp = Time::new(sec, 0);

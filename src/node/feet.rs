@@ -285,3 +285,154 @@ impl Stand {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::msgs::{Header, Imu, Quaternion, Time, Vector3, Wrench};
+    use crate::node::engine::tests::counting::allocations;
+    use crate::node::engine::tests::{core_for, gold, urdf_joint_state};
+    use crate::node::settings::NodeParams;
+    use biped_model::so3::matrix_from_xyzw;
+
+    fn bolt_params() -> NodeParams {
+        NodeParams {
+            left_foot_frame: "FL_FOOT".into(),
+            right_foot_frame: "FR_FOOT".into(),
+            foot_wrenches: true,
+            foot_wrench_max_age: 0.5,
+            ..Default::default()
+        }
+    }
+
+    /// Bolt standing: every joint a little off zero, the soles near level.
+    fn standing(case: &serde_json::Value) -> serde_json::Value {
+        let mut q = case["q"].clone();
+        for (k, (_, v)) in q.as_object_mut().unwrap().iter_mut().enumerate() {
+            *v = (0.15 * (1.7 * k as f64 + 0.4).sin()).into();
+        }
+        q
+    }
+
+    fn wrench(frame: &str, f: [f64; 3], t: [f64; 3], sec: i32) -> InWrenchStamped {
+        InWrenchStamped {
+            header: Header { stamp: Time::new(sec, 0), frame_id: frame.into() },
+            wrench: Wrench { force: Vector3 { x: f[0], y: f[1], z: f[2] }, torque: Vector3 { x: t[0], y: t[1], z: t[2] } },
+        }
+    }
+
+    #[test]
+    fn contact_parameters_are_checked() {
+        let ok = |sign, age, on, off, band| ContactSettings::from_params(true, sign, age, on, off, band, true, 100.0);
+        let s = ok(1.0, 0.1, 0.3, 0.1, 0.0).unwrap();
+        assert_eq!((s.force_on, s.force_off, s.max_age_ns), (30.0, 10.0, 100_000_000));
+        for (e, needle) in [
+            (ok(0.5, 0.1, 0.3, 0.1, 0.0), "foot_wrench_sign"),
+            (ok(1.0, 0.0, 0.3, 0.1, 0.0), "foot_wrench_max_age"),
+            (ok(1.0, f64::NAN, 0.3, 0.1, 0.0), "foot_wrench_max_age"),
+            (ok(-1.0, 0.1, 0.1, 0.3, 0.0), "contact_load_off"),
+            (ok(1.0, 0.1, 0.3, -0.1, 0.0), "contact_load_on"),
+            (ok(1.0, 0.1, 0.3, 0.1, -1.0), "contact_height_band"),
+        ] {
+            let e = e.unwrap_err();
+            assert!(e.contains(needle) && !e.contains('\n'), "{e}");
+        }
+        // the sensors are the feet's
+        let p = NodeParams { foot_wrenches: true, ..Default::default() };
+        let urdf = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/gold/urdf/bolt.urdf")).unwrap();
+        let e = super::super::settings::RobotSettings::from_urdf(&p, urdf, "bolt".into()).unwrap_err();
+        assert!(e.contains("foot_wrenches") && e.contains("left_foot_frame"), "{e}");
+    }
+
+    /// The steady state takes wrenches and JointStates without allocating; a sensor frame
+    /// that changes is looked up again, once.
+    #[test]
+    fn the_foot_wrench_path_does_not_allocate() {
+        let g = gold();
+        let case = &g["bolt"]["cases"][0];
+        let mut c = core_for("bolt.urdf", bolt_params());
+        let js: Vec<_> = (1..30).map(|s| urdf_joint_state(&standing(case), Some(&case["qd"]), s)).collect();
+        let w: Vec<_> = (1..30).map(|s| [wrench("FL_FOOT", [1.0, 2.0, 8.0], [0.1, 0.0, 0.0], s), wrench("FR_LOWER_LEG", [0.0, 0.0, 6.0], [0.0, 0.1, 0.0], s)]).collect();
+        c.foot_wrench(0, &w[0][0]).unwrap();
+        c.foot_wrench(1, &w[0][1]).unwrap();
+        assert!(c.process(&js[0]).unwrap().contacts.source.as_str() == "force");
+        let n = allocations(|| {
+            for (js, w) in js.iter().zip(&w).skip(1) {
+                c.foot_wrench(0, &w[0]).unwrap();
+                c.foot_wrench(1, &w[1]).unwrap();
+                let out = c.process(js).unwrap();
+                assert!(out.has_zmp);
+                std::hint::black_box((out.contacts.clone(), out.zmp.clone(), out.foot_cop.clone()));
+            }
+        });
+        assert_eq!(n, 0, "allocations on the foot wrench path");
+        assert_eq!(c.feet_in_contact(), [true, true]);
+        // another frame: looked up, and the unknown one refused by name
+        c.foot_wrench(0, &wrench("FL_LOWER_LEG", [0.0; 3], [0.0; 3], 40)).unwrap();
+        let e = c.foot_wrench(0, &wrench("nowhere", [0.0; 3], [0.0; 3], 40)).unwrap_err();
+        assert!(e.reason == WrenchReason::UnknownFrame && e.message.contains("'nowhere'"), "{e:?}");
+        let e = c.foot_wrench(1, &wrench("FR_FOOT", [0.0, f64::INFINITY, 0.0], [0.0; 3], 40)).unwrap_err();
+        assert_eq!(e.reason, WrenchReason::NonFinite);
+    }
+
+    /// With the IMU, "up" is gravity's: the normal force is the world z of the force, the
+    /// CoP is the root-frame one seen in the footprint frame, and the ZMP lies on the
+    /// horizontal through the lower foot with no horizontal moment about it.
+    #[test]
+    fn with_the_imu_the_floor_is_gravitys() {
+        let g = gold();
+        let case = &g["bolt"]["cases"][1];
+        let js = urdf_joint_state(&standing(case), None, 5);
+        let xyzw = {
+            let (x, y, z, w) = (0.1, -0.2, 0.05, 1.0);
+            let n = f64::sqrt(x * x + y * y + z * z + w * w);
+            [x / n, y / n, z / n, w / n]
+        };
+        let world_r_root = matrix_from_xyzw(&xyzw);
+        let mut plain = core_for("bolt.urdf", bolt_params());
+        let mut tilted = core_for("bolt.urdf", NodeParams { use_imu: true, ..bolt_params() });
+        tilted.imu(&Imu { orientation: Quaternion { x: xyzw[0], y: xyzw[1], z: xyzw[2], w: xyzw[3] }, ..Default::default() }).unwrap();
+        let (fl, fr) = ([2.0, -1.0, 9.0], [-1.0, 0.5, 7.0]);
+        let (tl, tr) = ([0.05, -0.02, 0.01], [-0.03, 0.04, 0.0]);
+        for c in [&mut plain, &mut tilted] {
+            c.foot_wrench(0, &wrench("FL_FOOT", fl, tl, 5)).unwrap();
+            c.foot_wrench(1, &wrench("FR_FOOT", fr, tr, 5)).unwrap();
+        }
+        let a = plain.process(&js).unwrap().clone();
+        let b = tilted.process(&js).unwrap().clone();
+        assert_eq!(b.contacts.header.frame_id.as_str(), "base_footprint");
+        let data = &tilted.data;
+        let s = &tilted.settings;
+        let feet = s.feet.as_ref().unwrap();
+        let root_wrench = |side: usize, f: [f64; 3], t: [f64; 3]| {
+            let pose = &data.link_pose[feet.links[side]];
+            PointWrench { point: pose.translation, force: pose.rotation * V3::from(f), torque: pose.rotation * V3::from(t) }
+        };
+        let ws = [root_wrench(0, fl, tl), root_wrench(1, fr, tr)];
+        let normal = [b.contacts.left_normal_force, b.contacts.right_normal_force];
+        for k in 0..2 {
+            assert!((normal[k] - (world_r_root * ws[k].force).z).abs() < 1e-12, "{normal:?}");
+        }
+        assert!((a.contacts.left_normal_force - ws[0].force.z).abs() < 1e-12);
+        // the footprint's pose on TF (root → footprint)
+        let tf = &b.tf.transforms.as_slice().last().unwrap().transform;
+        let q = &tf.rotation;
+        let (r, t) = (matrix_from_xyzw(&[q.x, q.y, q.z, q.w]), V3::new(tf.translation.x, tf.translation.y, tf.translation.z));
+        let to_footprint = |p: &V3<f64>| r.transpose() * (p - t);
+        for k in 0..2 {
+            assert!(a.has_foot_cop[k] && b.has_foot_cop[k]);
+            let (pa, pb) = (&a.foot_cop[k].point, &b.foot_cop[k].point);
+            let want = to_footprint(&V3::new(pa.x, pa.y, pa.z));
+            assert!((want - V3::new(pb.x, pb.y, pb.z)).norm() < 1e-12, "{want} {pb:?}");
+        }
+        // ZMP: on the floor through the lower foot, no horizontal moment about it
+        let contacts = [0, 1].map(|k| to_footprint(&data.link_pose[feet.links[k]].translation));
+        let z = V3::new(b.zmp.point.x, b.zmp.point.y, b.zmp.point.z);
+        assert!((z.z - contacts[0].z.min(contacts[1].z)).abs() < 1e-12, "{z} {contacts:?}");
+        let in_footprint = |w: &PointWrench| PointWrench { point: to_footprint(&w.point), force: r.transpose() * w.force, torque: r.transpose() * w.torque };
+        let m = in_footprint(&ws[0]).moment_about(&z) + in_footprint(&ws[1]).moment_about(&z);
+        assert!(m.x.abs() < 1e-12 && m.y.abs() < 1e-12, "{m}");
+        // and the root frame's ZMP differs: its floor is the root's xy
+        assert!((V3::new(a.zmp.point.x, a.zmp.point.y, a.zmp.point.z) - (r * z + t)).norm() > 1e-4);
+    }
+}
