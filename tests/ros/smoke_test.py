@@ -94,6 +94,19 @@ def test_biped_interfaces_field_lists_literal():
     assert JointTorques.Request.get_fields_and_field_types()["base_pose"] == "geometry_msgs/Pose"
 
 
+def test_contacts_msg_matches_its_file():
+    """msg/msg/Contacts.msg as built, in wire order, and spelled out."""
+    from biped_dynamics_interfaces.msg import Contacts
+
+    want = _expected_fields((REPO / "msg" / "msg" / "Contacts.msg").read_text())
+    want["header"] = "std_msgs/Header"
+    assert list(Contacts.get_fields_and_field_types().items()) == list(want.items())
+    assert list(Contacts.get_fields_and_field_types()) == [
+        "header", "left_in_contact", "right_in_contact", "left_normal_force", "right_normal_force", "source",
+        "zmp_source"]
+    Contacts.__class__.__import_type_support__()
+
+
 def test_tf2_msgs():
     from geometry_msgs.msg import TransformStamped
     from rclpy.serialization import deserialize_message, serialize_message
