@@ -394,3 +394,43 @@ def test_ros2_topic_echo_contacts_from_the_kinematics(start_node):
         assert m[f"{other}_in_contact"] is both, (band, gap, m)
         assert all(str(m[f"{s}_normal_force"]).lower() == "nan" or math.isnan(float(m[f"{s}_normal_force"]))
                    for s in SIDES), m
+
+
+def test_best_effort_readers_under_remapped_names(start_node, probe, executor):
+    """The readers are best effort (a best-effort sensor driver matches them as a reliable
+    one does) and their names relative: remapped, the wrenches come from the new names."""
+    from biped_dynamics_interfaces.msg import Contacts
+    from geometry_msgs.msg import WrenchStamped
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    from node_harness import DEFAULT_NAME
+
+    robot = Robot("bolt")
+    w = robot.weight
+    start_node(*robot.args, "-p", "foot_wrenches:=true", "-r", "left_foot/wrench:=/ft/left", "-r", "__ns:=/bolt")
+    inbox = Inbox()
+    probe.create_subscription(Contacts, "/bolt/contacts", inbox.callback("/bolt/contacts"), 50)
+    best_effort = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+    pubs = {"left": probe.create_publisher(WrenchStamped, "/ft/left", best_effort),
+            "right": probe.create_publisher(WrenchStamped, "/bolt/right_foot/wrench", best_effort)}
+    js = js_publisher(probe, "/bolt/joint_states")
+    readings = {s: sensor_reading(robot, s, (0.3 if s == "left" else 0.7) * w, (0, 0), (0, 0, 0)) for s in SIDES}
+    stamp = (50, 0)
+    msgs = {s: wrench_msg(robot.sensors[SIDES.index(s)], f, t, stamp) for s, (f, t) in readings.items()}
+
+    def send():
+        for s in SIDES:
+            pubs[s].publish(msgs[s])
+        js.publish(robot.joint_state(stamp))
+
+    def measured():
+        return any(m.source == "force" for m in inbox.with_stamp("/bolt/contacts", stamp))
+
+    assert spin_until(executor, measured, TIMEOUT, every=send, every_period=0.1)
+    c = [m for m in inbox.with_stamp("/bolt/contacts", stamp) if m.source == "force"][-1]
+    want = expected(robot, readings)
+    close([c.left_normal_force, c.right_normal_force], [want["left"]["normal"], want["right"]["normal"]], atol=1e-9)
+    for topic in ["/ft/left", "/bolt/right_foot/wrench"]:
+        (info,) = [i for i in probe.get_subscriptions_info_by_topic(topic) if i.node_name == DEFAULT_NAME]
+        assert info.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT, topic
+    assert not [i for i in probe.get_subscriptions_info_by_topic("/bolt/left_foot/wrench") if i.node_name == DEFAULT_NAME]
