@@ -45,10 +45,12 @@ pub mod render;
 pub mod rnea;
 pub mod robot;
 pub mod so3;
+pub mod support_polygon;
 pub mod spatial;
 pub mod transform;
 pub mod urdf;
 pub mod urdf_import;
+pub mod zero_moment_point;
 
 pub use chain::Kinematics;
 pub use data::Data;
