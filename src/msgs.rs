@@ -400,6 +400,48 @@ pub struct CentroidalMomentum {
     pub angular: Vector3,
 }
 
+/// biped_dynamics_interfaces/msg/BalanceMargins (msg/msg/BalanceMargins.msg).
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct BalanceMargins {
+    pub header: OutHeader,
+    pub capture_point_margin: f64,
+    pub zmp_margin: f64,
+}
+
+/// geometry_msgs/Point32
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Point32 {
+    pub x: f32,
+    pub y: f32,
+    pub z: f32,
+}
+
+/// Most vertices of a published support polygon (the model's hull capacity).
+pub const POLYGON_POINTS: usize = biped_model::support_polygon::SUPPORT_CAPACITY;
+
+/// geometry_msgs/Polygon, filled in place.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Polygon {
+    pub points: BoundedSeq<Point32, POLYGON_POINTS>,
+}
+
+/// geometry_msgs/PolygonStamped
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct PolygonStamped {
+    pub header: OutHeader,
+    pub polygon: Polygon,
+}
+
+/// sensor_msgs/JointState, as published: the names set once, the values refilled in place.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct OutJointState {
+    pub header: OutHeader,
+    pub name: SharedSeq<String>,
+    pub position: SharedSeq<f64>,
+    pub velocity: SharedSeq<f64>,
+    pub effort: SharedSeq<f64>,
+}
+
 /// geometry_msgs/TransformStamped
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct TransformStamped {
@@ -554,8 +596,9 @@ pub struct MeshFile {
     pub data: InlineSeq<u8, 0>,
 }
 
-/// Most points a marker of ours carries (a link's polyline, the leg line).
-pub const MARKER_POINTS: usize = 2;
+/// Most points a marker of ours carries (a link's polyline, the leg line, the support
+/// polygon's closed outline).
+pub const MARKER_POINTS: usize = POLYGON_POINTS + 1;
 
 /// visualization_msgs/Marker (Jazzy field list), with at most MARKER_POINTS points and
 /// no per-point colours, texture, UVs or mesh.

@@ -9,6 +9,7 @@ use super::markers::Drawing;
 use super::settings::RobotSettings;
 use crate::msgs::*;
 use biped_model::centre_of_mass::com_velocity;
+use biped_model::data::Force;
 use biped_model::centroidal_momentum_rate::{centroidal_momentum_rate, centroidal_momentum_rate_floating};
 use biped_model::inverse_dynamics::BaseState;
 use biped_model::footprint::{ground_pendulum, Attitude, Footprint};
@@ -28,11 +29,16 @@ pub struct Heard {
     pub tf: bool,
     /// `centroidal_momentum`: a sweep of the whole tree.
     pub momentum: bool,
+    /// `zmp`, `support_polygon`, `balance_margins` or the markers: the ZMP needs the
+    /// momentum's sweep with the joint accelerations.
+    pub balance: bool,
+    /// `standing_torques` (with `publish_standing_torques`): a contact inverse dynamics.
+    pub standing_torques: bool,
 }
 
 impl Default for Heard {
     fn default() -> Self {
-        Heard { link_poses: true, markers: true, tf: true, momentum: true }
+        Heard { link_poses: true, markers: true, tf: true, momentum: true, balance: true, standing_torques: true }
     }
 }
 
@@ -53,6 +59,18 @@ pub struct Outputs {
     /// With the joint velocities known, and heard.
     pub centroidal_momentum: CentroidalMomentum,
     pub has_centroidal_momentum: bool,
+    /// The model ZMP (with feet, once two samples with velocities give the joint
+    /// accelerations): the feet's measured one replaces it when F/T sensors are configured.
+    pub zmp: PointStamped,
+    pub has_zmp: bool,
+    /// With feet: the convex hull of the soles of the feet in contact, and the capture
+    /// point's and the ZMP's signed distance to its boundary.
+    pub support_polygon: PolygonStamped,
+    pub balance_margins: BalanceMargins,
+    pub has_support_polygon: bool,
+    /// With `publish_standing_torques`: the static contact torques of the current pose.
+    pub standing_torques: OutJointState,
+    pub has_standing_torques: bool,
     /// The movable joints' transforms, then with an IMU the footprint frame's.
     pub tf: TfList,
     /// Filled only with `publish_markers`.
@@ -72,7 +90,7 @@ pub(super) struct Latest {
     com: V3<f64>,
     com_velocity: Option<V3<f64>>,
     /// The stance foot (0 left, 1 right); the pendulum's coordinates and rates.
-    side: usize,
+    pub(super) side: usize,
     pub(super) coords: Option<PendulumCoords>,
     pub(super) rates: Option<PendulumCoords>,
     /// With `use_imu`: the base attitude the sample was taken with.
@@ -100,13 +118,18 @@ pub struct Core {
     q_new: Vec<f64>,
     qd_new: Vec<f64>,
     /// Zero joint accelerations: the momentum's sweep computes its rate too.
-    zeros: Vec<f64>,
+    pub(super) zeros: Vec<f64>,
+    /// The joint accelerations of the sample being processed: JointStates carry none, so
+    /// the difference of two consecutive accepted samples' velocities (backward, as the
+    /// velocities are of the positions). For the ZMP's momentum rate.
+    qdd: Vec<f64>,
+    pub(super) balance: super::support::Balance,
     pub(super) seen: Vec<bool>,
     /// (parent, child) link indices of every movable joint, in joint order.
     movable: Vec<(usize, usize)>,
     root_frame: FrameId,
     drawing: Drawing,
-    out: Outputs,
+    pub(super) out: Outputs,
     pub(super) latest: Option<Latest>,
     /// With `use_imu`: the latest base orientation; the pendulum outputs are then in its
     /// footprint frame.
@@ -139,6 +162,10 @@ impl Core {
         for h in [&mut out.com_velocity.header, &mut out.coordinates.header, &mut out.rates.header, &mut out.centroidal_momentum.header] {
             *h = ground.clone();
         }
+        for h in [&mut out.zmp.header, &mut out.support_polygon.header, &mut out.balance_margins.header] {
+            *h = ground.clone();
+        }
+        out.standing_torques = super::support::standing_torques_message(robot);
         let mut tf: Vec<TransformStamped> = movable
             .iter()
             .map(|&(p, c)| TransformStamped {
@@ -168,6 +195,8 @@ impl Core {
             q_new: vec![0.0; n],
             qd_new: vec![0.0; n],
             zeros: vec![0.0; n],
+            qdd: vec![0.0; n],
+            balance: super::support::Balance::new(robot, settings.feet.as_ref()),
             seen: vec![false; n],
             movable,
             root_frame,
@@ -256,6 +285,18 @@ impl Core {
             Velocities::Unknown => false,
         };
         let measured = matches!(velocities, Velocities::Measured);
+        // q̈ for the ZMP: the velocities' backward difference with the latest sample.
+        let feet = self.settings.feet.is_some();
+        let rate_dt = match &self.latest {
+            Some(l) if feet && self.heard.balance && have_qd && l.have_qd && stamp_ns > l.stamp_ns => {
+                let dt = (stamp_ns - l.stamp_ns) as f64 * 1e-9;
+                for ((a, v), v0) in self.qdd.iter_mut().zip(&self.qd_new).zip(&self.qd) {
+                    *a = (v - v0) / dt;
+                }
+                Some(dt)
+            }
+            _ => None,
+        };
         let data = &mut self.data;
         forward_kinematics(robot, data, &self.q_new).map_err(domain)?;
         update_link_poses(robot, data);
@@ -349,11 +390,25 @@ impl Core {
             .as_ref()
             .and_then(|p| com_vel_out.and_then(|v| capture_point(&p.com, &v, p.pivot.z, robot.gravity)));
         check_outputs(com_vel_out, rates, xi)?;
-        let momentum = if have_qd && self.heard.momentum {
-            Some(self.momentum(pendulum.as_ref(), ground.as_ref(), attitude.as_ref())?)
+        let previous_com_velocity = latest.and_then(|l| l.com_velocity);
+        let momentum = if have_qd && (self.heard.momentum || rate_dt.is_some()) {
+            Some(self.momentum(pendulum.as_ref(), ground.as_ref(), attitude.as_ref(), rate_dt.is_some())?)
         } else {
             None
         };
+        // ṗ and ḣ_G for the ZMP. With the IMU the published CoM velocity has the stance foot at
+        // rest, not the root: ṗ is m times its difference (the footprint's own turning
+        // during dt neglected); ḣ_G about the CoM does not depend on the base's linear
+        // motion, and the base's angular acceleration is taken as zero.
+        let rate = match (rate_dt, &momentum) {
+            (Some(dt), Some((_, _, r))) if self.gravity.is_some() => match (com_vel_out, previous_com_velocity) {
+                (Some(v), Some(v0)) => Some(Force { linear: (v - v0) * (self.settings.robot.total_mass / dt), angular: r.angular }),
+                _ => None,
+            },
+            (Some(_), Some((_, _, r))) => Some(*r),
+            _ => None,
+        };
+        let momentum = momentum.map(|(l, a, _)| (l, a));
 
         // Accepted: it becomes the latest sample.
         std::mem::swap(&mut self.q, &mut self.q_new);
@@ -419,13 +474,33 @@ impl Core {
                 t.transform = tf_transform(&f.pose);
             }
         }
+        let zmp = match (&self.settings.feet, self.heard.balance) {
+            (Some(f), true) => {
+                let contacts_root = [0, 1].map(|s| self.data.link_pose[f.links[s]].act(&f.contacts[s]));
+                let standing = super::support::Standing { stamp, ground: ground.as_ref(), contacts_root, com: com_out, capture_point: xi, rate };
+                self.support(&standing)
+            }
+            _ => {
+                self.out.has_zmp = false;
+                self.out.has_support_polygon = false;
+                None
+            }
+        };
         if self.settings.publish_markers && self.heard.markers {
             // Drawn with the links, in the root frame.
-            let feet = pendulum.as_ref().map(|p| {
-                let xi_root = xi.map(|x| ground.as_ref().map_or(x, |f| f.pose.act(&x)));
-                (p.pivot_root, xi_root)
-            });
-            self.drawing.update(out.markers.markers.fill(), stamp, data, &com_root, feet);
+            let to_root = |x: V3<f64>| ground.as_ref().map_or(x, |f| f.pose.act(&x));
+            let feet = pendulum.as_ref().map(|p| (p.pivot_root, xi.map(to_root)));
+            let markers = self.out.markers.markers.fill();
+            self.drawing.update(markers, stamp, &self.data, &com_root, feet);
+            let polygon = if self.out.has_support_polygon { self.balance.polygon.vertices() } else { &[] };
+            let z = self.out.support_polygon.polygon.points.as_slice().first().map_or(0.0, |p| f64::from(p.z));
+            let vertices = polygon.iter().map(|p| to_root(V3::new(p[0], p[1], z)));
+            self.drawing.update_support(markers, zmp.map(to_root), vertices);
+        }
+        if self.settings.publish_standing_torques && self.heard.standing_torques && self.settings.feet.is_some() {
+            self.standing_torques(stamp);
+        } else {
+            self.out.has_standing_torques = false;
         }
         Ok(&self.out)
     }
@@ -437,12 +512,18 @@ impl Core {
     /// depend on the base's linear velocity (a uniform translation adds m v at G), so only
     /// ω enters the sweep; the linear part is m ċ with ċ the published CoM velocity over
     /// the ground.
+    ///
+    /// With `with_rate` the sweep takes `qdd` (else zero accelerations): the third value is
+    /// then ḣ (linear ṗ, angular ḣ_G) in the published frame, the root's linear motion
+    /// left out.
     fn momentum(
         &mut self,
         pendulum: Option<&Pendulum>,
         ground: Option<&Footprint>,
         attitude: Option<&(Attitude, bool)>,
-    ) -> Result<(V3<f64>, V3<f64>), Rejected> {
+        with_rate: bool,
+    ) -> Result<(V3<f64>, V3<f64>, Force), Rejected> {
+        let qdd = if with_rate { &self.qdd } else { &self.zeros };
         let robot = &self.settings.robot;
         let data = &mut self.data;
         let refused = |e: biped_model::Error| Rejected {
@@ -453,13 +534,15 @@ impl Core {
             (Some(f), Some((att, _)), Some(com_velocity)) => {
                 let w = att.rotation.tr_mul(&att.angular_velocity);
                 let base = BaseState { velocity: [0.0, 0.0, 0.0, w.x, w.y, w.z], ..BaseState::default() };
-                centroidal_momentum_rate_floating(robot, data, &base, &self.q_new, &self.qd_new, &self.zeros).map_err(refused)?;
+                centroidal_momentum_rate_floating(robot, data, &base, &self.q_new, &self.qd_new, qdd).map_err(refused)?;
                 let angular = f.pose.rotation.tr_mul(&data.centroidal_momentum.angular);
-                Ok((com_velocity * robot.total_mass, angular))
+                let r = &data.centroidal_momentum_rate;
+                let rate = Force { linear: f.pose.rotation.tr_mul(&r.linear), angular: f.pose.rotation.tr_mul(&r.angular) };
+                Ok((com_velocity * robot.total_mass, angular, rate))
             }
             _ => {
-                centroidal_momentum_rate(robot, data, &self.q_new, &self.qd_new, &self.zeros).map_err(refused)?;
-                Ok((data.centroidal_momentum.linear, data.centroidal_momentum.angular))
+                centroidal_momentum_rate(robot, data, &self.q_new, &self.qd_new, qdd).map_err(refused)?;
+                Ok((data.centroidal_momentum.linear, data.centroidal_momentum.angular, data.centroidal_momentum_rate))
             }
         }
     }
@@ -910,7 +993,7 @@ pub(crate) mod tests {
     #[test]
     fn unheard_outputs_are_left_as_they_were() {
         let (mut all, mut some) = (core(), core());
-        some.heard = Heard { link_poses: false, markers: false, tf: true, momentum: true };
+        some.heard = Heard { link_poses: false, markers: false, tf: true, momentum: true, ..Heard::default() };
         let first = joint_state(&Q, Some(&QD), 1, 0);
         let second = joint_state(&Q.map(|v| v + 0.2), Some(&QD), 2, 0);
         all.process(&first).unwrap();
@@ -926,7 +1009,7 @@ pub(crate) mod tests {
         assert_eq!((got.tf, got.com, got.com_velocity), (want.tf.clone(), want.com, want.com_velocity));
         assert_eq!((got.pivot, got.coordinates, got.rates, got.capture_point),
                    (want.pivot, want.coordinates, want.rates, want.capture_point));
-        some.heard = Heard { link_poses: true, markers: true, tf: false, momentum: true };
+        some.heard = Heard { link_poses: true, markers: true, tf: false, momentum: true, ..Heard::default() };
         let third = joint_state(&Q.map(|v| v - 0.1), Some(&QD), 3, 0);
         let want = all.process(&third).unwrap().clone();
         let got = some.process(&third).unwrap().clone();
@@ -1437,7 +1520,7 @@ pub(crate) mod tests {
         let m = out.markers.markers.as_slice();
         let r = c.robot();
         let n = r.links.len() - 1;
-        assert_eq!(m.len(), n + 4);
+        assert_eq!(m.len(), n + crate::node::markers::EXTRA_MARKERS);
         assert!(m[..n].iter().all(|mk| mk.ns.as_str() == "joints" && mk.kind == marker::LINE_STRIP));
         // the URDF's material
         assert!(m[..n].iter().all(|mk| mk.color == ColorRgba::from_rgba([0.8, 0.8, 0.8, 1.0])), "{:?}", m[0].color);
@@ -1534,7 +1617,7 @@ pub(crate) mod tests {
         let cases = g["bolt"]["cases"].as_array().unwrap();
         let p = NodeParams { left_foot_frame: "FL_FOOT".into(), right_foot_frame: "FR_FOOT".into(), ..Default::default() };
         let (mut all, mut some) = (core_for("bolt.urdf", p.clone()), core_for("bolt.urdf", p));
-        some.heard = Heard { link_poses: false, markers: false, tf: false, momentum: true };
+        some.heard = Heard { link_poses: false, markers: false, tf: false, momentum: true, ..Heard::default() };
         let first = urdf_joint_state(&cases[0]["q"], Some(&cases[0]["qd"]), 1);
         let second = urdf_joint_state(&cases[1]["q"], Some(&cases[1]["qd"]), 2);
         all.process(&first).unwrap();

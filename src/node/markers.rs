@@ -7,7 +7,9 @@
 //! are), in the colour of its `<material>`; a link without one is drawn as the line from
 //! its parent link's origin to its own (ns `joints`), as robot_state_publisher's frames
 //! would be. Then the CoM (ns `com`), the pivot and the leg (ns `pendulum`, ids 0 and 1)
-//! and the capture point (ns `capture_point`), hidden without feet.
+//! and the capture point (ns `capture_point`), hidden without feet; then the ZMP (ns `zmp`)
+//! and the support polygon's closed outline on the floor (ns `support_polygon`), hidden
+//! while unknown. New markers of one sample go after these, each in its own slot.
 
 use crate::msgs::*;
 use biped_model::{Data, Robot, Transform};
@@ -18,6 +20,8 @@ pub const COM_COLOUR: [f64; 4] = [1.0, 0.0, 0.0, 1.0];
 pub const PIVOT_COLOUR: [f64; 4] = [1.0, 0.85, 0.1, 1.0];
 pub const LEG_COLOUR: [f64; 4] = [0.9, 0.9, 0.9, 0.9];
 pub const CAPTURE_COLOUR: [f64; 4] = [0.85, 0.2, 0.85, 1.0];
+pub const ZMP_COLOUR: [f64; 4] = [0.1, 0.8, 0.3, 1.0];
+pub const SUPPORT_COLOUR: [f64; 4] = [0.1, 0.6, 0.9, 1.0];
 /// A link whose visual has no material.
 pub const LINK_COLOUR: [f64; 4] = [0.2, 0.4, 0.9, 1.0];
 
@@ -43,6 +47,10 @@ const COM: usize = 0;
 const PIVOT: usize = 1;
 const LEG: usize = 2;
 const CAPTURE: usize = 3;
+const ZMP: usize = 4;
+const SUPPORT: usize = 5;
+/// How many markers follow the links' lines.
+pub const EXTRA_MARKERS: usize = 6;
 
 impl Drawing {
     /// The lines of the `published` links, from the URDF's visuals and materials; `rest`
@@ -88,7 +96,7 @@ impl Drawing {
     pub fn markers(&self, header: &OutHeader, feet: bool) -> Vec<Marker> {
         let size = self.size;
         let n = self.lines.len();
-        let mut m = vec![Marker::default(); n + 4];
+        let mut m = vec![Marker::default(); n + EXTRA_MARKERS];
         for mk in m.iter_mut() {
             mk.header = header.clone();
             mk.action = marker::ADD;
@@ -124,6 +132,18 @@ impl Drawing {
         capture.action = marker::DELETE;
         capture.scale = Vector3 { x: 0.15 * size, y: 0.15 * size, z: 0.01 * size };
         capture.color = ColorRgba::from_rgba(CAPTURE_COLOUR);
+        let zmp = &mut m[n + ZMP];
+        zmp.ns = FrameId::new("zmp");
+        zmp.kind = marker::CYLINDER;
+        zmp.action = marker::DELETE;
+        zmp.scale = Vector3 { x: 0.1 * size, y: 0.1 * size, z: 0.01 * size };
+        zmp.color = ColorRgba::from_rgba(ZMP_COLOUR);
+        let support = &mut m[n + SUPPORT];
+        support.ns = FrameId::new("support_polygon");
+        support.kind = marker::LINE_STRIP;
+        support.action = marker::DELETE;
+        support.scale = Vector3 { x: 0.01 * size, y: 0.0, z: 0.0 };
+        support.color = ColorRgba::from_rgba(SUPPORT_COLOUR);
         if !feet {
             for k in [PIVOT, LEG] {
                 m[n + k].action = marker::DELETE;
@@ -163,6 +183,34 @@ impl Drawing {
                 None => c.action = marker::DELETE,
             }
         }
+    }
+}
+
+impl Drawing {
+    /// The ZMP and the support polygon's vertices (root frame) of one sample, hidden when
+    /// unknown; the outline is closed (a point foot's is one point).
+    pub fn update_support(&self, m: &mut [Marker], zmp: Option<V3<f64>>, polygon: impl Iterator<Item = V3<f64>>) {
+        let n = self.lines.len();
+        let z = &mut m[n + ZMP];
+        match zmp {
+            Some(p) => {
+                z.action = marker::ADD;
+                z.pose.position = point(&p);
+            }
+            None => z.action = marker::DELETE,
+        }
+        let s = &mut m[n + SUPPORT];
+        let mut k = 0;
+        for (slot, p) in s.points.items.iter_mut().zip(polygon) {
+            *slot = point(&p);
+            k += 1;
+        }
+        if k > 1 && k < MARKER_POINTS {
+            s.points.items[k] = s.points.items[0];
+            k += 1;
+        }
+        s.points.len = k;
+        s.action = if k > 0 { marker::ADD } else { marker::DELETE };
     }
 }
 

@@ -24,6 +24,7 @@ pub mod publishers;
 pub mod services;
 pub mod settings;
 pub mod startup;
+pub mod support;
 
 use crate::app::{self, Program, Spin, Start, STOPPED};
 use crate::clock::Clock;
@@ -63,7 +64,11 @@ publishes    link_poses             geometry_msgs/PoseArray (the links of parame
              pendulum/coordinates   geometry_msgs/Vector3Stamped (x = alpha, y = phi, z = l)
              pendulum/rates         geometry_msgs/Vector3Stamped (alpha', phi', l')
              capture_point          geometry_msgs/PointStamped (xi = c + c'/omega, omega = sqrt(g/h))
-             markers                visualization_msgs/MarkerArray (links, CoM, pendulum, capture point)
+             zmp                    geometry_msgs/PointStamped (the model's, from the centroidal momentum rate)
+             support_polygon        geometry_msgs/PolygonStamped (convex hull of the soles in contact)
+             balance_margins        biped_dynamics_interfaces/BalanceMargins (capture point, ZMP: + inside)
+             standing_torques       sensor_msgs/JointState (efforts holding the pose; publish_standing_torques)
+             markers                visualization_msgs/MarkerArray (links, CoM, pendulum, capture point, ZMP, polygon)
              robot_description      std_msgs/String (the URDF, without frame_prefix; transient local, once)
              /tf, /tf_static        tf2_msgs/TFMessage
 services     ~/pendulum_forces      biped_dynamics_interfaces/srv/PendulumForces
@@ -77,6 +82,8 @@ parameters   robot_description (URDF text), config_file ('' | FILE.urdf | FILE.y
              use_sim_time (false; true: /tf_static stamped with /clock),
              use_imu (false), imu_frame (root link), footprint_frame (base_footprint),
              footprint_heading (base | world),
+             sole_length, sole_width (0: the foot's URDF collision box, else a point foot),
+             sole_offset ([x, y, z] sole centre in the foot frame), publish_standing_torques (false),
              qos_overrides.<joint_states topic>.subscription.{reliability,durability,history,depth}
              (rclcpp's, as robot_state_publisher's; default best_effort, volatile, keep_last 10)
 environment  ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE (LOCALHOST keeps DDS on 127.0.0.1);
@@ -370,7 +377,8 @@ mod tests {
         let topic = |s: &str| if s.starts_with("/tf") { s.to_string() } else { s.trim_start_matches('/').to_string() };
         let mut v: Vec<String> = [
             &n.joint_states, &n.imu, &n.link_poses, &n.com, &n.com_velocity, &n.pivot, &n.coordinates, &n.rates,
-            &n.capture_point, &n.centroidal_momentum, &n.markers, &n.robot_description, &n.tf, &n.tf_static,
+            &n.capture_point, &n.centroidal_momentum, &n.zmp, &n.support_polygon, &n.balance_margins,
+            &n.standing_torques, &n.markers, &n.robot_description, &n.tf, &n.tf_static,
         ]
         .iter()
         .map(|s| topic(s))

@@ -112,7 +112,7 @@ impl Offline {
         warnings.extend(more);
         let mut core = Core::new(robot)?;
         // Every output is written, as for a node whose every output is heard.
-        core.heard = Heard { link_poses: true, markers: true, tf: true, momentum: true };
+        core.heard = Heard::default();
         Ok((Offline { core, params }, warnings))
     }
 

@@ -31,6 +31,10 @@ pub struct Names {
     pub rates: String,
     pub capture_point: String,
     pub centroidal_momentum: String,
+    pub zmp: String,
+    pub support_polygon: String,
+    pub balance_margins: String,
+    pub standing_torques: String,
     pub markers: String,
     pub robot_description: String,
     pub tf: String,
@@ -52,6 +56,10 @@ impl Names {
             rates: r.resolve("pendulum/rates")?,
             capture_point: r.resolve("capture_point")?,
             centroidal_momentum: r.resolve("centroidal_momentum")?,
+            zmp: r.resolve("zmp")?,
+            support_polygon: r.resolve("support_polygon")?,
+            balance_margins: r.resolve("balance_margins")?,
+            standing_torques: r.resolve("standing_torques")?,
             markers: r.resolve("markers")?,
             robot_description: r.resolve("robot_description")?,
             // absolute, as robot_state_publisher's
@@ -85,6 +93,10 @@ impl Names {
             topic("pendulum/rates", &self.rates, "geometry_msgs/msg/Vector3Stamped"),
             topic("capture_point", &self.capture_point, "geometry_msgs/msg/PointStamped"),
             topic("centroidal_momentum", &self.centroidal_momentum, "biped_dynamics_interfaces/msg/CentroidalMomentum"),
+            topic("zmp", &self.zmp, "geometry_msgs/msg/PointStamped"),
+            topic("support_polygon", &self.support_polygon, "geometry_msgs/msg/PolygonStamped"),
+            topic("balance_margins", &self.balance_margins, "biped_dynamics_interfaces/msg/BalanceMargins"),
+            topic("standing_torques", &self.standing_torques, "sensor_msgs/msg/JointState"),
             topic("markers", &self.markers, "visualization_msgs/msg/MarkerArray"),
             topic("robot_description", &self.robot_description, "std_msgs/msg/String"),
             topic("/tf", &self.tf, "tf2_msgs/msg/TFMessage"),
@@ -195,6 +207,12 @@ pub struct Publishers {
     rates: Option<Output<Vector3Stamped>>,
     capture_point: Option<Output<PointStamped>>,
     centroidal_momentum: Output<CentroidalMomentum>,
+    /// With feet.
+    zmp: Option<Output<PointStamped>>,
+    support_polygon: Option<Output<PolygonStamped>>,
+    balance_margins: Option<Output<BalanceMargins>>,
+    /// With feet and `publish_standing_torques`.
+    standing_torques: Option<Output<OutJointState>>,
     markers: Option<Output<MarkerList>>,
     tf: Option<Output<TfList>>,
     /// One message holding every static transform, as tf2_ros's StaticTransformBroadcaster.
@@ -215,6 +233,10 @@ impl Publishers {
             rates: m.optional_output(feet, &n.rates, "geometry_msgs", "Vector3Stamped", q())?,
             capture_point: m.optional_output(feet, &n.capture_point, "geometry_msgs", "PointStamped", q())?,
             centroidal_momentum: m.output(&n.centroidal_momentum, "biped_dynamics_interfaces", "CentroidalMomentum", q())?,
+            zmp: m.optional_output(feet, &n.zmp, "geometry_msgs", "PointStamped", q())?,
+            support_polygon: m.optional_output(feet, &n.support_polygon, "geometry_msgs", "PolygonStamped", q())?,
+            balance_margins: m.optional_output(feet, &n.balance_margins, "biped_dynamics_interfaces", "BalanceMargins", q())?,
+            standing_torques: m.optional_output(feet && s.publish_standing_torques, &n.standing_torques, "sensor_msgs", "JointState", q())?,
             markers: m.optional_output(s.publish_markers, &n.markers, "visualization_msgs", "MarkerArray", q())?,
             // tf2_ros's TransformBroadcaster keeps 100.
             tf: m.optional_output(s.publish_tf, &n.tf, "tf2_msgs", "TFMessage", reliable_volatile(100))?,
@@ -233,6 +255,10 @@ impl Publishers {
         }
         self.link_poses.refresh(node);
         self.centroidal_momentum.refresh(node);
+        self.zmp.iter_mut().for_each(|o| o.refresh(node));
+        self.support_polygon.iter_mut().for_each(|o| o.refresh(node));
+        self.balance_margins.iter_mut().for_each(|o| o.refresh(node));
+        self.standing_torques.iter_mut().for_each(|o| o.refresh(node));
         self.markers.iter_mut().for_each(|o| o.refresh(node));
         self.tf.iter_mut().for_each(|o| o.refresh(node));
         Heard {
@@ -240,6 +266,11 @@ impl Publishers {
             markers: self.markers.as_ref().is_some_and(|o| o.heard),
             tf: self.tf.as_ref().is_some_and(|o| o.heard),
             momentum: self.centroidal_momentum.heard,
+            balance: self.zmp.as_ref().is_some_and(|o| o.heard)
+                || self.support_polygon.as_ref().is_some_and(|o| o.heard)
+                || self.balance_margins.as_ref().is_some_and(|o| o.heard)
+                || self.markers.as_ref().is_some_and(|o| o.heard),
+            standing_torques: self.standing_torques.as_ref().is_some_and(|o| o.heard),
         }
     }
 
@@ -263,6 +294,20 @@ impl Publishers {
         }
         if out.has_centroidal_momentum {
             self.centroidal_momentum.send(|| out.centroidal_momentum.clone(), &n.centroidal_momentum, th, log);
+        }
+        if let (Some(p), true) = (&self.zmp, out.has_zmp) {
+            p.send(|| out.zmp.clone(), &n.zmp, th, log);
+        }
+        if out.has_support_polygon {
+            if let Some(p) = &self.support_polygon {
+                p.send(|| out.support_polygon.clone(), &n.support_polygon, th, log);
+            }
+            if let Some(p) = &self.balance_margins {
+                p.send(|| out.balance_margins.clone(), &n.balance_margins, th, log);
+            }
+        }
+        if let (Some(p), true) = (&self.standing_torques, out.has_standing_torques) {
+            p.send(|| out.standing_torques.clone(), &n.standing_torques, th, log);
         }
         if let Some(p) = &self.markers {
             p.send(|| out.markers.clone(), &n.markers, th, log);

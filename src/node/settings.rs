@@ -1,7 +1,7 @@
 //! The node's parameters and what they select.
 
 use super::gravity::ImuSettings;
-use crate::params::{as_bool, as_string, load_robot, ParameterValue, UnknownParameters};
+use crate::params::{as_bool, as_double, as_string, load_robot, ParameterValue, UnknownParameters};
 use biped_model::pendulum::{Pivot, Stance};
 use biped_model::urdf::urdf;
 use biped_model::urdf_import::robot_from_urdf;
@@ -54,6 +54,14 @@ pub struct NodeParams {
     /// rclcpp's `qos_overrides.*` parameters as given, read against the resolved
     /// joint_states topic by [`joint_states_qos`].
     pub qos_overrides: Vec<(String, ParameterValue)>,
+    /// Each foot's sole (m), for the support polygon: 0 and 0 = the foot link's collision
+    /// box in the URDF, else a point foot.
+    pub sole_length: f64,
+    pub sole_width: f64,
+    /// The sole's centre in the foot frame; empty = the contact point.
+    pub sole_offset: Vec<f64>,
+    /// `standing_torques`: the static contact torques per JointState.
+    pub publish_standing_torques: bool,
 }
 
 impl Default for NodeParams {
@@ -79,11 +87,15 @@ impl Default for NodeParams {
             footprint_frame: "base_footprint".into(),
             footprint_heading: "base".into(),
             qos_overrides: Vec::new(),
+            sole_length: 0.0,
+            sole_width: 0.0,
+            sole_offset: Vec::new(),
+            publish_standing_torques: false,
         }
     }
 }
 
-pub const PARAMETER_NAMES: [&str; 20] = [
+pub const PARAMETER_NAMES: [&str; 24] = [
     "config_file",
     "robot_description",
     "left_foot_frame",
@@ -104,6 +116,10 @@ pub const PARAMETER_NAMES: [&str; 20] = [
     "imu_frame",
     "footprint_frame",
     "footprint_heading",
+    "sole_length",
+    "sole_width",
+    "sole_offset",
+    "publish_standing_torques",
 ];
 
 impl NodeParams {
@@ -137,6 +153,10 @@ impl NodeParams {
                 "imu_frame" => p.imu_frame = as_string(name, v)?,
                 "footprint_frame" => p.footprint_frame = as_string(name, v)?,
                 "footprint_heading" => p.footprint_heading = as_string(name, v)?,
+                "sole_length" => p.sole_length = as_double(name, v)?,
+                "sole_width" => p.sole_width = as_double(name, v)?,
+                "sole_offset" => p.sole_offset = as_point(name, v)?,
+                "publish_standing_torques" => p.publish_standing_torques = as_bool(name, v)?,
                 n if n.starts_with("qos_overrides.") => p.qos_overrides.push((n.to_string(), v.clone())),
                 other => unknown.add(other),
             }
@@ -144,6 +164,16 @@ impl NodeParams {
         warnings.extend(unknown.warning(&PARAMETER_NAMES));
         if p.base_frame.trim().is_empty() {
             return Err("parameter 'base_frame' must not be empty".into());
+        }
+        match (p.sole_length, p.sole_width) {
+            (0.0, 0.0) => {}
+            (l, w) if l.is_finite() && w.is_finite() && l > 0.0 && w > 0.0 => {}
+            (l, w) => {
+                return Err(format!(
+                    "parameters 'sole_length' and 'sole_width' must both be finite and > 0 (m), or both 0 (the foot's \
+                     collision box, else a point foot); got {l} x {w}"
+                ))
+            }
         }
         Ok((p, warnings))
     }
@@ -175,6 +205,10 @@ impl NodeParams {
             ("imu_frame", ParameterValue::String(self.imu_frame.clone())),
             ("footprint_frame", ParameterValue::String(self.footprint_frame.clone())),
             ("footprint_heading", ParameterValue::String(self.footprint_heading.clone())),
+            ("sole_length", ParameterValue::Double(self.sole_length)),
+            ("sole_width", ParameterValue::Double(self.sole_width)),
+            ("sole_offset", ParameterValue::DoubleArray(self.sole_offset.clone())),
+            ("publish_standing_torques", ParameterValue::Boolean(self.publish_standing_torques)),
         ]
     }
 }
@@ -336,6 +370,9 @@ pub struct RobotSettings {
     pub publish_markers: bool,
     /// With `use_imu`: the IMU parameters and the index of the IMU's link.
     pub imu: Option<(ImuSettings, usize)>,
+    /// With feet: each foot's sole, for the support polygon.
+    pub soles: [super::support::SoleShape; 2],
+    pub publish_standing_torques: bool,
 }
 
 /// NodeParams has checked the values: empty or three finite numbers.
@@ -504,6 +541,10 @@ impl RobotSettings {
                 Some((s, link))
             }
         };
+        let soles = match &feet {
+            Some(f) => super::support::soles(p, &urdf, &robot, f)?,
+            None => Default::default(),
+        };
         Ok(RobotSettings {
             robot,
             urdf,
@@ -517,6 +558,8 @@ impl RobotSettings {
             publish_robot_description: p.publish_robot_description,
             publish_markers: p.publish_markers,
             imu,
+            soles,
+            publish_standing_torques: p.publish_standing_torques,
         })
     }
 

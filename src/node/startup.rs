@@ -64,6 +64,24 @@ pub fn lines(fqn: &str, domain: u16, range: &str, core: &Core, params: &NodePara
         n.pendulum_forces,
         n.joint_torques,
     ));
+    if let Some(f) = &s.feet {
+        let torques = if s.publish_standing_torques {
+            format!("; standing torques on {}", n.standing_torques)
+        } else {
+            String::new()
+        };
+        lines.push(format!(
+            "balance: ZMP source model (the centroidal momentum rate, joint accelerations from consecutive velocities) on {}; \
+             support polygon on {} and margins on {} from soles: {} ({}), {} ({}){torques}",
+            n.zmp,
+            n.support_polygon,
+            n.balance_margins,
+            r.links[f.links[0]].name,
+            s.soles[0].describe(),
+            r.links[f.links[1]].name,
+            s.soles[1].describe(),
+        ));
+    }
     if let Some((imu, link)) = &s.imu {
         lines.push(format!(
             "use_imu: base orientation from sensor_msgs/Imu on {} (IMU fixed to '{}'); com, com_velocity, \
