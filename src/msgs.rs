@@ -803,7 +803,7 @@ mod tests {
             mesh_use_embedded_materials: true,
             ..Default::default()
         };
-        m.points.items = [Point { x: 1.0, y: 2.0, z: 3.0 }, Point { x: -1.0, y: 0.5, z: 0.0 }];
+        m.points.items[..2].copy_from_slice(&[Point { x: 1.0, y: 2.0, z: 3.0 }, Point { x: -1.0, y: 0.5, z: 0.0 }]);
         m.points.len = 2;
         let g = GrowableMarker {
             header: Header { stamp: Time::new(1, 2), frame_id: "pelvis".into() },
@@ -816,7 +816,7 @@ mod tests {
             color: ColorRgba { r: 0.2, g: 0.45, b: 0.85, a: 1.0 },
             lifetime: Duration::from_nanos(5),
             frame_locked: true,
-            points: m.points.items.to_vec(),
+            points: m.points.as_slice().to_vec(),
             colors: vec![],
             texture_resource: String::new(),
             texture: (Header::default(), String::new(), vec![]),

@@ -1080,13 +1080,16 @@ pub(crate) mod tests {
                 ("com", 0),
                 ("pendulum", 0),
                 ("pendulum", 1),
-                ("capture_point", 0)
+                ("capture_point", 0),
+                ("zmp", 0),
+                ("support_polygon", 0)
             ]
         );
         for mk in m {
             assert_eq!(mk.header.stamp, Time::new(5, 6));
             assert_eq!(mk.header.frame_id.as_str(), "pelvis");
-            assert_eq!(mk.action, marker::ADD);
+            // the ZMP needs two samples with velocities
+            assert_eq!(mk.action, if mk.ns.as_str() == "zmp" { marker::DELETE } else { marker::ADD });
         }
         let p = |v: &V3<f64>| point(v);
         near(m[0].points.as_slice(), &[p(&kin.points[0][0]), p(&kin.points[1][0])][..]);
@@ -1160,13 +1163,13 @@ pub(crate) mod tests {
         assert_eq!(c.robot_description(), urdf(&Model::thesis(), "", "pelvis"));
     }
 
-    const GOLD: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/gold/urdf/");
+    pub(crate) const GOLD: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/gold/urdf/");
 
     fn gold() -> Value {
         serde_json::from_str(&std::fs::read_to_string(format!("{GOLD}gold.json")).unwrap()).unwrap()
     }
 
-    fn core_for(file: &str, p: NodeParams) -> Core {
+    pub(crate) fn core_for(file: &str, p: NodeParams) -> Core {
         let urdf = std::fs::read_to_string(format!("{GOLD}{file}")).unwrap();
         Core::new(RobotSettings::from_urdf(&p, urdf, file.into()).unwrap()).unwrap()
     }
@@ -1345,11 +1348,11 @@ pub(crate) mod tests {
         v.as_array().unwrap().iter().map(|x| x.as_str().unwrap().to_string()).collect()
     }
 
-    fn floats(v: &Value) -> Vec<f64> {
+    pub(crate) fn floats(v: &Value) -> Vec<f64> {
         v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
     }
 
-    fn urdf_joint_state(values: &Value, velocities: Option<&Value>, sec: i32) -> JointState {
+    pub(crate) fn urdf_joint_state(values: &Value, velocities: Option<&Value>, sec: i32) -> JointState {
         let m = values.as_object().unwrap();
         let mut js = JointState::default();
         js.header.stamp = Time::new(sec, 0);
