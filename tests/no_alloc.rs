@@ -153,3 +153,26 @@ fn centroidal_frames_and_contacts_do_not_allocate() {
         assert_eq!(n, 0, "{n} allocations in the centroidal, frame and contact algorithms for {file}");
     }
 }
+
+/// The ZMP, the support polygon's hull and a point's signed distance to it: no allocation.
+#[test]
+fn zero_moment_point_and_support_polygon_do_not_allocate() {
+    use biped_model::data::Force;
+    use biped_model::support_polygon::{convex_hull, signed_distance, SupportPolygon};
+    use biped_model::zero_moment_point::zero_moment_point;
+    use nalgebra::Vector3;
+    let robot = Model::thesis().robot;
+    let rate = Force { linear: Vector3::new(1.0, -2.0, 3.0), angular: Vector3::new(0.1, 0.2, -0.3) };
+    let (com, floor) = (Vector3::new(0.1, 0.2, 1.0), Vector3::new(0.0, 0.0, -0.9));
+    let up = Vector3::new(0.1, 0.0, 1.0).normalize();
+    let soles = [[0.1, 0.2], [-0.1, 0.2], [-0.1, 0.1], [0.1, 0.1], [0.15, -0.1], [-0.05, -0.1], [-0.05, -0.2], [0.15, -0.2]];
+    let mut hull = SupportPolygon::default();
+    let n = allocations(|| {
+        for _ in 0..100 {
+            let p = zero_moment_point(&robot, &com, &rate, &up, &floor).unwrap();
+            convex_hull(&soles, &mut hull).unwrap();
+            std::hint::black_box(signed_distance(&hull, [p.x, p.y]));
+        }
+    });
+    assert_eq!(n, 0, "{n} allocations in the ZMP and the support polygon");
+}
