@@ -493,7 +493,7 @@ impl Core {
             let markers = self.out.markers.markers.fill();
             self.drawing.update(markers, stamp, &self.data, &com_root, feet);
             let polygon = if self.out.has_support_polygon { self.balance.polygon.vertices() } else { &[] };
-            let z = self.out.support_polygon.polygon.points.as_slice().first().map_or(0.0, |p| f64::from(p.z));
+            let z = self.balance.floor;
             let vertices = polygon.iter().map(|p| to_root(V3::new(p[0], p[1], z)));
             self.drawing.update_support(markers, zmp.map(to_root), vertices);
         }

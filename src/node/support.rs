@@ -91,6 +91,8 @@ pub fn soles(p: &NodeParams, urdf: &str, robot: &Robot, feet: &Feet) -> Result<[
 #[derive(Clone, Debug, Default)]
 pub struct Balance {
     pub(super) polygon: SupportPolygon,
+    /// The floor's height (published frame) of the polygon.
+    pub(super) floor: f64,
     /// The soles' corners on the floor (published frame, x–y).
     points: [[f64; 2]; biped_model::support_polygon::SUPPORT_CAPACITY],
     /// The feet as flat contacts at their links' frames (as `contacts: [LINK]` in
@@ -155,6 +157,7 @@ impl Core {
         let floor = V3::new(0.0, 0.0, contacts[0].z.min(contacts[1].z));
         let zmp = s.rate.and_then(|r| zero_moment_point(robot, &s.com, &r, &V3::z(), &floor).ok());
         let b = &mut self.balance;
+        b.floor = floor.z;
         let mut k = 0;
         if let Some(feet) = &self.settings.feet {
             for side in 0..2 {

@@ -247,6 +247,37 @@ def test_margins_change_sign_across_the_sole(start_node, probe, executor, offset
     assert (m > 0) == inside and m != 0, m
 
 
+def test_markers_of_the_zmp_and_the_polygon(start_node, probe, executor):
+    """The ZMP marker at /zmp, the polygon's outline through /support_polygon's vertices and
+    back to the first (root frame: no IMU)."""
+    from visualization_msgs.msg import MarkerArray
+
+    gold = GOLD2["simple_humanoid_classical"]
+    case = gold["cases"][2]
+    node = start_robot(start_node, "simple_humanoid_classical", "-p", "sole_length:=0.2", "-p", "sole_width:=0.1")
+    inbox = Inbox()
+    subscribe(probe, inbox, "/zmp", "/support_polygon")
+    probe.create_subscription(MarkerArray, "/markers", inbox.callback("/markers"), 10)
+    pub = js_publisher(probe)
+    first, second = (90, 0), (90, 1_000_000)
+    marked = lambda: [m for m in inbox["/markers"] if m.markers and stamp_of_marker(m) == second]
+    assert publish_pair(executor, pub, joint_state(case["q"], case["qd"], first), joint_state(case["q"], case["qd"], second),
+                        lambda: marked() and inbox.with_stamp("/zmp", second)
+                        and inbox.with_stamp("/support_polygon", second)), node.log()
+    by_ns = {m.ns: m for m in marked()[0].markers}
+    zmp = by_ns["zmp"]
+    assert zmp.action == 0 and zmp.header.frame_id == gold["root"]
+    close(xyz(zmp.pose.position), xyz(inbox.with_stamp("/zmp", second)[0].point))
+    outline = [xyz(p) for p in by_ns["support_polygon"].points]
+    vertices = [[p.x, p.y, p.z] for p in inbox.with_stamp("/support_polygon", second)[0].polygon.points]
+    close(outline, vertices + vertices[:1], atol=1e-6)
+
+
+def stamp_of_marker(m):
+    s = m.markers[0].header.stamp
+    return (s.sec, s.nanosec)
+
+
 def link_inertials(path):
     """(mass, CoM in the link frame) of every link of the URDF."""
     out = {}

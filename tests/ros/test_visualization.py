@@ -347,10 +347,11 @@ def test_markers_and_capture_point(start_node, probe, executor):
 
     (msg,) = inbox.with_stamp("/markers", stamp)[:1]
     markers = {(m.ns, m.id): m for m in msg.markers}
-    assert len(markers) == len(msg.markers) == 11, [(m.ns, m.id) for m in msg.markers]
+    assert len(markers) == len(msg.markers) == 13, [(m.ns, m.id) for m in msg.markers]
     for m in msg.markers:
         assert m.header.frame_id == "pelvis" and stamp_of(m) == stamp
-        assert m.action == ADD
+        # the ZMP needs two samples with velocities: hidden after the first
+        assert m.action == (DELETE if m.ns == "zmp" else ADD), m.ns
         assert m.lifetime.sec == 0 and m.lifetime.nanosec == 0
         # the fields we do not use arrive empty (the whole Jazzy layout deserialised)
         assert len(m.colors) == 0 and len(m.uv_coordinates) == 0 and m.text == "" and m.mesh_resource == ""
@@ -400,6 +401,8 @@ def test_markers_and_capture_point(start_node, probe, executor):
     assert cp.header.frame_id == "pelvis"
     close(xyz(cp.point), xi)
     close(xyz(markers[("capture_point", 0)].pose.position), xi)
+    # the support polygon of the thesis robot's point feet: the stance sole's centre
+    close([xyz(p) for p in markers[("support_polygon", 0)].points], [pivot])
 
 
 def test_markers_and_description_can_be_switched_off(start_node, probe, executor):
