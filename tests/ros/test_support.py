@@ -399,3 +399,44 @@ def test_ros2_topic_echo_balance_margins(start_node):
     hull = numpy_hull(sole_corners(case, "r_ankle", 0.25, 0.12, [0.0, 0.0, 0.0]))
     close(m["capture_point_margin"], numpy_signed_distance(hull, case["com"]), atol=1e-9)
     assert math.isnan(float(m["zmp_margin"])), m
+
+
+def test_with_the_imu_everything_is_on_the_gravity_aligned_footprint(start_node, probe, executor):
+    """use_imu: the ZMP, the polygon and the margins in base_footprint (z up, origin on the
+    floor under the lower foot); at rest the ZMP is under the CoM, on the floor (z = 0), and
+    Bolt's point-foot polygon is the lower foot's contact point."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import Imu
+
+    from conftest import spin_until
+
+    gold = GOLD2["bolt"]
+    case = gold["cases"][3]
+    node = start_robot(start_node, "bolt", "-p", "use_imu:=true")
+    inbox = Inbox()
+    subscribe(probe, inbox, "/zmp", "/com", "/support_polygon", "/pendulum/pivot")
+    pub = js_publisher(probe)
+    imu_pub = probe.create_publisher(Imu, "/imu", QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+    imu = Imu()
+    b = case["base_pose"]
+    imu.orientation.x, imu.orientation.y, imu.orientation.z, imu.orientation.w = b[3:7]
+    zeros = {n: 0.0 for n in case["q"]}
+    first, second = (95, 0), (95, 1_000_000)
+    msgs = [joint_state(case["q"], zeros, first), joint_state(case["q"], zeros, second)]
+
+    def all_three():
+        imu_pub.publish(imu)
+        for m in msgs:
+            pub.publish(m)
+
+    topics = ("/zmp", "/com", "/support_polygon", "/pendulum/pivot")
+    assert spin_until(executor, lambda: all(inbox.with_stamp(t, second) for t in topics), 15.0, every=all_three,
+                      every_period=0.1), node.log()
+    zmp, com = inbox.with_stamp("/zmp", second)[-1], inbox.with_stamp("/com", second)[-1]
+    poly = inbox.with_stamp("/support_polygon", second)[-1]
+    pivot = xyz(inbox.with_stamp("/pendulum/pivot", second)[-1].point)
+    assert zmp.header.frame_id == poly.header.frame_id == com.header.frame_id == "base_footprint"
+    close(xyz(zmp.point), [com.point.x, com.point.y, 0.0], atol=1e-12)
+    (p,) = poly.polygon.points
+    close([p.x, p.y, p.z], pivot, atol=1e-6)
+    close(pivot[2], 0.0, atol=1e-12)
