@@ -27,6 +27,7 @@ pub mod publishers;
 pub mod services;
 pub mod settings;
 pub mod startup;
+pub mod support;
 
 use crate::app::{self, Program, Spin, Start, STOPPED};
 use crate::clock::Clock;
@@ -71,8 +72,11 @@ publishes    link_poses             geometry_msgs/PoseArray (the links of parame
              contacts               biped_dynamics_interfaces/Contacts (which feet touch the ground, and from what)
              left_foot/cop          geometry_msgs/PointStamped (with foot_wrenches: the foot's centre of pressure)
              right_foot/cop         geometry_msgs/PointStamped (as left_foot/cop)
-             zmp                    geometry_msgs/PointStamped (with foot_wrenches: the measured ZMP on the floor)
-             markers                visualization_msgs/MarkerArray (links, CoM, pendulum, capture point)
+             zmp                    geometry_msgs/PointStamped (measured with foot_wrenches, else the model's)
+             support_polygon        geometry_msgs/PolygonStamped (convex hull of the soles in contact)
+             balance_margins        biped_dynamics_interfaces/BalanceMargins (capture point, ZMP: + inside)
+             standing_torques       sensor_msgs/JointState (efforts holding the pose; publish_standing_torques)
+             markers                visualization_msgs/MarkerArray (links, CoM, pendulum, capture point, ZMP, polygon)
              robot_description      std_msgs/String (the URDF, no frame_prefix, transient local; description_source topic: read)
              /tf, /tf_static        tf2_msgs/TFMessage
 services     ~/pendulum_forces      biped_dynamics_interfaces/srv/PendulumForces
@@ -91,6 +95,8 @@ parameters   robot_description (URDF text), config_file ('' | FILE.urdf | FILE.y
              foot_wrenches (false), foot_wrench_sign (1.0 | -1.0), foot_wrench_max_age (0.1 s),
              contact_load_on (0.1), contact_load_off (0.05) (fractions of the robot's weight),
              contact_height_band (0.005 m), pivot_from_cop (true),
+             sole_length, sole_width (0: the foot's URDF collision box, else a point foot),
+             sole_offset ([x, y, z] sole centre in the foot frame), publish_standing_torques (false),
              qos_overrides.<joint_states topic>.subscription.{reliability,durability,history,depth}
              (rclcpp's, as robot_state_publisher's; default best_effort, volatile, keep_last 10)
 environment  ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE (LOCALHOST keeps DDS on 127.0.0.1);
@@ -536,6 +542,7 @@ mod tests {
             &n.joint_states, &n.imu, &n.link_poses, &n.com, &n.com_velocity, &n.pivot, &n.coordinates, &n.rates,
             &n.capture_point, &n.centroidal_momentum, &n.markers, &n.robot_description, &n.tf, &n.tf_static,
             &n.foot_wrench[0], &n.foot_wrench[1], &n.contacts, &n.foot_cop[0], &n.foot_cop[1], &n.zmp,
+            &n.support_polygon, &n.balance_margins, &n.standing_torques,
         ]
         .iter()
         .map(|s| topic(s))

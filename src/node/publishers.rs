@@ -31,6 +31,10 @@ pub struct Names {
     pub rates: String,
     pub capture_point: String,
     pub centroidal_momentum: String,
+    pub zmp: String,
+    pub support_polygon: String,
+    pub balance_margins: String,
+    pub standing_torques: String,
     pub markers: String,
     pub robot_description: String,
     pub tf: String,
@@ -43,7 +47,6 @@ pub struct Names {
     pub contacts: String,
     /// [left, right]
     pub foot_cop: [String; 2],
-    pub zmp: String,
 }
 
 impl Names {
@@ -58,6 +61,10 @@ impl Names {
             rates: r.resolve("pendulum/rates")?,
             capture_point: r.resolve("capture_point")?,
             centroidal_momentum: r.resolve("centroidal_momentum")?,
+            zmp: r.resolve("zmp")?,
+            support_polygon: r.resolve("support_polygon")?,
+            balance_margins: r.resolve("balance_margins")?,
+            standing_torques: r.resolve("standing_torques")?,
             markers: r.resolve("markers")?,
             robot_description: r.resolve("robot_description")?,
             // absolute, as robot_state_publisher's
@@ -69,7 +76,6 @@ impl Names {
             foot_wrench: [r.resolve("left_foot/wrench")?, r.resolve("right_foot/wrench")?],
             contacts: r.resolve("contacts")?,
             foot_cop: [r.resolve("left_foot/cop")?, r.resolve("right_foot/cop")?],
-            zmp: r.resolve("zmp")?,
         };
         n.check_types()?;
         Ok(n)
@@ -92,7 +98,6 @@ impl Names {
             topic("contacts", &self.contacts, "biped_dynamics_interfaces/msg/Contacts"),
             topic("left_foot/cop", &self.foot_cop[0], "geometry_msgs/msg/PointStamped"),
             topic("right_foot/cop", &self.foot_cop[1], "geometry_msgs/msg/PointStamped"),
-            topic("zmp", &self.zmp, "geometry_msgs/msg/PointStamped"),
             topic("link_poses", &self.link_poses, "geometry_msgs/msg/PoseArray"),
             topic("com", &self.com, "geometry_msgs/msg/PointStamped"),
             topic("com_velocity", &self.com_velocity, "geometry_msgs/msg/Vector3Stamped"),
@@ -101,6 +106,10 @@ impl Names {
             topic("pendulum/rates", &self.rates, "geometry_msgs/msg/Vector3Stamped"),
             topic("capture_point", &self.capture_point, "geometry_msgs/msg/PointStamped"),
             topic("centroidal_momentum", &self.centroidal_momentum, "biped_dynamics_interfaces/msg/CentroidalMomentum"),
+            topic("zmp", &self.zmp, "geometry_msgs/msg/PointStamped"),
+            topic("support_polygon", &self.support_polygon, "geometry_msgs/msg/PolygonStamped"),
+            topic("balance_margins", &self.balance_margins, "biped_dynamics_interfaces/msg/BalanceMargins"),
+            topic("standing_torques", &self.standing_torques, "sensor_msgs/msg/JointState"),
             topic("markers", &self.markers, "visualization_msgs/msg/MarkerArray"),
             topic("robot_description", &self.robot_description, "std_msgs/msg/String"),
             topic("/tf", &self.tf, "tf2_msgs/msg/TFMessage"),
@@ -211,13 +220,18 @@ pub struct Publishers {
     rates: Option<Output<Vector3Stamped>>,
     capture_point: Option<Output<PointStamped>>,
     centroidal_momentum: Output<CentroidalMomentum>,
+    /// With feet: measured with foot_wrenches, else the model's.
+    zmp: Option<Output<PointStamped>>,
+    support_polygon: Option<Output<PolygonStamped>>,
+    balance_margins: Option<Output<BalanceMargins>>,
+    /// With feet and `publish_standing_torques`.
+    standing_torques: Option<Output<OutJointState>>,
     markers: Option<Output<MarkerList>>,
     tf: Option<Output<TfList>>,
     /// With feet.
     contacts: Option<Output<Contacts>>,
-    /// With foot_wrenches: [left, right] CoP and the measured ZMP.
+    /// With foot_wrenches: [left, right] CoP.
     foot_cop: [Option<Output<PointStamped>>; 2],
-    zmp: Option<Output<PointStamped>>,
     /// One message holding every static transform, as tf2_ros's StaticTransformBroadcaster.
     pub tf_static: Option<Publisher<TfList>>,
     pub robot_description: Option<Publisher<StringMsg>>,
@@ -234,7 +248,6 @@ impl Publishers {
                 m.optional_output(sensed, &n.foot_cop[0], "geometry_msgs", "PointStamped", q())?,
                 m.optional_output(sensed, &n.foot_cop[1], "geometry_msgs", "PointStamped", q())?,
             ],
-            zmp: m.optional_output(sensed, &n.zmp, "geometry_msgs", "PointStamped", q())?,
             link_poses: m.output(&n.link_poses, "geometry_msgs", "PoseArray", q())?,
             com: m.output(&n.com, "geometry_msgs", "PointStamped", q())?,
             com_velocity: m.output(&n.com_velocity, "geometry_msgs", "Vector3Stamped", q())?,
@@ -243,6 +256,10 @@ impl Publishers {
             rates: m.optional_output(feet, &n.rates, "geometry_msgs", "Vector3Stamped", q())?,
             capture_point: m.optional_output(feet, &n.capture_point, "geometry_msgs", "PointStamped", q())?,
             centroidal_momentum: m.output(&n.centroidal_momentum, "biped_dynamics_interfaces", "CentroidalMomentum", q())?,
+            zmp: m.optional_output(feet, &n.zmp, "geometry_msgs", "PointStamped", q())?,
+            support_polygon: m.optional_output(feet, &n.support_polygon, "geometry_msgs", "PolygonStamped", q())?,
+            balance_margins: m.optional_output(feet, &n.balance_margins, "biped_dynamics_interfaces", "BalanceMargins", q())?,
+            standing_torques: m.optional_output(feet && s.publish_standing_torques, &n.standing_torques, "sensor_msgs", "JointState", q())?,
             markers: m.optional_output(s.publish_markers, &n.markers, "visualization_msgs", "MarkerArray", q())?,
             // tf2_ros's TransformBroadcaster keeps 100.
             tf: m.optional_output(s.publish_tf, &n.tf, "tf2_msgs", "TFMessage", reliable_volatile(100))?,
@@ -263,9 +280,13 @@ impl Publishers {
         self.centroidal_momentum.refresh(node);
         self.contacts.iter_mut().for_each(|o| o.refresh(node));
         let [l, r] = &mut self.foot_cop;
-        for o in [l.as_mut(), r.as_mut(), self.zmp.as_mut()].into_iter().flatten() {
+        for o in [l.as_mut(), r.as_mut()].into_iter().flatten() {
             o.refresh(node);
         }
+        self.zmp.iter_mut().for_each(|o| o.refresh(node));
+        self.support_polygon.iter_mut().for_each(|o| o.refresh(node));
+        self.balance_margins.iter_mut().for_each(|o| o.refresh(node));
+        self.standing_torques.iter_mut().for_each(|o| o.refresh(node));
         self.markers.iter_mut().for_each(|o| o.refresh(node));
         self.tf.iter_mut().for_each(|o| o.refresh(node));
         Heard {
@@ -273,6 +294,11 @@ impl Publishers {
             markers: self.markers.as_ref().is_some_and(|o| o.heard),
             tf: self.tf.as_ref().is_some_and(|o| o.heard),
             momentum: self.centroidal_momentum.heard,
+            balance: self.zmp.as_ref().is_some_and(|o| o.heard)
+                || self.support_polygon.as_ref().is_some_and(|o| o.heard)
+                || self.balance_margins.as_ref().is_some_and(|o| o.heard)
+                || self.markers.as_ref().is_some_and(|o| o.heard),
+            standing_torques: self.standing_torques.as_ref().is_some_and(|o| o.heard),
         }
     }
 
@@ -320,6 +346,17 @@ impl Publishers {
         }
         if let (Some(p), true) = (&self.zmp, out.has_zmp) {
             p.send(|| out.zmp.clone(), &n.zmp, th, log);
+        }
+        if out.has_support_polygon {
+            if let Some(p) = &self.support_polygon {
+                p.send(|| out.support_polygon.clone(), &n.support_polygon, th, log);
+            }
+            if let Some(p) = &self.balance_margins {
+                p.send(|| out.balance_margins.clone(), &n.balance_margins, th, log);
+            }
+        }
+        if let (Some(p), true) = (&self.standing_torques, out.has_standing_torques) {
+            p.send(|| out.standing_torques.clone(), &n.standing_torques, th, log);
         }
         if let Some(p) = &self.markers {
             p.send(|| out.markers.clone(), &n.markers, th, log);

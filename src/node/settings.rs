@@ -70,6 +70,14 @@ pub struct NodeParams {
     pub contact_height_band: f64,
     /// With sensors: the pendulum's pivot is the stance foot's measured CoP.
     pub pivot_from_cop: bool,
+    /// Each foot's sole (m), for the support polygon: 0 and 0 = the foot link's collision
+    /// box in the URDF, else a point foot.
+    pub sole_length: f64,
+    pub sole_width: f64,
+    /// The sole's centre in the foot frame; empty = the contact point.
+    pub sole_offset: Vec<f64>,
+    /// `standing_torques`: the static contact torques per JointState.
+    pub publish_standing_torques: bool,
 }
 
 impl Default for NodeParams {
@@ -103,11 +111,15 @@ impl Default for NodeParams {
             contact_load_off: 0.05,
             contact_height_band: 0.005,
             pivot_from_cop: true,
+            sole_length: 0.0,
+            sole_width: 0.0,
+            sole_offset: Vec::new(),
+            publish_standing_torques: false,
         }
     }
 }
 
-pub const PARAMETER_NAMES: [&str; 28] = [
+pub const PARAMETER_NAMES: [&str; 32] = [
     "config_file",
     "robot_description",
     "description_source",
@@ -136,6 +148,10 @@ pub const PARAMETER_NAMES: [&str; 28] = [
     "contact_load_off",
     "contact_height_band",
     "pivot_from_cop",
+    "sole_length",
+    "sole_width",
+    "sole_offset",
+    "publish_standing_torques",
 ];
 
 impl NodeParams {
@@ -177,6 +193,10 @@ impl NodeParams {
                 "contact_load_off" => p.contact_load_off = as_double(name, v)?,
                 "contact_height_band" => p.contact_height_band = as_double(name, v)?,
                 "pivot_from_cop" => p.pivot_from_cop = as_bool(name, v)?,
+                "sole_length" => p.sole_length = as_double(name, v)?,
+                "sole_width" => p.sole_width = as_double(name, v)?,
+                "sole_offset" => p.sole_offset = as_point(name, v)?,
+                "publish_standing_torques" => p.publish_standing_torques = as_bool(name, v)?,
                 n if n.starts_with("qos_overrides.") => p.qos_overrides.push((n.to_string(), v.clone())),
                 other => unknown.add(other),
             }
@@ -193,6 +213,16 @@ impl NodeParams {
                          one of them; leave '{param}' empty, or use description_source auto"
                     ));
                 }
+            }
+        }
+        match (p.sole_length, p.sole_width) {
+            (0.0, 0.0) => {}
+            (l, w) if l.is_finite() && w.is_finite() && l > 0.0 && w > 0.0 => {}
+            (l, w) => {
+                return Err(format!(
+                    "parameters 'sole_length' and 'sole_width' must both be finite and > 0 (m), or both 0 (the foot's \
+                     collision box, else a point foot); got {l:?} x {w:?}"
+                ))
             }
         }
         Ok((p, warnings))
@@ -242,6 +272,10 @@ impl NodeParams {
             ("contact_load_off", ParameterValue::Double(self.contact_load_off)),
             ("contact_height_band", ParameterValue::Double(self.contact_height_band)),
             ("pivot_from_cop", ParameterValue::Boolean(self.pivot_from_cop)),
+            ("sole_length", ParameterValue::Double(self.sole_length)),
+            ("sole_width", ParameterValue::Double(self.sole_width)),
+            ("sole_offset", ParameterValue::DoubleArray(self.sole_offset.clone())),
+            ("publish_standing_torques", ParameterValue::Boolean(self.publish_standing_torques)),
         ]
     }
 }
@@ -417,6 +451,9 @@ pub struct RobotSettings {
     pub imu: Option<(ImuSettings, usize)>,
     /// The feet's sensors and how contacts are decided (used only with feet).
     pub contacts: super::feet::ContactSettings,
+    /// With feet: each foot's sole, for the support polygon.
+    pub soles: [super::support::SoleShape; 2],
+    pub publish_standing_torques: bool,
 }
 
 /// NodeParams has checked the values: empty or three finite numbers.
@@ -639,6 +676,10 @@ impl RobotSettings {
         if p.foot_wrenches && feet.is_none() {
             return Err("parameter 'foot_wrenches': the sensors are the feet's; set left_foot_frame and right_foot_frame too".into());
         }
+        let soles = match &feet {
+            Some(f) => super::support::soles(p, &urdf, &robot, f)?,
+            None => Default::default(),
+        };
         Ok(RobotSettings {
             contacts,
             robot,
@@ -653,6 +694,8 @@ impl RobotSettings {
             publish_robot_description: p.publish_robot_description,
             publish_markers: p.publish_markers,
             imu,
+            soles,
+            publish_standing_torques: p.publish_standing_torques,
         })
     }
 
