@@ -72,7 +72,11 @@ fn transforms(got: &[TransformStamped], want: &Value, what: &str) {
 
 fn markers(got: &[Marker], want: &Value, what: &str) {
     let want = want.as_array().unwrap();
-    assert_eq!(got.len(), want.len(), "{what}: count");
+    // The former outputs' markers, then the two the support polygon added since (the ZMP
+    // and the polygon), which the former code did not draw.
+    assert_eq!(got.len(), want.len() + 2, "{what}: count");
+    let added: Vec<&str> = got[want.len()..].iter().map(|m| m.ns.as_str()).collect();
+    assert_eq!(added, ["zmp", "support_polygon"], "{what}: the added markers");
     for (m, w) in got.iter().zip(want) {
         let id = format!("{what} {}/{}", w["ns"], w["id"]);
         assert_eq!((m.ns.as_str(), m.id, m.kind, m.action), (w["ns"].as_str().unwrap(), w["id"].as_i64().unwrap() as i32,

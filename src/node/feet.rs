@@ -11,69 +11,11 @@
 
 use super::input::Refused;
 use super::settings::Feet;
+pub use super::stance::ContactSettings;
 use crate::msgs::InWrenchStamped;
 use biped_model::centre_of_pressure::{centre_of_pressure, zero_moment_point, Plane, PointWrench};
 use biped_model::{Data, Robot};
 use nalgebra::Vector3 as V3;
-
-/// What the contact parameters select.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ContactSettings {
-    /// Subscribe the feet's force/torque sensors.
-    pub wrenches: bool,
-    /// +1: the messages are the ground's wrench on the foot; −1: the foot's on the ground.
-    pub sign: f64,
-    /// A sample older than this before the JointState is stale (ns).
-    pub max_age_ns: i64,
-    /// The normal force above which a foot comes into contact, below which it leaves (N).
-    pub force_on: f64,
-    pub force_off: f64,
-    /// Without sensors: the other foot is in contact too when its height is within this
-    /// of the lower foot's (m).
-    pub height_band: f64,
-    /// With sensors: the pendulum's pivot is the stance foot's measured CoP.
-    pub pivot_from_cop: bool,
-}
-
-impl ContactSettings {
-    /// Checked parameters; the thresholds are fractions of the robot's weight `weight` (N).
-    #[allow(clippy::too_many_arguments)]
-    pub fn from_params(
-        wrenches: bool,
-        sign: f64,
-        max_age: f64,
-        load_on: f64,
-        load_off: f64,
-        height_band: f64,
-        pivot_from_cop: bool,
-        weight: f64,
-    ) -> Result<ContactSettings, String> {
-        if sign != 1.0 && sign != -1.0 {
-            return Err(format!("parameter 'foot_wrench_sign' must be 1.0 or -1.0, got {sign}"));
-        }
-        if !(max_age > 0.0 && max_age <= 3600.0) {
-            return Err(format!("parameter 'foot_wrench_max_age' must be a positive number of seconds (at most 3600), got {max_age}"));
-        }
-        if !(load_off >= 0.0 && load_on >= load_off && load_on.is_finite()) {
-            return Err(format!(
-                "parameters 'contact_load_on' ({load_on}) and 'contact_load_off' ({load_off}) must be fractions of the \
-                 robot's weight with 0 <= contact_load_off <= contact_load_on (the hysteresis band)"
-            ));
-        }
-        if !(height_band >= 0.0 && height_band.is_finite()) {
-            return Err(format!("parameter 'contact_height_band' must be a finite number of metres >= 0, got {height_band}"));
-        }
-        Ok(ContactSettings {
-            wrenches,
-            sign,
-            max_age_ns: (max_age * 1e9).round() as i64,
-            force_on: load_on * weight,
-            force_off: load_off * weight,
-            height_band,
-            pivot_from_cop,
-        })
-    }
-}
 
 /// Why a wrench was refused (one throttle slot per foot and reason).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

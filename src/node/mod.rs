@@ -26,6 +26,8 @@ pub mod offline;
 pub mod publishers;
 pub mod services;
 pub mod settings;
+pub mod stance;
+pub mod standing;
 pub mod startup;
 pub mod support;
 

@@ -450,9 +450,9 @@ pub struct RobotSettings {
     /// With `use_imu`: the IMU parameters and the index of the IMU's link.
     pub imu: Option<(ImuSettings, usize)>,
     /// The feet's sensors and how contacts are decided (used only with feet).
-    pub contacts: super::feet::ContactSettings,
+    pub contacts: super::stance::ContactSettings,
     /// With feet: each foot's sole, for the support polygon.
-    pub soles: [super::support::SoleShape; 2],
+    pub soles: [super::stance::SoleShape; 2],
     pub publish_standing_torques: bool,
 }
 
@@ -663,7 +663,7 @@ impl RobotSettings {
                 Some((s, link))
             }
         };
-        let contacts = super::feet::ContactSettings::from_params(
+        let contacts = super::stance::ContactSettings::from_params(
             p.foot_wrenches,
             p.foot_wrench_sign,
             p.foot_wrench_max_age,
@@ -677,7 +677,7 @@ impl RobotSettings {
             return Err("parameter 'foot_wrenches': the sensors are the feet's; set left_foot_frame and right_foot_frame too".into());
         }
         let soles = match &feet {
-            Some(f) => super::support::soles(p, &urdf, &robot, f)?,
+            Some(f) => super::stance::soles((p.sole_length, p.sole_width, &p.sole_offset), &urdf, &robot, [0, 1].map(|s| (f.links[s], f.contacts[s])))?,
             None => Default::default(),
         };
         Ok(RobotSettings {
