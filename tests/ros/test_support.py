@@ -45,9 +45,11 @@ def xyz(p):
 
 
 def start_robot(start_node, robot, *more):
+    """Single support from the kinematics (no height band: the references here are those of
+    the stance foot alone; two feet are the contacts tests' and the engine's tests')."""
     left, right = FEET[robot]
     return start_node("-p", f"config_file:={GOLD_DIR / GOLD2[robot]['file']}", "-p", f"left_foot_frame:={left}",
-                      "-p", f"right_foot_frame:={right}", *more)
+                      "-p", f"right_foot_frame:={right}", "-p", "contact_height_band:=0.0", *more)
 
 
 def subscribe(probe, inbox, *topics):
