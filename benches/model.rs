@@ -6,9 +6,9 @@
 //!
 //!     cargo bench --bench model            (or: benches/compare.sh, for the table)
 
-use biped_model::pendulum::{generalized_forces, PendulumCoords};
-use biped_model::rnea::{self, DynamicsWorkspace};
-use biped_model::{chain, com, BaseState, JointVector, Kinematics, Model};
+use biped_model::thesis::pendulum::{generalized_forces, PendulumCoords};
+use biped_model::thesis::rnea::{self, DynamicsWorkspace};
+use biped_model::{thesis::chain, thesis::com, BaseState, JointVector, Kinematics, Model};
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 
 mod common;

@@ -14,7 +14,7 @@ use crate::logging::Logger;
 use crate::msgs::*;
 use crate::params::{as_bool, as_double, as_string, load_robot, UnknownParameters, ParameterValue};
 use crate::throttle::Throttle;
-use biped_model::gait::{joint_state, GaitParams};
+use biped_model::thesis::gait::{joint_state, GaitParams};
 use biped_model::Model;
 use futures::future::{Either, Fuse, FusedFuture};
 use futures::{FutureExt, StreamExt};

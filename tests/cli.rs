@@ -96,7 +96,7 @@ fn pendulum_forces_reproduce_gold() {
     with_config.extend(["--config", config]);
     let out = json_ok(&with_config);
     let small = biped_model::Model::from_file(std::path::Path::new(config)).unwrap();
-    assert!((out["F_l"].as_f64().unwrap() - small.total_mass * 9.80665).abs() < 1e-12);
+    assert!((out["F_l"].as_f64().unwrap() - small.total_mass() * 9.80665).abs() < 1e-12);
 }
 
 #[test]

@@ -23,7 +23,7 @@ fn shipped_files_load() {
     assert_eq!(thesis.axis_convention, Convention::Chained);
     assert_eq!(thesis.total_mass(), 6.0);
     let small = Model::from_file(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/config/small_biped.yaml"))).unwrap();
-    assert!(small.total_mass > 1.0 && small.total_mass < 3.0);
+    assert!(small.total_mass() > 1.0 && small.total_mass() < 3.0);
     let g = &small.description.geometry;
     let height = g.thigh_length + g.shank_length;
     assert!(height > 0.15 && height < 0.35, "legs of a ~0.35 m robot");

@@ -4,9 +4,9 @@
 
 mod common;
 
-use biped_model::pendulum::{self, PendulumCoords, PendulumInputs, PendulumState};
-use biped_model::rnea::{self, DynamicsWorkspace};
-use biped_model::{chain, BaseState, Convention, Error, JointVector, Kinematics, Model};
+use biped_model::thesis::pendulum::{self, PendulumCoords, PendulumInputs, PendulumState};
+use biped_model::thesis::rnea::{self, DynamicsWorkspace};
+use biped_model::{thesis::chain, BaseState, Convention, Error, JointVector, Kinematics, Model};
 use common::Rng;
 use nalgebra::SVector;
 
@@ -51,7 +51,7 @@ fn kinetic_energy_from_kinematics(model: &Model, q: &JointVector, qd: &JointVect
 fn energy_from_kinematics(model: &Model, q: &JointVector, qd: &JointVector) -> f64 {
     let mut kin = Kinematics::new();
     chain::forward_kinematics(model, &mut kin, q);
-    let potential: f64 = (0..biped_model::NUM_LINKS).map(|i| model.link_mass[i] * model.gravity * kin.link_com[i].z).sum();
+    let potential: f64 = (0..biped_model::NUM_LINKS).map(|i| model.link_mass[i] * model.gravity() * kin.link_com[i].z).sum();
     kinetic_energy_from_kinematics(model, q, qd) + potential
 }
 
@@ -120,8 +120,8 @@ fn mass_matrix_gravity_and_rnea_are_consistent() {
 fn floating_mass_matrix_matches_floating_rnea_columns() {
     let mut rng = Rng(17);
     let mut ws = DynamicsWorkspace::new();
-    for mut model in models() {
-        model.gravity = 0.0;
+    for model in models() {
+        let model = model.with_gravity(0.0);
         for _ in 0..10 {
             let q = rng.joints(3.0);
             let mm = rnea::mass_matrix_floating(&model, &mut ws, &q).unwrap();
@@ -163,7 +163,7 @@ fn free_fall_needs_no_forces() {
         let n = orientation.iter().map(|x: &f64| x * x).sum::<f64>().sqrt();
         let orientation = orientation.map(|x| x / n);
         let r = biped_model::so3::matrix_from_xyzw(&orientation);
-        let g_local = r.transpose() * nalgebra::Vector3::new(0.0, 0.0, -model.gravity);
+        let g_local = r.transpose() * nalgebra::Vector3::new(0.0, 0.0, -model.gravity());
         let base = BaseState { orientation, acceleration: [g_local.x, g_local.y, g_local.z, 0.0, 0.0, 0.0], ..BaseState::default() };
         let (tau, wrench) = rnea::inverse_dynamics_floating(&model, &mut ws, &base, &q, &JointVector::ZERO, &JointVector::ZERO).unwrap();
         assert!(tau.0.iter().all(|t| t.abs() < 1e-12), "{tau:?}");

@@ -4,8 +4,8 @@
 
 mod common;
 
-use biped_model::frames::{FramePose, FrameJoint, NUM_FRAMES};
-use biped_model::{chain, so3, Convention, Kinematics, Link, Model};
+use biped_model::thesis::frames::{FramePose, FrameJoint, NUM_FRAMES};
+use biped_model::{thesis::chain, so3, Convention, Kinematics, Link, Model};
 
 #[test]
 fn chained_transforms_are_urdf_joints() {

@@ -2,9 +2,9 @@
 //! (garbage YAML, mutated descriptions, NaN, infinities, huge angles) without panicking;
 //! checked entry points refuse what is not finite.
 
-use biped_model::pendulum::{self, PendulumCoords, Pivot, Stance};
-use biped_model::rnea::{self, DynamicsWorkspace};
-use biped_model::{chain, com, BaseState, JointVector, Kinematics, Model, RobotDescription};
+use biped_model::thesis::pendulum::{self, PendulumCoords, Pivot, Stance};
+use biped_model::thesis::rnea::{self, DynamicsWorkspace};
+use biped_model::{thesis::chain, thesis::com, BaseState, JointVector, Kinematics, Model, RobotDescription};
 use proptest::prelude::*;
 
 const THESIS: &str = include_str!("../config/thesis.yaml");

@@ -3,9 +3,9 @@
 
 mod common;
 
-use biped_model::pendulum::{generalized_forces, PendulumCoords};
-use biped_model::rnea::{inverse_dynamics, inverse_dynamics_floating, DynamicsWorkspace};
-use biped_model::{chain, BaseState, Convention, JointVector, Kinematics, LegPoint, Link, Side};
+use biped_model::thesis::pendulum::{generalized_forces, PendulumCoords};
+use biped_model::thesis::rnea::{inverse_dynamics, inverse_dynamics_floating, DynamicsWorkspace};
+use biped_model::{thesis::chain, BaseState, Convention, JointVector, Kinematics, LegPoint, Link, Side};
 use common::*;
 
 fn side_links(side: Side) -> [(Link, &'static str); 3] {
@@ -53,10 +53,9 @@ fn fixed_base_inverse_dynamics_matches_pinocchio() {
     let mut ws = DynamicsWorkspace::new();
     for (n, case) in gold["kinematics"].as_array().unwrap().iter().enumerate() {
         let r = &case["rnea_fixed"];
-        let mut model = model_of(&case["params"], Convention::Chained);
+        let model = model_of(&case["params"], Convention::Chained);
         let g = r["g"].as_f64().unwrap();
-        assert_eq!(g, model.gravity);
-        model.gravity = g;
+        assert_eq!(g, model.gravity());
         let q = JointVector::from_slice(&vec_f64(&case["q"])).unwrap();
         let qd = JointVector::from_slice(&vec_f64(&r["qd"])).unwrap();
         let qdd = JointVector::from_slice(&vec_f64(&r["qdd"])).unwrap();

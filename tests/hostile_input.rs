@@ -4,9 +4,9 @@
 //! handled exactly or refused with one line naming what is wrong.
 
 use biped_model::inverse_dynamics;
-use biped_model::rnea::{self, DynamicsWorkspace};
+use biped_model::thesis::rnea::{self, DynamicsWorkspace};
 use biped_model::urdf_import::robot_from_urdf;
-use biped_model::{centre_of_mass, chain, kinematics, so3, BaseState, Data, JointVector, Kinematics, Model, RobotDescription};
+use biped_model::{centre_of_mass, thesis::chain, kinematics, so3, BaseState, Data, JointVector, Kinematics, Model, RobotDescription};
 use std::process::Command;
 
 const THESIS: &str = include_str!("../config/thesis.yaml");
@@ -309,7 +309,7 @@ fn urdf_of_names_with_xml_metacharacters_reads_back_exactly() {
     assert_eq!(model.description.name, robot_name);
     assert_eq!(model.joint_names(), &names[..8]);
     for (prefix, root) in [("", "pelvis"), ("p\"<&>-", "base&\"'")] {
-        let text = biped_model::urdf::urdf(&model, prefix, root);
+        let text = biped_model::io::urdf_export::urdf(&model, prefix, root);
         let parsed = urdf_rs::read_from_string(&text).unwrap_or_else(|e| panic!("{e}:\n{text}"));
         assert_eq!(parsed.name, robot_name);
         let revolute: Vec<&str> = parsed.joints.iter().filter(|j| matches!(j.joint_type, urdf_rs::JointType::Revolute)).map(|j| j.name.as_str()).collect();
@@ -329,7 +329,7 @@ fn urdf_of_names_with_xml_metacharacters_reads_back_exactly() {
         assert_eq!(back.root_link(), format!("{prefix}{root}"));
     }
     // The comment naming the robot stays a well-formed comment whatever the name.
-    let text = biped_model::urdf::urdf(&model, "", "pelvis");
+    let text = biped_model::io::urdf_export::urdf(&model, "", "pelvis");
     let comment = text.lines().find(|l| l.starts_with("<!--")).unwrap();
     assert!(!comment["<!--".len()..comment.len() - "-->".len()].contains("--"), "{comment}");
 }

@@ -1,9 +1,9 @@
 //! The hot paths allocate nothing: a counting global allocator watches this thread while
 //! each algorithm runs on reused workspaces.
 
-use biped_model::pendulum::{self, PendulumCoords, Pivot, Stance};
-use biped_model::rnea::{self, DynamicsWorkspace};
-use biped_model::{chain, com, BaseState, JointVector, Kinematics, Model};
+use biped_model::thesis::pendulum::{self, PendulumCoords, Pivot, Stance};
+use biped_model::thesis::rnea::{self, DynamicsWorkspace};
+use biped_model::{thesis::chain, thesis::com, BaseState, JointVector, Kinematics, Model};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 

@@ -12,7 +12,7 @@
 //! Notation: q = (x, y, α, φ, l) with x = x_A, y = y_A; `d` = first, `dd` = second time
 //! derivatives.
 
-use biped_model::pendulum::{generalized_forces, PendulumCoords, PendulumForces};
+use biped_model::thesis::pendulum::{generalized_forces, PendulumCoords, PendulumForces};
 use serde_json::Value;
 use std::path::PathBuf;
 

@@ -2,8 +2,8 @@
 
 mod common;
 
-use biped_model::com::{com_jacobian, com_jacobian_generic};
-use biped_model::{chain, so3, Convention, JointVector, Kinematics, LegPoint, Model, Side, NUM_LINKS};
+use biped_model::thesis::com::{com_jacobian, com_jacobian_generic};
+use biped_model::{thesis::chain, so3, Convention, JointVector, Kinematics, LegPoint, Model, Side, NUM_LINKS};
 use nalgebra::Vector3;
 use proptest::prelude::*;
 

@@ -22,7 +22,7 @@
 //! * eq 82/83: the vector r_Dd is eq 82; its x component Ddx is printed without a number
 //!   and the label `(83)` appears after eq 85; Ddx is taken as eq 83.
 
-use biped_model::{chain, Convention, JointVector, Kinematics, LegPoint, Link, Model, Side};
+use biped_model::{thesis::chain, Convention, JointVector, Kinematics, LegPoint, Link, Model, Side};
 use serde_json::Value;
 use std::path::PathBuf;
 

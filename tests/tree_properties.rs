@@ -223,7 +223,7 @@ fn the_thesis_robot_read_back_from_its_urdf_agrees() {
     let small = biped_model::Model::from_file(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/config/small_biped.yaml"))).unwrap();
     let mut rng = Rng(9);
     for model in [biped_model::Model::thesis(), small] {
-        let robot = robot_from_urdf(&biped_model::urdf::urdf(&model, "", "pelvis")).unwrap().with_gravity(model.gravity);
+        let robot = robot_from_urdf(&biped_model::io::urdf_export::urdf(&model, "", "pelvis")).unwrap().with_gravity(model.gravity());
         let mut data = Data::new(&robot);
         let mut kin = biped_model::Kinematics::new();
         let mut ws = biped_model::DynamicsWorkspace::new();
@@ -233,7 +233,7 @@ fn the_thesis_robot_read_back_from_its_urdf_agrees() {
             let by_name = |values: &biped_model::JointVector| -> Vec<f64> {
                 robot.joints.iter().map(|j| values[model.joint_index(&j.name).unwrap()]).collect()
             };
-            biped_model::chain::forward_kinematics(&model, &mut kin, &q);
+            biped_model::thesis::chain::forward_kinematics(&model, &mut kin, &q);
             kinematics::forward_kinematics(&robot, &mut data, &by_name(&q)).unwrap();
             kinematics::update_link_poses(&robot, &mut data);
             assert!((data.com - kin.com).norm() < 1e-12, "CoM");
@@ -243,7 +243,7 @@ fn the_thesis_robot_read_back_from_its_urdf_agrees() {
                 let toe = &data.link_pose[robot.link_index(&format!("{}_toe", side.name())).unwrap()];
                 assert!((toe.translation - kin.point(side, biped_model::LegPoint::Toe)).norm() < 1e-12, "toe");
             }
-            let tau = biped_model::rnea::inverse_dynamics(&model, &mut ws, &q, &qd, &qd).unwrap();
+            let tau = biped_model::thesis::rnea::inverse_dynamics(&model, &mut ws, &q, &qd, &qd).unwrap();
             inverse_dynamics::rnea(&robot, &mut data, &by_name(&q), &by_name(&qd), &by_name(&qd)).unwrap();
             let want = by_name(&tau);
             for (g, w) in data.tau.iter().zip(&want) {

@@ -3,10 +3,10 @@
 
 mod common;
 
-use biped_model::frames::{FramePose, NUM_FRAMES};
-use biped_model::pendulum::{robot_pendulum, Pivot, Stance};
-use biped_model::render::{svg, View};
-use biped_model::{chain, so3, Kinematics, LegPoint, Model, Side};
+use biped_model::thesis::frames::{FramePose, NUM_FRAMES};
+use biped_model::thesis::pendulum::{robot_pendulum, Pivot, Stance};
+use biped_model::thesis::render::{svg, View};
+use biped_model::{thesis::chain, so3, Kinematics, LegPoint, Model, Side};
 use nalgebra::{Matrix3, Vector3};
 use std::collections::HashMap;
 
@@ -48,7 +48,7 @@ fn urdf_fk(robot: &urdf_rs::Robot, angle_of: &dyn Fn(&str) -> f64) -> HashMap<St
 fn urdf_parsed_independently_gives_the_model_poses_and_com() {
     let mut rng = common::Rng(77);
     for model in models() {
-        let text = biped_model::urdf::urdf(&model, "", "pelvis");
+        let text = biped_model::io::urdf_export::urdf(&model, "", "pelvis");
         let robot = urdf_rs::read_from_string(&text).expect("urdf-rs parses our URDF");
         assert_eq!(robot.name, model.description.name);
         let tree = model.frame_tree();
@@ -86,17 +86,17 @@ fn urdf_parsed_independently_gives_the_model_poses_and_com() {
                 weighted += (pose.rotation * Vector3::from(*link.inertial.origin.xyz) + pose.translation) * m;
                 total += m;
             }
-            assert!((total - model.total_mass).abs() < 1e-12);
+            assert!((total - model.total_mass()).abs() < 1e-12);
             assert!((weighted / total - kin.com).norm() < 1e-12);
         }
-        let prefixed = urdf_rs::read_from_string(&biped_model::urdf::urdf(&model, "robot1/", "base_link")).unwrap();
+        let prefixed = urdf_rs::read_from_string(&biped_model::io::urdf_export::urdf(&model, "robot1/", "base_link")).unwrap();
         assert!(prefixed.links.iter().all(|l| l.name.starts_with("robot1/")));
         assert_eq!(prefixed.links[0].name, "robot1/base_link");
         assert_eq!(prefixed.links[0].inertial.mass.value, model.link_mass[0]);
         let from_root: Vec<&str> = prefixed.joints.iter().filter(|j| j.parent.link == "robot1/base_link").map(|j| j.name.as_str()).collect();
         assert_eq!(from_root, [model.joint_name(0), model.joint_name(4)]);
         // Names are escaped, so any prefix still gives well-formed XML.
-        assert!(urdf_rs::read_from_string(&biped_model::urdf::urdf(&model, "a<&\"b/", "pelvis")).is_ok());
+        assert!(urdf_rs::read_from_string(&biped_model::io::urdf_export::urdf(&model, "a<&\"b/", "pelvis")).is_ok());
     }
 }
 

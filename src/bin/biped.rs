@@ -1,13 +1,13 @@
 //! `biped`: the model library on the command line. JSON on stdout; on bad input a
 //! one-line error on stderr and exit status 2.
 
-use biped_model::pendulum::{checked_generalized_forces, robot_pendulum, PendulumCoords, Pivot, Stance};
-use biped_model::{render, urdf};
+use biped_model::thesis::pendulum::{checked_generalized_forces, robot_pendulum, PendulumCoords, Pivot, Stance};
+use biped_model::{thesis::render, urdf_export};
 use biped_model::urdf_import::robot_from_urdf_file;
 use biped_model::contact_inverse_dynamics::{Contact, ContactKind, Sole};
 use biped_model::frame_jacobian::Reference;
 use biped_model::{centroidal_momentum_rate, contact_inverse_dynamics, contact_qp, frame_jacobian};
-use biped_model::{chain, inverse_dynamics, kinematics, so3, BaseState, Convention, Data, JointVector, Kinematics, LegPoint, Link, Model, Robot, Side};
+use biped_model::{thesis::chain, inverse_dynamics, kinematics, so3, BaseState, Convention, Data, JointVector, Kinematics, LegPoint, Link, Model, Robot, Side};
 use serde_json::{json, Map, Value};
 use std::collections::HashMap;
 use std::process::ExitCode;
@@ -318,7 +318,7 @@ fn fk(args: &Args) -> Result<Value, String> {
         "link_coms": coms,
         "link_orientations": orientations,
         "com": point(&kin.com),
-        "total_mass": model.total_mass,
+        "total_mass": model.total_mass(),
     }))
 }
 
@@ -329,8 +329,8 @@ fn pendulum_forces(args: &Args) -> Result<Value, String> {
         Ok(PendulumCoords::from_array(args.required(key, 5)?.try_into().expect("length checked")))
     };
     let (q, qd, qdd) = (coords("q")?, coords("qd")?, coords("qdd")?);
-    let mass = args.number("mass")?.unwrap_or(model.total_mass);
-    let g = args.number("g")?.unwrap_or(model.gravity);
+    let mass = args.number("mass")?.unwrap_or(model.total_mass());
+    let g = args.number("g")?.unwrap_or(model.gravity());
     let f = checked_generalized_forces(&q, &qd, &qdd, mass, g).map_err(|e| e.to_string())?;
     Ok(json!({"F_x": f.f_x, "F_y": f.f_y, "Q_alpha": f.q_alpha, "Q_phi": f.q_phi, "F_l": f.f_l}))
 }
@@ -518,7 +518,7 @@ fn run(raw: Vec<String>) -> Result<String, String> {
             args.check_known(&["config", "frame-prefix", "base-frame"])?;
             let prefix = args.values.get("frame-prefix").map(String::as_str).unwrap_or("");
             let root = args.values.get("base-frame").map(String::as_str).unwrap_or("pelvis");
-            return Ok(urdf::urdf(&args.model()?, prefix, root));
+            return Ok(urdf_export::urdf(&args.model()?, prefix, root));
         }
         "render" => return render(&args),
         "config" => {

@@ -11,9 +11,9 @@ use crate::msgs::*;
 use biped_model::centre_of_mass::com_velocity;
 use biped_model::centroidal_momentum_rate::{centroidal_momentum_rate, centroidal_momentum_rate_floating};
 use biped_model::inverse_dynamics::BaseState;
-use biped_model::footprint::{ground_pendulum, Attitude, Footprint};
+use biped_model::thesis::footprint::{ground_pendulum, Attitude, Footprint};
 use biped_model::kinematics::{forward_kinematics, update_link_poses};
-use biped_model::pendulum::{capture_point, difference_rates, spherical_rates, PendulumCoords, Stance};
+use biped_model::thesis::pendulum::{capture_point, difference_rates, spherical_rates, PendulumCoords, Stance};
 use biped_model::robot::JointType;
 use biped_model::{Data, Robot};
 use nalgebra::Vector3 as V3;
@@ -517,11 +517,11 @@ pub(crate) mod tests {
     use super::*;
     use crate::node::input::Reason;
     use crate::node::settings::NodeParams;
-    use biped_model::chain::{forward_kinematics as chain_fk, Kinematics};
-    use biped_model::com::com_velocity as chain_com_velocity;
-    use biped_model::pendulum::{generalized_forces, robot_pendulum, robot_pendulum_rates, Pivot};
-    use biped_model::rnea::{inverse_dynamics, inverse_dynamics_floating, BaseState, DynamicsWorkspace};
-    use biped_model::urdf::{urdf, SEGMENT_COLOURS};
+    use biped_model::thesis::chain::{forward_kinematics as chain_fk, Kinematics};
+    use biped_model::thesis::com::com_velocity as chain_com_velocity;
+    use biped_model::thesis::pendulum::{generalized_forces, robot_pendulum, robot_pendulum_rates, Pivot};
+    use biped_model::thesis::rnea::{inverse_dynamics, inverse_dynamics_floating, BaseState, DynamicsWorkspace};
+    use biped_model::io::urdf_export::{urdf, SEGMENT_COLOURS};
     use biped_model::{JointVector, Link, Model, Transform};
     use counting::allocations;
     use serde_json::Value;
@@ -757,8 +757,8 @@ pub(crate) mod tests {
             &PendulumCoords::from_array(req.q),
             &PendulumCoords::from_array(req.q_dot),
             &PendulumCoords::from_array(req.q_ddot),
-            model.total_mass,
-            model.gravity,
+            model.total_mass(),
+            model.gravity(),
         );
         assert_eq!([r.f_x, r.f_y, r.q_alpha, r.q_phi, r.f_l], f.to_array());
         assert_eq!(r.q_used, req.q);
@@ -1022,7 +1022,7 @@ pub(crate) mod tests {
         assert!(out.has_capture_point);
         let v = chain_com_velocity(&model, &kin, &JointVector(QD));
         let h = kin.com.z - out.pivot.point.z;
-        let w = (model.gravity / h).sqrt();
+        let w = (model.gravity() / h).sqrt();
         let xi = out.capture_point.point;
         assert!((xi.x - (kin.com.x + v.x / w)).abs() < 1e-12 && (xi.y - (kin.com.y + v.y / w)).abs() < 1e-12);
         assert_eq!(xi.z, out.pivot.point.z);

@@ -1,13 +1,13 @@
 //! The optional IMU input (`use_imu`): the base orientation that makes the pendulum's
 //! vertical gravity's, and the REP-120 footprint frame it defines
-//! ([`biped_model::footprint`]). Shared by both robot paths; each gives the rotation of
+//! ([`biped_model::thesis::footprint`]). Shared by both robot paths; each gives the rotation of
 //! the IMU's link in its root frame.
 
 use super::input::Refused;
 use crate::msgs::{FrameId, Imu, JointTorquesRequest};
 use biped_model::inverse_dynamics::BaseState;
 use biped_model::so3::quaternion_xyzw;
-use biped_model::footprint::{Attitude, Heading};
+use biped_model::thesis::footprint::{Attitude, Heading};
 use biped_model::so3::{matrix_from_xyzw, normalized_xyzw};
 use nalgebra::{Matrix3, Vector3};
 

@@ -111,7 +111,7 @@ pub type Rejected = Refused<Reason>;
 /// (a velocity of 1e308 times a lever arm): never published as inf/NaN.
 pub fn check_outputs(
     com_velocity: Option<nalgebra::Vector3<f64>>,
-    rates: Option<biped_model::pendulum::PendulumCoords>,
+    rates: Option<biped_model::thesis::pendulum::PendulumCoords>,
     capture_point: Option<nalgebra::Vector3<f64>>,
 ) -> Result<(), Rejected> {
     let bad = |what: &str| Rejected {

@@ -11,7 +11,7 @@ use biped_model::frame_jacobian::{frame_jacobian_floating, Reference};
 use biped_model::mimic::Dof;
 use biped_model::{Data, Robot, Transform};
 use nalgebra::{DMatrix, DVector};
-use biped_model::pendulum::{checked_generalized_forces, PendulumCoords};
+use biped_model::thesis::pendulum::{checked_generalized_forces, PendulumCoords};
 
 fn fail_pendulum(message: String, q: [f64; 5], qd: [f64; 5]) -> PendulumForcesResponse {
     PendulumForcesResponse { q_used: q, q_dot_used: qd, success: false, message, ..Default::default() }

@@ -2,8 +2,8 @@
 
 use super::gravity::ImuSettings;
 use crate::params::{as_bool, as_string, load_robot, ParameterValue, UnknownParameters};
-use biped_model::pendulum::{Pivot, Stance};
-use biped_model::urdf::urdf;
+use biped_model::thesis::pendulum::{Pivot, Stance};
+use biped_model::io::urdf_export::urdf;
 use biped_model::urdf_import::robot_from_urdf;
 use biped_model::{Convention, Link, Robot};
 

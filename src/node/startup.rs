@@ -4,7 +4,7 @@ use super::engine::Core;
 use super::input::some_names;
 use super::publishers::Names;
 use super::settings::NodeParams;
-use biped_model::footprint::Heading;
+use biped_model::thesis::footprint::Heading;
 
 /// The lines logged once the node is on the graph, in order: (info lines, warnings).
 pub fn lines(fqn: &str, domain: u16, range: &str, core: &Core, params: &NodeParams, n: &Names) -> (Vec<String>, Vec<String>) {
