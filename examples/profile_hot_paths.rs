@@ -2,8 +2,8 @@
 //! repeatable where wall-clock timings on a shared machine are not).
 //!     cargo build --release --example profile_hot_paths
 //!     valgrind --tool=callgrind target/release/examples/profile_hot_paths com_jacobian 10000
-use biped_model::rnea::{self, DynamicsWorkspace};
-use biped_model::{chain, com, JointVector, Kinematics, Model};
+use biped_model::thesis::rnea::{self, DynamicsWorkspace};
+use biped_model::{thesis::chain, thesis::com, JointVector, Kinematics, Model};
 use std::hint::black_box;
 
 fn main() {
