@@ -7,7 +7,9 @@ find_package(geometry_msgs REQUIRED)
 find_package(std_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/BalanceMargins.msg"
   "msg/CentroidalMomentum.msg"
+  "msg/Contacts.msg"
   "srv/PendulumForces.srv"
   "srv/JointTorques.srv"
   DEPENDENCIES geometry_msgs std_msgs

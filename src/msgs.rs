@@ -235,6 +235,41 @@ impl<'de> Visitor<'de> for ImuInto<'_> {
     }
 }
 
+/// geometry_msgs/WrenchStamped, as received (a foot's force/torque sensor).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct InWrenchStamped {
+    pub header: Header,
+    pub wrench: Wrench,
+}
+impl Message for InWrenchStamped {}
+
+/// As [`JointStateInto`], for geometry_msgs/WrenchStamped: only its frame_id could
+/// allocate, and a sensor repeats the same one.
+#[derive(Clone, Copy)]
+pub struct WrenchInto<'a>(pub &'a RefCell<InWrenchStamped>);
+
+impl<'de> DeserializeSeed<'de> for WrenchInto<'_> {
+    type Value = Refilled;
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<Refilled, D::Error> {
+        d.deserialize_struct("WrenchStamped", &["header", "wrench"], self)
+    }
+}
+
+impl<'de> Visitor<'de> for WrenchInto<'_> {
+    type Value = Refilled;
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("a geometry_msgs/WrenchStamped")
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Refilled, A::Error> {
+        let mut m = self.0.borrow_mut();
+        let m = &mut *m;
+        let missing = |i: usize| de::Error::invalid_length(i, &"the 2 fields of a WrenchStamped");
+        seq.next_element_seed(HeaderInto(&mut m.header))?.ok_or_else(|| missing(0))?;
+        m.wrench = seq.next_element()?.ok_or_else(|| missing(1))?;
+        Ok(Refilled)
+    }
+}
+
 struct HeaderInto<'a>(&'a mut Header);
 
 impl<'de> DeserializeSeed<'de> for HeaderInto<'_> {
@@ -400,6 +435,61 @@ pub struct CentroidalMomentum {
     pub angular: Vector3,
 }
 
+/// biped_dynamics_interfaces/msg/Contacts (msg/msg/Contacts.msg). The two strings are
+/// shared constants: filling the message does not allocate.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Contacts {
+    pub header: OutHeader,
+    pub left_in_contact: bool,
+    pub right_in_contact: bool,
+    pub left_normal_force: f64,
+    pub right_normal_force: f64,
+    pub source: FrameId,
+    pub zmp_source: FrameId,
+}
+
+/// biped_dynamics_interfaces/msg/BalanceMargins (msg/msg/BalanceMargins.msg).
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct BalanceMargins {
+    pub header: OutHeader,
+    pub capture_point_margin: f64,
+    pub zmp_margin: f64,
+}
+
+/// geometry_msgs/Point32
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Point32 {
+    pub x: f32,
+    pub y: f32,
+    pub z: f32,
+}
+
+/// Most vertices of a published support polygon (the model's hull capacity).
+pub const POLYGON_POINTS: usize = biped_model::support_polygon::SUPPORT_CAPACITY;
+
+/// geometry_msgs/Polygon, filled in place.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Polygon {
+    pub points: BoundedSeq<Point32, POLYGON_POINTS>,
+}
+
+/// geometry_msgs/PolygonStamped
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct PolygonStamped {
+    pub header: OutHeader,
+    pub polygon: Polygon,
+}
+
+/// sensor_msgs/JointState, as published: the names set once, the values refilled in place.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct OutJointState {
+    pub header: OutHeader,
+    pub name: SharedSeq<String>,
+    pub position: SharedSeq<f64>,
+    pub velocity: SharedSeq<f64>,
+    pub effort: SharedSeq<f64>,
+}
+
 /// geometry_msgs/TransformStamped
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct TransformStamped {
@@ -554,8 +644,9 @@ pub struct MeshFile {
     pub data: InlineSeq<u8, 0>,
 }
 
-/// Most points a marker of ours carries (a link's polyline, the leg line).
-pub const MARKER_POINTS: usize = 2;
+/// Most points a marker of ours carries (a link's polyline, the leg line, the support
+/// polygon's closed outline).
+pub const MARKER_POINTS: usize = POLYGON_POINTS + 1;
 
 /// visualization_msgs/Marker (Jazzy field list), with at most MARKER_POINTS points and
 /// no per-point colours, texture, UVs or mesh.
@@ -619,6 +710,7 @@ pub mod marker {
     pub const LINE_LIST: i32 = 5;
     pub const ADD: i32 = 0;
     pub const DELETE: i32 = 2;
+    pub const DELETEALL: i32 = 3;
 }
 
 /// biped_dynamics_interfaces/srv/PendulumForces request (msg/srv/PendulumForces.srv).
@@ -760,7 +852,7 @@ mod tests {
             mesh_use_embedded_materials: true,
             ..Default::default()
         };
-        m.points.items = [Point { x: 1.0, y: 2.0, z: 3.0 }, Point { x: -1.0, y: 0.5, z: 0.0 }];
+        m.points.items[..2].copy_from_slice(&[Point { x: 1.0, y: 2.0, z: 3.0 }, Point { x: -1.0, y: 0.5, z: 0.0 }]);
         m.points.len = 2;
         let g = GrowableMarker {
             header: Header { stamp: Time::new(1, 2), frame_id: "pelvis".into() },
@@ -773,7 +865,7 @@ mod tests {
             color: ColorRgba { r: 0.2, g: 0.45, b: 0.85, a: 1.0 },
             lifetime: Duration::from_nanos(5),
             frame_locked: true,
-            points: m.points.items.to_vec(),
+            points: m.points.as_slice().to_vec(),
             colors: vec![],
             texture_resource: String::new(),
             texture: (Header::default(), String::new(), vec![]),
@@ -897,6 +989,36 @@ mod tests {
         let n = crate::node::engine::tests::counting::allocations(|| stream.iter().for_each(|b| read(b).unwrap()));
         assert_eq!(n, 0);
         assert_eq!(*buf.borrow(), imu(29.0, "imu_link"));
+    }
+
+    #[test]
+    fn wrench_into_reads_what_the_derive_reads_without_allocating() {
+        let w = |k: f64, frame: &str| InWrenchStamped {
+            header: Header { stamp: Time::new(k as i32, 7), frame_id: frame.into() },
+            wrench: Wrench { force: Vector3 { x: k, y: -2.0, z: 300.0 }, torque: Vector3 { x: 0.5, y: -k, z: 0.1 } },
+        };
+        let buf = RefCell::new(InWrenchStamped::default());
+        let read = |bytes: &[u8]| {
+            rustdds::serialization::deserialize_from_cdr_with_decoder_and_rep_id(
+                bytes,
+                RepresentationIdentifier::CDR_LE,
+                WrenchInto(&buf),
+            )
+            .map(|_| ())
+        };
+        for (k, frame) in [(1.0, "FL_FOOT"), (2.0, ""), (3.0, "a_longer_sensor_frame")] {
+            let bytes = cdr(&w(k, frame));
+            read(&bytes).unwrap();
+            let derived: InWrenchStamped = CDRDeserializerAdapter::from_bytes(&bytes, RepresentationIdentifier::CDR_LE).unwrap();
+            assert_eq!(*buf.borrow(), derived);
+        }
+        let good = cdr(&w(4.0, "FL_FOOT"));
+        assert!(read(&good[..good.len() - 8]).is_err());
+        let stream: Vec<Vec<u8>> = (5..30).map(|k| cdr(&w(k as f64, "FL_FOOT"))).collect();
+        read(&stream[0]).unwrap();
+        let n = crate::node::engine::tests::counting::allocations(|| stream.iter().for_each(|b| read(b).unwrap()));
+        assert_eq!(n, 0);
+        assert_eq!(*buf.borrow(), w(29.0, "FL_FOOT"));
     }
 
     #[test]

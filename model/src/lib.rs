@@ -13,7 +13,8 @@
 //! - [`spatial`]: rotations, rigid transforms, spatial motions, forces and inertias;
 //! - [`multibody`]: the [`Robot`] (links, joints, mimic joints, frames) and its [`Data`];
 //! - [`algorithm`]: kinematics, centre of mass, inverse dynamics, CRBA, frame Jacobians,
-//!   centroidal momentum and contact inverse dynamics on any robot;
+//!   centroidal momentum, contact inverse dynamics, centre of pressure, ZMP and support
+//!   polygon on any robot;
 //! - [`io`]: URDF and YAML in, URDF out;
 //! - [`thesis`]: the thesis's 7-link biped with its own conventions (θ1…θ8, its chain
 //!   kinematics, CoM and RNEA in closed form), its [`Model`] (a factory of the same
@@ -42,8 +43,8 @@ pub mod thesis;
 
 // Flat paths to the general modules, as Pinocchio's namespace is flat over its folders.
 pub use algorithm::{
-    centre_of_mass, centroidal_map, centroidal_momentum_rate, contact_inverse_dynamics, contact_qp, crba, frame_acceleration,
-    frame_jacobian, inverse_dynamics, kinematics,
+    centre_of_mass, centre_of_pressure, centroidal_map, centroidal_momentum_rate, contact_inverse_dynamics, contact_qp, crba,
+    frame_acceleration, frame_jacobian, inverse_dynamics, kinematics, support_polygon, zero_moment_point,
 };
 pub use io::{description, urdf_export, urdf_import};
 pub use multibody::{data, mimic, robot};

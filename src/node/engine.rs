@@ -3,12 +3,14 @@
 //! velocity, the pendulum when the robot has feet, TF as robot_state_publisher gives it,
 //! and the markers. Everything is sized at startup and filled in place.
 
+use super::feet::{FeetState, Stand, WrenchRefused};
 use super::gravity::Gravity;
 use super::input::{check_outputs, no_positions, read_joints, Reason, Rejected};
 use super::markers::Drawing;
 use super::settings::RobotSettings;
 use crate::msgs::*;
 use biped_model::centre_of_mass::com_velocity;
+use biped_model::data::Force;
 use biped_model::centroidal_momentum_rate::{centroidal_momentum_rate, centroidal_momentum_rate_floating};
 use biped_model::inverse_dynamics::BaseState;
 use biped_model::thesis::footprint::{ground_pendulum, Attitude, Footprint};
@@ -28,11 +30,16 @@ pub struct Heard {
     pub tf: bool,
     /// `centroidal_momentum`: a sweep of the whole tree.
     pub momentum: bool,
+    /// `zmp`, `support_polygon`, `balance_margins` or the markers: the ZMP needs the
+    /// momentum's sweep with the joint accelerations.
+    pub balance: bool,
+    /// `standing_torques` (with `publish_standing_torques`): a contact inverse dynamics.
+    pub standing_torques: bool,
 }
 
 impl Default for Heard {
     fn default() -> Self {
-        Heard { link_poses: true, markers: true, tf: true, momentum: true }
+        Heard { link_poses: true, markers: true, tf: true, momentum: true, balance: true, standing_torques: true }
     }
 }
 
@@ -53,6 +60,29 @@ pub struct Outputs {
     /// With the joint velocities known, and heard.
     pub centroidal_momentum: CentroidalMomentum,
     pub has_centroidal_momentum: bool,
+    /// Only with feet: which feet touch the ground.
+    pub contacts: Contacts,
+    pub has_contacts: bool,
+    /// [left, right]: each foot's CoP on its sole plane, when measured and in contact.
+    pub foot_cop: [PointStamped; 2],
+    pub has_foot_cop: [bool; 2],
+    /// The ZMP: with `foot_wrenches`, of the measured wrenches; else the model's (with
+    /// feet, once two samples with velocities give the joint accelerations).
+    pub zmp: PointStamped,
+    pub has_zmp: bool,
+    /// With `foot_wrenches`, per foot: Some(age, s; infinite when none came) when its
+    /// latest wrench was too old for this JointState (the contacts are the kinematics').
+    pub wrench_stale: [Option<f64>; 2],
+    /// Per foot: the normal force when the ground pulls the foot (a reversed sign?).
+    pub wrench_pulling: [Option<f64>; 2],
+    /// With feet: the convex hull of the soles of the feet in contact, and the capture
+    /// point's and the ZMP's signed distance to its boundary.
+    pub support_polygon: PolygonStamped,
+    pub balance_margins: BalanceMargins,
+    pub has_support_polygon: bool,
+    /// With `publish_standing_torques`: the static contact torques of the current pose.
+    pub standing_torques: OutJointState,
+    pub has_standing_torques: bool,
     /// The movable joints' transforms, then with an IMU the footprint frame's.
     pub tf: TfList,
     /// Filled only with `publish_markers`.
@@ -72,7 +102,7 @@ pub(super) struct Latest {
     com: V3<f64>,
     com_velocity: Option<V3<f64>>,
     /// The stance foot (0 left, 1 right); the pendulum's coordinates and rates.
-    side: usize,
+    pub(super) side: usize,
     pub(super) coords: Option<PendulumCoords>,
     pub(super) rates: Option<PendulumCoords>,
     /// With `use_imu`: the base attitude the sample was taken with.
@@ -100,17 +130,26 @@ pub struct Core {
     q_new: Vec<f64>,
     qd_new: Vec<f64>,
     /// Zero joint accelerations: the momentum's sweep computes its rate too.
-    zeros: Vec<f64>,
+    pub(super) zeros: Vec<f64>,
+    /// The joint accelerations of the sample being processed: JointStates carry none, so
+    /// the difference of two consecutive accepted samples' velocities (backward, as the
+    /// velocities are of the positions). For the ZMP's momentum rate.
+    qdd: Vec<f64>,
+    pub(super) balance: super::support::Balance,
     pub(super) seen: Vec<bool>,
     /// (parent, child) link indices of every movable joint, in joint order.
     movable: Vec<(usize, usize)>,
     root_frame: FrameId,
     drawing: Drawing,
-    out: Outputs,
+    pub(super) out: Outputs,
     pub(super) latest: Option<Latest>,
     /// With `use_imu`: the latest base orientation; the pendulum outputs are then in its
     /// footprint frame.
     gravity: Option<Gravity>,
+    /// The feet's sensors and the contact state (`feet_in_contact`).
+    feet_state: FeetState,
+    /// `contacts.source`: "force", "kinematics" (shared: no allocation per message).
+    sources: [FrameId; 2],
     /// The outputs to fill; the others are left as they were (nobody would get them).
     pub heard: Heard,
 }
@@ -133,12 +172,19 @@ impl Core {
         let mut out = Outputs::default();
         out.link_poses.header = base.clone();
         out.link_poses.poses = SharedSeq::new(vec![Pose::default(); settings.published.len()]);
-        for h in [&mut out.com.header, &mut out.pivot.header, &mut out.capture_point.header] {
+        out.contacts.header = ground.clone();
+        out.contacts.source = FrameId::new("kinematics");
+        out.contacts.zmp_source = FrameId::new(if settings.contacts.wrenches { "force" } else { "model" });
+        for h in [&mut out.com.header, &mut out.pivot.header, &mut out.capture_point.header, &mut out.zmp.header] {
             *h = ground.clone();
         }
         for h in [&mut out.com_velocity.header, &mut out.coordinates.header, &mut out.rates.header, &mut out.centroidal_momentum.header] {
             *h = ground.clone();
         }
+        for h in [&mut out.zmp.header, &mut out.support_polygon.header, &mut out.balance_margins.header] {
+            *h = ground.clone();
+        }
+        out.standing_torques = super::support::standing_torques_message(robot);
         let mut tf: Vec<TransformStamped> = movable
             .iter()
             .map(|&(p, c)| TransformStamped {
@@ -149,6 +195,9 @@ impl Core {
             .collect();
         if let Some(g) = &gravity {
             tf.push(TransformStamped { header: base.clone(), child_frame_id: g.frame_id.clone(), transform: Default::default() });
+        }
+        for c in &mut out.foot_cop {
+            c.header = ground.clone();
         }
         out.tf.transforms = SharedSeq::new(tf);
         let mut data = Data::without_mass_matrices(robot);
@@ -168,6 +217,8 @@ impl Core {
             q_new: vec![0.0; n],
             qd_new: vec![0.0; n],
             zeros: vec![0.0; n],
+            qdd: vec![0.0; n],
+            balance: super::support::Balance::new(robot, settings.feet.as_ref()),
             seen: vec![false; n],
             movable,
             root_frame,
@@ -175,6 +226,8 @@ impl Core {
             out,
             latest: None,
             gravity,
+            feet_state: FeetState::new(settings.contacts.clone()),
+            sources: [FrameId::new("force"), FrameId::new("kinematics")],
             heard: Heard::default(),
             settings,
         })
@@ -256,6 +309,18 @@ impl Core {
             Velocities::Unknown => false,
         };
         let measured = matches!(velocities, Velocities::Measured);
+        // q̈ for the ZMP: the velocities' backward difference with the latest sample.
+        let feet = self.settings.feet.is_some();
+        let rate_dt = match &self.latest {
+            Some(l) if feet && self.heard.balance && have_qd && l.have_qd && stamp_ns > l.stamp_ns => {
+                let dt = (stamp_ns - l.stamp_ns) as f64 * 1e-9;
+                for ((a, v), v0) in self.qdd.iter_mut().zip(&self.qd_new).zip(&self.qd) {
+                    *a = (v - v0) / dt;
+                }
+                Some(dt)
+            }
+            _ => None,
+        };
         let data = &mut self.data;
         forward_kinematics(robot, data, &self.q_new).map_err(domain)?;
         update_link_poses(robot, data);
@@ -275,22 +340,41 @@ impl Core {
         let mut pendulum = None;
         let mut ground = None;
         let mut attitude = None;
+        let mut stand: Option<Stand> = None;
         if let Some(feet) = &self.settings.feet {
             let pivots = [0, 1].map(|s| data.link_pose[feet.links[s]].act(&feet.contacts[s]));
             if let Some(g) = &self.gravity {
                 let att = g
                     .attitude(&data.link_pose[g.link].rotation)
                     .ok_or_else(|| Rejected { reason: Reason::NoImu, message: g.waiting() })?;
-                ground = Some(Footprint::new(&att.0, g.settings.heading, &pivots));
                 attitude = Some(att);
             }
-            let height = |p: &V3<f64>| ground.as_ref().map_or(p.z, |f| f.height(p));
-            let side = match self.settings.stance {
-                Stance::Left => 0,
-                Stance::Right => 1,
-                Stance::Auto => usize::from(height(&pivots[0]) >= height(&pivots[1])),
+            // Against gravity with an IMU (the world's z in the root frame), else the root's z.
+            let up = attitude.as_ref().map_or(V3::z(), |(a, _)| a.rotation.row(2).transpose());
+            let fixed = match self.settings.stance {
+                Stance::Left => Some(0),
+                Stance::Right => Some(1),
+                Stance::Auto => None,
             };
-            let a = pivots[side];
+            let st = self.feet_state.stand(data, feet, &pivots, &up, stamp_ns, fixed);
+            if let (Some(g), Some(att)) = (&self.gravity, &attitude) {
+                // Measured single support puts the footprint under the foot that carries
+                // the robot; otherwise it is between both soles (REP-120).
+                let soles = match (st.from_force, st.in_contact) {
+                    (true, [true, false]) => [pivots[0]; 2],
+                    (true, [false, true]) => [pivots[1]; 2],
+                    _ => pivots,
+                };
+                ground = Some(Footprint::new(&att.0, g.settings.heading, &soles));
+            }
+            let lower = usize::from(up.dot(&pivots[0]) >= up.dot(&pivots[1]));
+            let side = st.stance(fixed, self.latest.as_ref().map(|l| l.side), lower);
+            // The thesis's support point A is where the ground pushes: the measured CoP.
+            let a = match st.cop[side] {
+                Some(c) if st.from_force && self.settings.contacts.pivot_from_cop => c,
+                _ => pivots[side],
+            };
+            stand = Some(st);
             let pivot_vel = || point_velocity(robot, data, robot.links[feet.links[side]].body, &a, &self.qd_new);
             pendulum = Some(match &ground {
                 Some(f) => {
@@ -349,11 +433,25 @@ impl Core {
             .as_ref()
             .and_then(|p| com_vel_out.and_then(|v| capture_point(&p.com, &v, p.pivot.z, robot.gravity)));
         check_outputs(com_vel_out, rates, xi)?;
-        let momentum = if have_qd && self.heard.momentum {
-            Some(self.momentum(pendulum.as_ref(), ground.as_ref(), attitude.as_ref())?)
+        let previous_com_velocity = latest.and_then(|l| l.com_velocity);
+        let momentum = if have_qd && (self.heard.momentum || rate_dt.is_some()) {
+            Some(self.momentum(pendulum.as_ref(), ground.as_ref(), attitude.as_ref(), rate_dt.is_some())?)
         } else {
             None
         };
+        // ṗ and ḣ_G for the ZMP. With the IMU the published CoM velocity has the stance foot at
+        // rest, not the root: ṗ is m times its difference (the footprint's own turning
+        // during dt neglected); ḣ_G about the CoM does not depend on the base's linear
+        // motion, and the base's angular acceleration is taken as zero.
+        let rate = match (rate_dt, &momentum) {
+            (Some(dt), Some((_, _, r))) if self.gravity.is_some() => match (com_vel_out, previous_com_velocity) {
+                (Some(v), Some(v0)) => Some(Force { linear: (v - v0) * (self.settings.robot.total_mass / dt), angular: r.angular }),
+                _ => None,
+            },
+            (Some(_), Some((_, _, r))) => Some(*r),
+            _ => None,
+        };
+        let momentum = momentum.map(|(l, a, _)| (l, a));
 
         // Accepted: it becomes the latest sample.
         std::mem::swap(&mut self.q, &mut self.q_new);
@@ -370,6 +468,9 @@ impl Core {
             rates,
             attitude,
         });
+        if let Some(st) = &stand {
+            self.feet_state.commit(st);
+        }
 
         let stamp = js.header.stamp;
         let data = &self.data;
@@ -407,6 +508,34 @@ impl Core {
             out.capture_point.header.stamp = stamp;
             out.capture_point.point = point(&xi.unwrap_or_default());
         }
+        out.has_contacts = stand.is_some();
+        out.has_zmp = false;
+        out.has_foot_cop = [false; 2];
+        out.wrench_stale = [None; 2];
+        out.wrench_pulling = [None; 2];
+        if let Some(st) = &stand {
+            // Published in the frame of `com`.
+            let to_out = |p: &V3<f64>| ground.as_ref().map_or(*p, |f| f.point(p));
+            let c = &mut out.contacts;
+            c.header.stamp = stamp;
+            [c.left_in_contact, c.right_in_contact] = st.in_contact;
+            [c.left_normal_force, c.right_normal_force] = st.normal_force;
+            c.source = if st.from_force { self.sources[0].clone() } else { self.sources[1].clone() };
+            for side in 0..2 {
+                if let Some(p) = &st.cop[side] {
+                    out.foot_cop[side].header.stamp = stamp;
+                    out.foot_cop[side].point = point(&to_out(p));
+                    out.has_foot_cop[side] = true;
+                }
+            }
+            if let Some(z) = &st.zmp {
+                out.zmp.header.stamp = stamp;
+                out.zmp.point = point(&to_out(z));
+                out.has_zmp = true;
+            }
+            out.wrench_stale = st.stale;
+            out.wrench_pulling = st.pulling;
+        }
         if self.settings.publish_tf && self.heard.tf {
             let tf = out.tf.transforms.fill();
             for (t, &(p, c)) in tf.iter_mut().zip(&self.movable) {
@@ -419,13 +548,33 @@ impl Core {
                 t.transform = tf_transform(&f.pose);
             }
         }
+        let zmp = match (&self.settings.feet, self.heard.balance) {
+            (Some(f), true) => {
+                let contacts_root = [0, 1].map(|s| self.data.link_pose[f.links[s]].act(&f.contacts[s]));
+                let standing = super::support::Standing { stamp, ground: ground.as_ref(), contacts_root, com: com_out, capture_point: xi, rate };
+                self.support(&standing)
+            }
+            _ => {
+                self.out.has_zmp = false;
+                self.out.has_support_polygon = false;
+                None
+            }
+        };
         if self.settings.publish_markers && self.heard.markers {
             // Drawn with the links, in the root frame.
-            let feet = pendulum.as_ref().map(|p| {
-                let xi_root = xi.map(|x| ground.as_ref().map_or(x, |f| f.pose.act(&x)));
-                (p.pivot_root, xi_root)
-            });
-            self.drawing.update(out.markers.markers.fill(), stamp, data, &com_root, feet);
+            let to_root = |x: V3<f64>| ground.as_ref().map_or(x, |f| f.pose.act(&x));
+            let feet = pendulum.as_ref().map(|p| (p.pivot_root, xi.map(to_root)));
+            let markers = self.out.markers.markers.fill();
+            self.drawing.update(markers, stamp, &self.data, &com_root, feet);
+            let polygon = if self.out.has_support_polygon { self.balance.polygon.vertices() } else { &[] };
+            let z = self.balance.floor;
+            let vertices = polygon.iter().map(|p| to_root(V3::new(p[0], p[1], z)));
+            self.drawing.update_support(markers, zmp.map(to_root), vertices);
+        }
+        if self.settings.publish_standing_torques && self.heard.standing_torques && self.settings.feet.is_some() {
+            self.standing_torques(stamp);
+        } else {
+            self.out.has_standing_torques = false;
         }
         Ok(&self.out)
     }
@@ -437,12 +586,18 @@ impl Core {
     /// depend on the base's linear velocity (a uniform translation adds m v at G), so only
     /// ω enters the sweep; the linear part is m ċ with ċ the published CoM velocity over
     /// the ground.
+    ///
+    /// With `with_rate` the sweep takes `qdd` (else zero accelerations): the third value is
+    /// then ḣ (linear ṗ, angular ḣ_G) in the published frame, the root's linear motion
+    /// left out.
     fn momentum(
         &mut self,
         pendulum: Option<&Pendulum>,
         ground: Option<&Footprint>,
         attitude: Option<&(Attitude, bool)>,
-    ) -> Result<(V3<f64>, V3<f64>), Rejected> {
+        with_rate: bool,
+    ) -> Result<(V3<f64>, V3<f64>, Force), Rejected> {
+        let qdd = if with_rate { &self.qdd } else { &self.zeros };
         let robot = &self.settings.robot;
         let data = &mut self.data;
         let refused = |e: biped_model::Error| Rejected {
@@ -453,15 +608,29 @@ impl Core {
             (Some(f), Some((att, _)), Some(com_velocity)) => {
                 let w = att.rotation.tr_mul(&att.angular_velocity);
                 let base = BaseState { velocity: [0.0, 0.0, 0.0, w.x, w.y, w.z], ..BaseState::default() };
-                centroidal_momentum_rate_floating(robot, data, &base, &self.q_new, &self.qd_new, &self.zeros).map_err(refused)?;
+                centroidal_momentum_rate_floating(robot, data, &base, &self.q_new, &self.qd_new, qdd).map_err(refused)?;
                 let angular = f.pose.rotation.tr_mul(&data.centroidal_momentum.angular);
-                Ok((com_velocity * robot.total_mass, angular))
+                let r = &data.centroidal_momentum_rate;
+                let rate = Force { linear: f.pose.rotation.tr_mul(&r.linear), angular: f.pose.rotation.tr_mul(&r.angular) };
+                Ok((com_velocity * robot.total_mass, angular, rate))
             }
             _ => {
-                centroidal_momentum_rate(robot, data, &self.q_new, &self.qd_new, &self.zeros).map_err(refused)?;
-                Ok((data.centroidal_momentum.linear, data.centroidal_momentum.angular))
+                centroidal_momentum_rate(robot, data, &self.q_new, &self.qd_new, qdd).map_err(refused)?;
+                Ok((data.centroidal_momentum.linear, data.centroidal_momentum.angular, data.centroidal_momentum_rate))
             }
         }
+    }
+
+    /// One foot's force/torque sensor message (0 left, 1 right): the latest wrench for
+    /// the next JointStates.
+    pub fn foot_wrench(&mut self, side: usize, m: &InWrenchStamped) -> Result<(), WrenchRefused> {
+        self.feet_state.update(side, m, &self.settings.robot, &self.settings.frame_prefix)
+    }
+
+    /// Which feet ([left, right]) the latest accepted JointState had in contact: measured
+    /// with `foot_wrenches` (hysteresis on the normal force), else from the kinematics.
+    pub(super) fn feet_in_contact(&self) -> [bool; 2] {
+        self.feet_state.in_contact
     }
 
     /// An Imu message: the base orientation for the next JointStates.
@@ -910,7 +1079,7 @@ pub(crate) mod tests {
     #[test]
     fn unheard_outputs_are_left_as_they_were() {
         let (mut all, mut some) = (core(), core());
-        some.heard = Heard { link_poses: false, markers: false, tf: true, momentum: true };
+        some.heard = Heard { link_poses: false, markers: false, tf: true, momentum: true, ..Heard::default() };
         let first = joint_state(&Q, Some(&QD), 1, 0);
         let second = joint_state(&Q.map(|v| v + 0.2), Some(&QD), 2, 0);
         all.process(&first).unwrap();
@@ -926,7 +1095,7 @@ pub(crate) mod tests {
         assert_eq!((got.tf, got.com, got.com_velocity), (want.tf.clone(), want.com, want.com_velocity));
         assert_eq!((got.pivot, got.coordinates, got.rates, got.capture_point),
                    (want.pivot, want.coordinates, want.rates, want.capture_point));
-        some.heard = Heard { link_poses: true, markers: true, tf: false, momentum: true };
+        some.heard = Heard { link_poses: true, markers: true, tf: false, momentum: true, ..Heard::default() };
         let third = joint_state(&Q.map(|v| v - 0.1), Some(&QD), 3, 0);
         let want = all.process(&third).unwrap().clone();
         let got = some.process(&third).unwrap().clone();
@@ -997,13 +1166,16 @@ pub(crate) mod tests {
                 ("com", 0),
                 ("pendulum", 0),
                 ("pendulum", 1),
-                ("capture_point", 0)
+                ("capture_point", 0),
+                ("zmp", 0),
+                ("support_polygon", 0)
             ]
         );
         for mk in m {
             assert_eq!(mk.header.stamp, Time::new(5, 6));
             assert_eq!(mk.header.frame_id.as_str(), "pelvis");
-            assert_eq!(mk.action, marker::ADD);
+            // the ZMP needs two samples with velocities
+            assert_eq!(mk.action, if mk.ns.as_str() == "zmp" { marker::DELETE } else { marker::ADD });
         }
         let p = |v: &V3<f64>| point(v);
         near(m[0].points.as_slice(), &[p(&kin.points[0][0]), p(&kin.points[1][0])][..]);
@@ -1077,13 +1249,13 @@ pub(crate) mod tests {
         assert_eq!(c.robot_description(), urdf(&Model::thesis(), "", "pelvis"));
     }
 
-    const GOLD: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/gold/urdf/");
+    pub(crate) const GOLD: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/gold/urdf/");
 
-    fn gold() -> Value {
+    pub(crate) fn gold() -> Value {
         serde_json::from_str(&std::fs::read_to_string(format!("{GOLD}gold.json")).unwrap()).unwrap()
     }
 
-    fn core_for(file: &str, p: NodeParams) -> Core {
+    pub(crate) fn core_for(file: &str, p: NodeParams) -> Core {
         let urdf = std::fs::read_to_string(format!("{GOLD}{file}")).unwrap();
         Core::new(RobotSettings::from_urdf(&p, urdf, file.into()).unwrap()).unwrap()
     }
@@ -1262,11 +1434,11 @@ pub(crate) mod tests {
         v.as_array().unwrap().iter().map(|x| x.as_str().unwrap().to_string()).collect()
     }
 
-    fn floats(v: &Value) -> Vec<f64> {
+    pub(crate) fn floats(v: &Value) -> Vec<f64> {
         v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
     }
 
-    fn urdf_joint_state(values: &Value, velocities: Option<&Value>, sec: i32) -> JointState {
+    pub(crate) fn urdf_joint_state(values: &Value, velocities: Option<&Value>, sec: i32) -> JointState {
         let m = values.as_object().unwrap();
         let mut js = JointState::default();
         js.header.stamp = Time::new(sec, 0);
@@ -1437,7 +1609,7 @@ pub(crate) mod tests {
         let m = out.markers.markers.as_slice();
         let r = c.robot();
         let n = r.links.len() - 1;
-        assert_eq!(m.len(), n + 4);
+        assert_eq!(m.len(), n + crate::node::markers::EXTRA_MARKERS);
         assert!(m[..n].iter().all(|mk| mk.ns.as_str() == "joints" && mk.kind == marker::LINE_STRIP));
         // the URDF's material
         assert!(m[..n].iter().all(|mk| mk.color == ColorRgba::from_rgba([0.8, 0.8, 0.8, 1.0])), "{:?}", m[0].color);
@@ -1534,7 +1706,7 @@ pub(crate) mod tests {
         let cases = g["bolt"]["cases"].as_array().unwrap();
         let p = NodeParams { left_foot_frame: "FL_FOOT".into(), right_foot_frame: "FR_FOOT".into(), ..Default::default() };
         let (mut all, mut some) = (core_for("bolt.urdf", p.clone()), core_for("bolt.urdf", p));
-        some.heard = Heard { link_poses: false, markers: false, tf: false, momentum: true };
+        some.heard = Heard { link_poses: false, markers: false, tf: false, momentum: true, ..Heard::default() };
         let first = urdf_joint_state(&cases[0]["q"], Some(&cases[0]["qd"]), 1);
         let second = urdf_joint_state(&cases[1]["q"], Some(&cases[1]["qd"]), 2);
         all.process(&first).unwrap();

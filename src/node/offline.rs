@@ -108,11 +108,16 @@ impl Offline {
     /// warnings the node would log).
     pub fn new(values: &[(String, ParameterValue)]) -> Result<(Offline, Vec<String>), String> {
         let (params, mut warnings) = NodeParams::from_values(values)?;
+        if params.source()? == settings::DescriptionSource::Topic {
+            return Err("parameter 'description_source' is 'topic', and there is no robot_description to read: \
+                        give the robot (a URDF) as config_file or robot_description"
+                .into());
+        }
         let (robot, more) = settings::choose(&params)?;
         warnings.extend(more);
         let mut core = Core::new(robot)?;
         // Every output is written, as for a node whose every output is heard.
-        core.heard = Heard { link_poses: true, markers: true, tf: true, momentum: true };
+        core.heard = Heard::default();
         Ok((Offline { core, params }, warnings))
     }
 
@@ -232,6 +237,19 @@ mod tests {
             velocity: qd.map(|v| v.to_vec()).unwrap_or_default(),
             effort: vec![],
         }
+    }
+
+    /// A node's `description_source topic` has no topic here: the robot must be given,
+    /// never silently the thesis robot.
+    #[test]
+    fn description_source_topic_needs_the_robot_given() {
+        let s = |v: &str| ParameterValue::String(v.into());
+        let e = Offline::new(&[("description_source".into(), s("topic"))]).err().unwrap();
+        assert!(e.contains("'description_source' is 'topic'") && e.contains("config_file"), "{e}");
+        let bolt = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/gold/urdf/bolt.urdf")).unwrap();
+        let given = [("description_source".into(), s("topic")), ("robot_description".into(), s(&bolt)), ("description_source".into(), s("auto"))];
+        let (o, _) = Offline::new(&given).unwrap();
+        assert!(o.describe().starts_with("robot 'bolt' from parameter robot_description"), "{}", o.describe());
     }
 
     #[test]

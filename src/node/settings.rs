@@ -1,7 +1,7 @@
 //! The node's parameters and what they select.
 
 use super::gravity::ImuSettings;
-use crate::params::{as_bool, as_string, load_robot, ParameterValue, UnknownParameters};
+use crate::params::{as_bool, as_double, as_string, load_robot, ParameterValue, UnknownParameters};
 use biped_model::thesis::pendulum::{Pivot, Stance};
 use biped_model::io::urdf_export::urdf;
 use biped_model::urdf_import::robot_from_urdf;
@@ -17,6 +17,8 @@ pub struct NodeParams {
     pub config_file: String,
     /// The URDF itself, as robot_state_publisher takes it.
     pub robot_description: String,
+    /// auto | topic: where the robot comes from ([`DescriptionSource`]).
+    pub description_source: String,
     /// The pendulum's feet (URDF link names); empty = the robot's own (the thesis
     /// robot's left_foot and right_foot; none for a URDF).
     pub left_foot_frame: String,
@@ -54,6 +56,28 @@ pub struct NodeParams {
     /// rclcpp's `qos_overrides.*` parameters as given, read against the resolved
     /// joint_states topic by [`joint_states_qos`].
     pub qos_overrides: Vec<(String, ParameterValue)>,
+    /// Subscribe the feet's force/torque sensors (`left_foot/wrench`, `right_foot/wrench`).
+    pub foot_wrenches: bool,
+    /// 1.0: the sensors report the ground's wrench on the foot; -1.0: the foot's on the ground.
+    pub foot_wrench_sign: f64,
+    /// Seconds a wrench may be older than the JointState it is used with.
+    pub foot_wrench_max_age: f64,
+    /// Fractions of the robot's weight: a foot comes into contact above the first, leaves
+    /// it below the second.
+    pub contact_load_on: f64,
+    pub contact_load_off: f64,
+    /// Without sensors: both feet are in contact when their heights differ by at most this (m).
+    pub contact_height_band: f64,
+    /// With sensors: the pendulum's pivot is the stance foot's measured CoP.
+    pub pivot_from_cop: bool,
+    /// Each foot's sole (m), for the support polygon: 0 and 0 = the foot link's collision
+    /// box in the URDF, else a point foot.
+    pub sole_length: f64,
+    pub sole_width: f64,
+    /// The sole's centre in the foot frame; empty = the contact point.
+    pub sole_offset: Vec<f64>,
+    /// `standing_torques`: the static contact torques per JointState.
+    pub publish_standing_torques: bool,
 }
 
 impl Default for NodeParams {
@@ -61,6 +85,7 @@ impl Default for NodeParams {
         NodeParams {
             config_file: String::new(),
             robot_description: String::new(),
+            description_source: "auto".into(),
             left_foot_frame: String::new(),
             right_foot_frame: String::new(),
             left_foot_contact: Vec::new(),
@@ -79,13 +104,25 @@ impl Default for NodeParams {
             footprint_frame: "base_footprint".into(),
             footprint_heading: "base".into(),
             qos_overrides: Vec::new(),
+            foot_wrenches: false,
+            foot_wrench_sign: 1.0,
+            foot_wrench_max_age: 0.1,
+            contact_load_on: 0.1,
+            contact_load_off: 0.05,
+            contact_height_band: 0.005,
+            pivot_from_cop: true,
+            sole_length: 0.0,
+            sole_width: 0.0,
+            sole_offset: Vec::new(),
+            publish_standing_torques: false,
         }
     }
 }
 
-pub const PARAMETER_NAMES: [&str; 20] = [
+pub const PARAMETER_NAMES: [&str; 32] = [
     "config_file",
     "robot_description",
+    "description_source",
     "left_foot_frame",
     "right_foot_frame",
     "left_foot_contact",
@@ -104,6 +141,17 @@ pub const PARAMETER_NAMES: [&str; 20] = [
     "imu_frame",
     "footprint_frame",
     "footprint_heading",
+    "foot_wrenches",
+    "foot_wrench_sign",
+    "foot_wrench_max_age",
+    "contact_load_on",
+    "contact_load_off",
+    "contact_height_band",
+    "pivot_from_cop",
+    "sole_length",
+    "sole_width",
+    "sole_offset",
+    "publish_standing_torques",
 ];
 
 impl NodeParams {
@@ -116,6 +164,7 @@ impl NodeParams {
             match name.as_str() {
                 "config_file" => p.config_file = as_string(name, v)?,
                 "robot_description" => p.robot_description = as_string(name, v)?,
+                "description_source" => p.description_source = as_string(name, v)?,
                 "left_foot_frame" => p.left_foot_frame = as_string(name, v)?,
                 "right_foot_frame" => p.right_foot_frame = as_string(name, v)?,
                 "left_foot_contact" => p.left_foot_contact = as_point(name, v)?,
@@ -137,6 +186,17 @@ impl NodeParams {
                 "imu_frame" => p.imu_frame = as_string(name, v)?,
                 "footprint_frame" => p.footprint_frame = as_string(name, v)?,
                 "footprint_heading" => p.footprint_heading = as_string(name, v)?,
+                "foot_wrenches" => p.foot_wrenches = as_bool(name, v)?,
+                "foot_wrench_sign" => p.foot_wrench_sign = as_double(name, v)?,
+                "foot_wrench_max_age" => p.foot_wrench_max_age = as_double(name, v)?,
+                "contact_load_on" => p.contact_load_on = as_double(name, v)?,
+                "contact_load_off" => p.contact_load_off = as_double(name, v)?,
+                "contact_height_band" => p.contact_height_band = as_double(name, v)?,
+                "pivot_from_cop" => p.pivot_from_cop = as_bool(name, v)?,
+                "sole_length" => p.sole_length = as_double(name, v)?,
+                "sole_width" => p.sole_width = as_double(name, v)?,
+                "sole_offset" => p.sole_offset = as_point(name, v)?,
+                "publish_standing_torques" => p.publish_standing_torques = as_bool(name, v)?,
                 n if n.starts_with("qos_overrides.") => p.qos_overrides.push((n.to_string(), v.clone())),
                 other => unknown.add(other),
             }
@@ -145,19 +205,49 @@ impl NodeParams {
         if p.base_frame.trim().is_empty() {
             return Err("parameter 'base_frame' must not be empty".into());
         }
+        if p.source()? == DescriptionSource::Topic {
+            for (param, given) in [("robot_description", &p.robot_description), ("config_file", &p.config_file)] {
+                if !given.trim().is_empty() {
+                    return Err(format!(
+                        "parameter 'description_source' is 'topic' but '{param}' is set too: the robot comes from \
+                         one of them; leave '{param}' empty, or use description_source auto"
+                    ));
+                }
+            }
+        }
+        match (p.sole_length, p.sole_width) {
+            (0.0, 0.0) => {}
+            (l, w) if l.is_finite() && w.is_finite() && l > 0.0 && w > 0.0 => {}
+            (l, w) => {
+                return Err(format!(
+                    "parameters 'sole_length' and 'sole_width' must both be finite and > 0 (m), or both 0 (the foot's \
+                     collision box, else a point foot); got {l:?} x {w:?}"
+                ))
+            }
+        }
         Ok((p, warnings))
     }
 
-    /// (name, value) of every parameter, for declaring them on the node.
+    /// Where the robot comes from, checked.
+    pub fn source(&self) -> Result<DescriptionSource, String> {
+        match self.description_source.trim() {
+            "auto" => Ok(DescriptionSource::Auto),
+            "topic" => Ok(DescriptionSource::Topic),
+            other => Err(format!("parameter 'description_source': expected auto or topic, got '{other}'")),
+        }
+    }
+
     /// The IMU parameters, checked; None without `use_imu`.
     pub fn imu(&self) -> Result<Option<ImuSettings>, String> {
         ImuSettings::from_params(self.use_imu, &self.imu_frame, &self.footprint_frame, &self.footprint_heading)
     }
 
+    /// (name, value) of every parameter, for declaring them on the node.
     pub fn declared(&self) -> Vec<(&'static str, ParameterValue)> {
         vec![
             ("config_file", ParameterValue::String(self.config_file.clone())),
             ("robot_description", ParameterValue::String(self.robot_description.clone())),
+            ("description_source", ParameterValue::String(self.description_source.clone())),
             ("left_foot_frame", ParameterValue::String(self.left_foot_frame.clone())),
             ("right_foot_frame", ParameterValue::String(self.right_foot_frame.clone())),
             ("left_foot_contact", ParameterValue::DoubleArray(self.left_foot_contact.clone())),
@@ -175,8 +265,31 @@ impl NodeParams {
             ("imu_frame", ParameterValue::String(self.imu_frame.clone())),
             ("footprint_frame", ParameterValue::String(self.footprint_frame.clone())),
             ("footprint_heading", ParameterValue::String(self.footprint_heading.clone())),
+            ("foot_wrenches", ParameterValue::Boolean(self.foot_wrenches)),
+            ("foot_wrench_sign", ParameterValue::Double(self.foot_wrench_sign)),
+            ("foot_wrench_max_age", ParameterValue::Double(self.foot_wrench_max_age)),
+            ("contact_load_on", ParameterValue::Double(self.contact_load_on)),
+            ("contact_load_off", ParameterValue::Double(self.contact_load_off)),
+            ("contact_height_band", ParameterValue::Double(self.contact_height_band)),
+            ("pivot_from_cop", ParameterValue::Boolean(self.pivot_from_cop)),
+            ("sole_length", ParameterValue::Double(self.sole_length)),
+            ("sole_width", ParameterValue::Double(self.sole_width)),
+            ("sole_offset", ParameterValue::DoubleArray(self.sole_offset.clone())),
+            ("publish_standing_torques", ParameterValue::Boolean(self.publish_standing_torques)),
         ]
     }
+}
+
+/// Where the node's robot comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DescriptionSource {
+    /// `robot_description` or `config_file` when given, else the embedded thesis robot;
+    /// the `robot_description` topic is not read (the node publishes its own there).
+    Auto,
+    /// The URDF on the `robot_description` topic (transient local), as Jazzy's
+    /// controller_manager takes it: the node waits for the first valid one and rebuilds
+    /// the robot on a different one.
+    Topic,
 }
 
 /// The joint_states reader's QoS: the node's default (best effort, volatile, keep last
@@ -336,6 +449,11 @@ pub struct RobotSettings {
     pub publish_markers: bool,
     /// With `use_imu`: the IMU parameters and the index of the IMU's link.
     pub imu: Option<(ImuSettings, usize)>,
+    /// The feet's sensors and how contacts are decided (used only with feet).
+    pub contacts: super::stance::ContactSettings,
+    /// With feet: each foot's sole, for the support polygon.
+    pub soles: [super::stance::SoleShape; 2],
+    pub publish_standing_torques: bool,
 }
 
 /// NodeParams has checked the values: empty or three finite numbers.
@@ -373,16 +491,31 @@ pub fn choose(p: &NodeParams) -> Result<(RobotSettings, Vec<String>), String> {
                     p.base_frame
                 ));
             }
-            let s = RobotSettings::from_urdf(p, urdf, source)?;
-            crate::names::check_frame_ids("link", &p.frame_prefix, s.robot.links.iter().map(|l| l.name.as_str()))?;
-            s
+            urdf_robot(p, urdf, source)?
         }
         None => {
             let s = RobotSettings::from_description(p)?;
             crate::names::check_frame_ids("parameter 'base_frame'", &p.frame_prefix, [p.base_frame.as_str()])?;
+            check_servable(&s)?;
             s
         }
     };
+    if p.use_imu {
+        crate::names::check_frame_ids("parameter 'footprint_frame'", &p.frame_prefix, [p.footprint_frame.trim()])?;
+    }
+    Ok((settings, warnings))
+}
+
+/// A URDF robot as the node serves it: its links valid frame ids with the prefix, and a
+/// JointState naming all its joints within what the node reads of one sample.
+pub fn urdf_robot(p: &NodeParams, urdf: String, source: String) -> Result<RobotSettings, String> {
+    let s = RobotSettings::from_urdf(p, urdf, source)?;
+    crate::names::check_frame_ids("link", &p.frame_prefix, s.robot.links.iter().map(|l| l.name.as_str()))?;
+    check_servable(&s)?;
+    Ok(s)
+}
+
+fn check_servable(settings: &RobotSettings) -> Result<(), String> {
     let smallest = super::input::smallest_joint_state_bytes(settings.robot.joint_names());
     if smallest > u64::from(super::input::MAX_SAMPLE_BYTES) {
         return Err(format!(
@@ -393,10 +526,36 @@ pub fn choose(p: &NodeParams) -> Result<(RobotSettings, Vec<String>), String> {
             super::input::MAX_SAMPLE_BYTES
         ));
     }
+    Ok(())
+}
+
+/// With description_source `topic`, the parameters' checks that need no robot, at
+/// start-up (the rest are the received URDF's); the warnings worth a line.
+pub fn check_for_topic(p: &NodeParams) -> Result<Vec<String>, String> {
+    Stance::parse(&p.stance_side).map_err(|e| format!("parameter {e}"))?;
+    p.imu()?;
     if p.use_imu {
         crate::names::check_frame_ids("parameter 'footprint_frame'", &p.frame_prefix, [p.footprint_frame.trim()])?;
     }
-    Ok((settings, warnings))
+    let mut warnings = Vec::new();
+    if p.base_frame != NodeParams::default().base_frame {
+        warnings.push(format!("base_frame '{}' is ignored for a URDF robot: its frames are its link names", p.base_frame));
+    }
+    Ok(warnings)
+}
+
+/// The robot of a URDF received on the `robot_description` topic (`topic`, resolved),
+/// checked as a `robot_description` parameter is: not empty, within the size limit, a
+/// tree the node can serve with the node's parameters (feet, IMU link).
+pub fn topic_robot(p: &NodeParams, urdf: &str, topic: &str) -> Result<RobotSettings, String> {
+    if urdf.trim().is_empty() {
+        return Err("the URDF is empty".into());
+    }
+    let max = biped_model::description::MAX_DESCRIPTION_BYTES;
+    if urdf.len() as u64 > max {
+        return Err(format!("the URDF is {} bytes, more than the maximum of {max} bytes (16 MiB, as for config_file)", urdf.len()));
+    }
+    urdf_robot(p, urdf.to_string(), format!("topic {topic}"))
 }
 
 impl RobotSettings {
@@ -504,7 +663,25 @@ impl RobotSettings {
                 Some((s, link))
             }
         };
+        let contacts = super::stance::ContactSettings::from_params(
+            p.foot_wrenches,
+            p.foot_wrench_sign,
+            p.foot_wrench_max_age,
+            p.contact_load_on,
+            p.contact_load_off,
+            p.contact_height_band,
+            p.pivot_from_cop,
+            robot.total_mass * robot.gravity,
+        )?;
+        if p.foot_wrenches && feet.is_none() {
+            return Err("parameter 'foot_wrenches': the sensors are the feet's; set left_foot_frame and right_foot_frame too".into());
+        }
+        let soles = match &feet {
+            Some(f) => super::stance::soles((p.sole_length, p.sole_width, &p.sole_offset), &urdf, &robot, [0, 1].map(|s| (f.links[s], f.contacts[s])))?,
+            None => Default::default(),
+        };
         Ok(RobotSettings {
+            contacts,
             robot,
             urdf,
             source,
@@ -517,6 +694,8 @@ impl RobotSettings {
             publish_robot_description: p.publish_robot_description,
             publish_markers: p.publish_markers,
             imu,
+            soles,
+            publish_standing_torques: p.publish_standing_torques,
         })
     }
 

@@ -64,6 +64,24 @@ pub fn lines(fqn: &str, domain: u16, range: &str, core: &Core, params: &NodePara
         n.pendulum_forces,
         n.joint_torques,
     ));
+    if let Some(f) = &s.feet {
+        let torques = if s.publish_standing_torques {
+            format!("; standing torques on {}", n.standing_torques)
+        } else {
+            String::new()
+        };
+        lines.push(format!(
+            "balance: ZMP source model (the centroidal momentum rate, joint accelerations from consecutive velocities) on {}; \
+             support polygon on {} and margins on {} from soles: {} ({}), {} ({}){torques}",
+            n.zmp,
+            n.support_polygon,
+            n.balance_margins,
+            r.links[f.links[0]].name,
+            s.soles[0].describe(),
+            r.links[f.links[1]].name,
+            s.soles[1].describe(),
+        ));
+    }
     if let Some((imu, link)) = &s.imu {
         lines.push(format!(
             "use_imu: base orientation from sensor_msgs/Imu on {} (IMU fixed to '{}'); com, com_velocity, \
@@ -77,6 +95,33 @@ pub fn lines(fqn: &str, domain: u16, range: &str, core: &Core, params: &NodePara
                 Heading::World => "x along the IMU world's east (footprint_heading world)",
             }
         ));
+    }
+    if core.has_feet() {
+        let c = &s.contacts;
+        lines.push(if c.wrenches {
+            format!(
+                "foot_wrenches: contacts on {} from the force/torque sensors on {} and {} (the ground's wrench on the foot{}; \
+                 in contact above {:.3} N, out below {:.3} N; a wrench older than {} s before the JointState is stale), \
+                 the CoP on {} and {}, the ZMP on {} from the measured wrenches; pendulum pivot {}",
+                n.contacts,
+                n.foot_wrench[0],
+                n.foot_wrench[1],
+                if c.sign < 0.0 { ", the messages' sign flipped by foot_wrench_sign" } else { "" },
+                c.force_on,
+                c.force_off,
+                c.max_age_ns as f64 * 1e-9,
+                n.foot_cop[0],
+                n.foot_cop[1],
+                n.zmp,
+                if c.pivot_from_cop { "at the stance foot's measured CoP" } else { "at the contact point (pivot_from_cop false)" }
+            )
+        } else {
+            format!(
+                "contacts on {} from the kinematics: the lower foot, and both within {} m of each other's height \
+                 (foot_wrenches false: no CoP, no measured ZMP)",
+                n.contacts, c.height_band
+            )
+        });
     }
     warnings.retain(|w| !w.is_empty());
     (lines, warnings)

@@ -3,6 +3,7 @@
 //! centroidal quantities).
 
 pub mod centre_of_mass;
+pub mod centre_of_pressure;
 pub mod centroidal_map;
 pub mod centroidal_momentum_rate;
 pub mod contact_inverse_dynamics;
@@ -12,3 +13,5 @@ pub mod frame_acceleration;
 pub mod frame_jacobian;
 pub mod inverse_dynamics;
 pub mod kinematics;
+pub mod support_polygon;
+pub mod zero_moment_point;
