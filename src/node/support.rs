@@ -8,7 +8,7 @@ pub use super::stance::SoleShape;
 use crate::msgs::*;
 use biped_model::contact_inverse_dynamics::Contact;
 use biped_model::data::Force;
-use biped_model::footprint::Footprint;
+use biped_model::thesis::footprint::Footprint;
 use biped_model::support_polygon::SupportPolygon;
 use biped_model::Robot;
 use nalgebra::Vector3 as V3;
