@@ -73,7 +73,7 @@ def main() -> int:
             "joint_torques, no contacts": (torques, req([])),
             "joint_torques, one sole": (torques, req(["l_ankle"])),
             "joint_torques, two soles, least norm": (torques, req(["l_ankle", "r_ankle"])),
-            "joint_torques, two soles, mu 0.7 and 0.2 x 0.1 m soles (QP)": (torques, req(["l_ankle", "r_ankle"], 0.7, (0.2, 0.1))),
+            "joint_torques, two soles, mu 1.0 and 0.3 x 0.2 m soles (QP)": (torques, req(["l_ankle", "r_ankle"], 1.0, (0.3, 0.2))),
         }
         rows = []
         for label, (client, request) in cases.items():
