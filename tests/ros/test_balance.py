@@ -416,11 +416,9 @@ def test_ros2_service_call_with_contacts(start_node):
 def test_ros2_topic_echo_centroidal_momentum(start_node):
     """The real ros2 CLI: `ros2 topic pub` of a Bolt configuration with velocities,
     `ros2 topic echo` of the momentum, against Pinocchio's."""
-    import signal
-    import subprocess
 
     from conftest import require_loopback_netns
-    from test_ros2_tools import echo_once, yaml_list
+    from test_ros2_tools import echo_while_publishing, yaml_list
 
     require_loopback_netns()
     gold = GOLD2["bolt"]
@@ -429,17 +427,7 @@ def test_ros2_topic_echo_centroidal_momentum(start_node):
     names = gold["joints"]
     msg = ("{name: [" + ", ".join(names) + "], position: " + yaml_list([case["q"][n] for n in names])
            + ", velocity: " + yaml_list([case["qd"][n] for n in names]) + "}")
-    proc = subprocess.Popen(["ros2", "topic", "pub", "-r", "20", "/joint_states", "sensor_msgs/msg/JointState", msg],
-                            cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    try:
-        m = echo_once("/centroidal_momentum", "biped_dynamics_interfaces/msg/CentroidalMomentum")
-    finally:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+    m = echo_while_publishing(msg, "/centroidal_momentum", "biped_dynamics_interfaces/msg/CentroidalMomentum")
     assert m["header"]["frame_id"] == gold["root"]
     close([m["linear"][k] for k in "xyz"], case["momentum_fixed"]["linear"])
     close([m["angular"][k] for k in "xyz"], case["momentum_fixed"]["angular"])

@@ -359,11 +359,9 @@ def test_the_pivot_stays_at_the_contact_point_without_pivot_from_cop(start_node,
 def test_ros2_topic_echo_contacts_from_the_kinematics(start_node):
     """The real ros2 CLI on Bolt without sensors: `ros2 topic pub` of a configuration,
     `ros2 topic echo` of `contacts`: the lower foot, the other when within the band."""
-    import signal
-    import subprocess
 
     from conftest import require_loopback_netns
-    from test_ros2_tools import echo_once, yaml_list
+    from test_ros2_tools import echo_while_publishing, yaml_list
 
     require_loopback_netns()
     robot = Robot("bolt")
@@ -375,17 +373,9 @@ def test_ros2_topic_echo_contacts_from_the_kinematics(start_node):
         node = start_node(*robot.args, "-p", f"contact_height_band:={band}")
         names = list(robot.values)
         msg = "{name: [" + ", ".join(names) + "], position: " + yaml_list([robot.values[n] for n in names]) + "}"
-        proc = subprocess.Popen(["ros2", "topic", "pub", "-r", "20", "/joint_states", "sensor_msgs/msg/JointState", msg],
-                                cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         try:
-            m = echo_once("/contacts", "biped_dynamics_interfaces/msg/Contacts")
+            m = echo_while_publishing(msg, "/contacts", "biped_dynamics_interfaces/msg/Contacts")
         finally:
-            proc.send_signal(signal.SIGINT)
-            try:
-                proc.wait(10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
             node.stop()
         assert m["header"]["frame_id"] == robot.root
         assert m["source"] == "kinematics" and m["zmp_source"] == "model"

@@ -199,6 +199,22 @@ def echo_once(topic: str, ty: str) -> dict:
     return yaml.safe_load(res.stdout.split("\n---")[0])
 
 
+def echo_while_publishing(joint_state_yaml: str, topic: str, ty: str) -> dict:
+    """One message of `topic` from the real `ros2 topic echo`, while the real `ros2 topic
+    pub` sends the JointState (YAML) at 20 Hz."""
+    proc = subprocess.Popen(["ros2", "topic", "pub", "-r", "20", "/joint_states", "sensor_msgs/msg/JointState",
+                             joint_state_yaml], cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        return echo_once(topic, ty)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
 def test_ros2_topic_echo_matches_the_reference(start_node, joint_states_from_ros2_topic_pub):
     start_node()
     kin = ref.forward_kinematics(ROBOT, np.array(Q))

@@ -372,11 +372,9 @@ def test_ros2_topic_echo_balance_margins(start_node):
     """The real ros2 CLI: `ros2 topic pub` of the humanoid at rest (every sample the same
     stamp: no joint accelerations, so no ZMP margin), `ros2 topic echo` of the margins
     against numpy's for the capture point (at rest, the CoM's projection)."""
-    import signal
-    import subprocess
 
     from conftest import require_loopback_netns
-    from test_ros2_tools import echo_once, yaml_list
+    from test_ros2_tools import echo_while_publishing, yaml_list
 
     require_loopback_netns()
     gold = GOLD2["simple_humanoid_classical"]
@@ -386,17 +384,7 @@ def test_ros2_topic_echo_balance_margins(start_node):
     names = gold["joints"]
     msg = ("{name: [" + ", ".join(names) + "], position: " + yaml_list([case["q"][n] for n in names])
            + ", velocity: " + yaml_list([0.0] * len(names)) + "}")
-    proc = subprocess.Popen(["ros2", "topic", "pub", "-r", "20", "/joint_states", "sensor_msgs/msg/JointState", msg],
-                            cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    try:
-        m = echo_once("/balance_margins", "biped_dynamics_interfaces/msg/BalanceMargins")
-    finally:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+    m = echo_while_publishing(msg, "/balance_margins", "biped_dynamics_interfaces/msg/BalanceMargins")
     assert m["header"]["frame_id"] == gold["root"]
     hull = numpy_hull(sole_corners(case, "r_ankle", 0.25, 0.12, [0.0, 0.0, 0.0]))
     close(m["capture_point_margin"], numpy_signed_distance(hull, case["com"]), atol=1e-9)
