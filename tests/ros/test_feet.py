@@ -420,7 +420,12 @@ def test_best_effort_readers_under_remapped_names(start_node, probe, executor):
     c = [m for m in inbox.with_stamp("/bolt/contacts", stamp) if m.source == "force"][-1]
     want = expected(robot, readings)
     close([c.left_normal_force, c.right_normal_force], [want["left"]["normal"], want["right"]["normal"]], atol=1e-9)
+    def readers(topic):
+        return [i for i in probe.get_subscriptions_info_by_topic(topic) if i.node_name == DEFAULT_NAME]
+
     for topic in ["/ft/left", "/bolt/right_foot/wrench"]:
-        (info,) = [i for i in probe.get_subscriptions_info_by_topic(topic) if i.node_name == DEFAULT_NAME]
+        # The graph (the node's ros_discovery_info) may come after the data has flowed.
+        assert spin_until(executor, lambda: readers(topic), TIMEOUT), topic
+        (info,) = readers(topic)
         assert info.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT, topic
     assert not [i for i in probe.get_subscriptions_info_by_topic("/bolt/left_foot/wrench") if i.node_name == DEFAULT_NAME]
