@@ -82,7 +82,12 @@ def test_a_urdf_latched_before_the_node_starts_it(start_node, probe, executor):
     serves(executor, probe, node, "bolt", 40)
     # one writer on robot_description: ours; the node only reads it
     assert probe.count_publishers(TOPIC) == 1
-    readers = [i for i in probe.get_subscriptions_info_by_topic(TOPIC) if i.node_name == "biped_dynamics_node"]
+    def readers_now():
+        return [i for i in probe.get_subscriptions_info_by_topic(TOPIC) if i.node_name == "biped_dynamics_node"]
+
+    # The graph (the node's ros_discovery_info) may come after the data has flowed.
+    spin_until(executor, lambda: len(readers_now()) == 1, TIMEOUT)
+    readers = readers_now()
     assert len(readers) == 1, readers
     from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
     assert readers[0].qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL

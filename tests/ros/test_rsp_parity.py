@@ -139,7 +139,11 @@ def test_tf_follows_robot_state_publishers_rules(start_node, probe, executor):
     assert not any("world" in t.header.frame_id for m in inbox["/tf"] for t in m.transforms)
 
     def qos(topic):
-        (info,) = [i for i in probe.get_publishers_info_by_topic(topic) if i.node_name == DEFAULT_NAME]
+        def writers():
+            return [i for i in probe.get_publishers_info_by_topic(topic) if i.node_name == DEFAULT_NAME]
+
+        spin_until(executor, writers, 10.0)  # the graph may come after the data
+        (info,) = writers()
         return info.qos_profile.reliability, info.qos_profile.durability
 
     assert qos("/tf") == (ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE)
