@@ -349,7 +349,7 @@ fn contact_sets(robot: &Robot, rng: &mut Rng) -> Vec<Vec<Contact>> {
     let a = pick(rng);
     let mut b = pick(rng);
     while b == a {
-        b = robot.frame(&robot.links[(b.link_index() % (nl - 1)) + 1].name).unwrap();
+        b = robot.frame(&robot.links[(b.index() % (nl - 1)) + 1].name).unwrap();
         if b == a {
             return vec![vec![Contact::flat(a)]];
         }
@@ -383,14 +383,14 @@ fn contact_inverse_dynamics_satisfies_the_equation_of_motion() {
                 let w = inverse_dynamics::rnea_floating(robot, &mut work, &base, &q, &qd, &qdd).unwrap();
                 kinematics::forward_kinematics(robot, &mut work, &q).unwrap();
                 kinematics::update_link_poses(robot, &mut work);
-                let x = work.link_pose[set[0].frame.link_index()];
+                let x = work.link_pose[set[0].frame];
                 let force = x.rotation * f.linear;
                 let moment = x.rotation * f.angular + x.translation.cross(&force);
                 close(&format!("tree {k} base wrench"), &[v3(&force), v3(&moment)].concat(), &w, 1e-9);
                 let tau_rnea = work.tau.clone();
                 // The joints off the contact's support keep the RNEA's torques.
                 let mut on = vec![false; n];
-                let mut b = robot.links[set[0].frame.link_index()].body;
+                let mut b = robot.links[set[0].frame].body;
                 while b != 0 {
                     on[robot.mimic.column_of(b - 1).0 .0] = true;
                     b = robot.joints[b - 1].parent;
@@ -513,7 +513,7 @@ fn standing_still_is_holding_torques() {
     let mut work = Data::new(&robot);
     kinematics::forward_kinematics(&robot, &mut work, &q).unwrap();
     kinematics::update_link_poses(&robot, &mut work);
-    let x = work.link_pose[foot.link_index()];
+    let x = work.link_pose[foot];
     let force = x.rotation * f.linear;
     let moment = x.rotation * f.angular + x.translation.cross(&force);
     let weight = robot.total_mass * robot.gravity;

@@ -12,7 +12,7 @@ use nalgebra::SVector;
 
 fn models() -> Vec<Model> {
     let small = Model::from_file(std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/config/small_biped.yaml"))).unwrap();
-    assert!(small.has_inertia, "the small biped exercises rotational inertia");
+    assert!(small.has_inertia(), "the small biped exercises rotational inertia");
     vec![Model::thesis(), small]
 }
 
@@ -36,13 +36,13 @@ fn kinetic_energy_from_kinematics(model: &Model, q: &JointVector, qd: &JointVect
     };
     let (plus, minus, now) = (at(h), at(-h), at(0.0));
     let mut t = 0.0;
-    for i in 0..biped_model::NUM_LINKS {
+    for i in biped_model::Link::ALL {
         let v = (plus.link_com[i] - minus.link_com[i]) / (2.0 * h);
         let r = now.link_rotation[i];
         let w = (plus.link_rotation[i] - minus.link_rotation[i]) / (2.0 * h) * r.transpose();
         let omega = nalgebra::Vector3::new(w[(2, 1)] - w[(1, 2)], w[(0, 2)] - w[(2, 0)], w[(1, 0)] - w[(0, 1)]) * 0.5;
-        let inertia = r * model.link_inertia[i] * r.transpose();
-        t += 0.5 * model.link_mass[i] * v.norm_squared() + 0.5 * omega.dot(&(inertia * omega));
+        let inertia = r * model.inertia(i) * r.transpose();
+        t += 0.5 * model.mass(i) * v.norm_squared() + 0.5 * omega.dot(&(inertia * omega));
     }
     t
 }
@@ -51,7 +51,7 @@ fn kinetic_energy_from_kinematics(model: &Model, q: &JointVector, qd: &JointVect
 fn energy_from_kinematics(model: &Model, q: &JointVector, qd: &JointVector) -> f64 {
     let mut kin = Kinematics::new();
     chain::forward_kinematics(model, &mut kin, q);
-    let potential: f64 = (0..biped_model::NUM_LINKS).map(|i| model.link_mass[i] * model.gravity() * kin.link_com[i].z).sum();
+    let potential: f64 = biped_model::Link::ALL.iter().map(|&i| model.mass(i) * model.gravity() * kin.link_com[i].z).sum();
     kinetic_energy_from_kinematics(model, q, qd) + potential
 }
 

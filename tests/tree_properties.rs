@@ -314,7 +314,7 @@ fn joint_lookup_with_a_hint_finds_what_the_scan_finds() {
         for name in &names {
             let want = robot.joints.iter().position(|j| &j.name == name);
             for hint in 0..robot.joints.len() + 2 {
-                assert_eq!(robot.joint_index_from(name, hint), want, "{name} from {hint}");
+                assert_eq!(robot.joint_index_from(name, hint).map(|j| j.index()), want, "{name} from {hint}");
             }
         }
     }

@@ -92,7 +92,7 @@ fn urdf_parsed_independently_gives_the_model_poses_and_com() {
         let prefixed = urdf_rs::read_from_string(&biped_model::io::urdf_export::urdf(&model, "robot1/", "base_link")).unwrap();
         assert!(prefixed.links.iter().all(|l| l.name.starts_with("robot1/")));
         assert_eq!(prefixed.links[0].name, "robot1/base_link");
-        assert_eq!(prefixed.links[0].inertial.mass.value, model.link_mass[0]);
+        assert_eq!(prefixed.links[0].inertial.mass.value, model.description.masses.pelvis);
         let from_root: Vec<&str> = prefixed.joints.iter().filter(|j| j.parent.link == "robot1/base_link").map(|j| j.name.as_str()).collect();
         assert_eq!(from_root, [model.joint_name(0), model.joint_name(4)]);
         // Names are escaped, so any prefix still gives well-formed XML.

@@ -54,6 +54,7 @@ pub use algorithm::inverse_dynamics::BaseState;
 pub use error::Error;
 pub use io::description::{Convention, RobotDescription};
 pub use multibody::data::Data;
+pub use multibody::index::{JointIndex, LinkIndex};
 pub use multibody::robot::Robot;
 pub use spatial::transform::Transform;
 pub use thesis::chain::Kinematics;

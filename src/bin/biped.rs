@@ -262,7 +262,7 @@ fn info(args: &Args) -> Result<Value, String> {
     let links: Vec<Value> = robot
         .links
         .iter()
-        .map(|l| json!({"name": l.name, "mass": l.mass, "merged_into": if l.merged { Some(robot.bodies[l.body].name.clone()) } else { None }}))
+        .map(|l| json!({"name": l.name, "mass": l.inertial.mass, "merged_into": if l.merged { Some(robot.bodies[l.body].name.clone()) } else { None }}))
         .collect();
     let merged: Map<String, Value> = robot.merged_links().map(|(l, b)| (l.to_string(), json!(b))).collect();
     // Each mimic joint with the joint it follows and, chains resolved, the independent
@@ -301,7 +301,7 @@ fn fk(args: &Args) -> Result<Value, String> {
     let mut kin = Kinematics::new();
     chain::forward_kinematics(&model, &mut kin, &q);
     let mut joints = Map::new();
-    for side in Side::BOTH {
+    for side in Side::THESIS_ORDER {
         for p in LegPoint::ALL {
             joints.insert(format!("{}_{}", side.name(), p.name()), point(&kin.point(side, p)));
         }
@@ -309,8 +309,8 @@ fn fk(args: &Args) -> Result<Value, String> {
     let mut coms = Map::new();
     let mut orientations = Map::new();
     for link in Link::ALL {
-        coms.insert(link.name().into(), point(&kin.link_com[link as usize]));
-        orientations.insert(link.name().into(), json!(so3::quaternion_xyzw(&kin.link_rotation[link as usize])));
+        coms.insert(link.name().into(), point(&kin.link_com[link]));
+        orientations.insert(link.name().into(), json!(so3::quaternion_xyzw(&kin.link_rotation[link])));
     }
     Ok(json!({
         "convention": model.convention.name(),
@@ -427,7 +427,7 @@ fn contact_torques(args: &Args, robot: &Robot, data: &mut Data, base: &BaseState
         // The centre of pressure of a flat contact pushing on the ground, in its sole plane.
         let cop = (c.kind == ContactKind::Flat && w.linear.z > 1e-9 * robot.total_mass * robot.gravity)
             .then(|| json!([-w.angular.y / w.linear.z, w.angular.x / w.linear.z, 0.0]));
-        wrenches.insert(robot.links[c.frame.link_index()].name.clone(), json!({"force": point(&w.linear), "torque": point(&w.angular), "cop": cop}));
+        wrenches.insert(robot.links[c.frame].name.clone(), json!({"force": point(&w.linear), "torque": point(&w.angular), "cop": cop}));
     }
     out.insert("contacts".into(), Value::Object(wrenches));
     Ok(Value::Object(out))

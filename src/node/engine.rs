@@ -17,7 +17,7 @@ use biped_model::thesis::footprint::{ground_pendulum, Attitude, Footprint};
 use biped_model::kinematics::{forward_kinematics, update_link_poses};
 use biped_model::thesis::pendulum::{capture_point, difference_rates, spherical_rates, PendulumCoords, Stance};
 use biped_model::robot::JointType;
-use biped_model::{Data, Robot};
+use biped_model::{Data, LinkIndex, Robot};
 use nalgebra::Vector3 as V3;
 
 /// Which of the outputs that cost most to fill anyone listens to: the engine fills only
@@ -138,7 +138,7 @@ pub struct Core {
     pub(super) balance: super::support::Balance,
     pub(super) seen: Vec<bool>,
     /// (parent, child) link indices of every movable joint, in joint order.
-    movable: Vec<(usize, usize)>,
+    movable: Vec<(LinkIndex, LinkIndex)>,
     root_frame: FrameId,
     drawing: Drawing,
     pub(super) out: Outputs,
@@ -160,9 +160,9 @@ impl Core {
         // Full joint vectors (mimic joints included): what JointStates name.
         let n = robot.njoints();
         let prefix = &settings.frame_prefix;
-        let frame = |i: usize| FrameId::new(&format!("{prefix}{}", robot.links[i].name));
+        let frame = |i: LinkIndex| FrameId::new(&format!("{prefix}{}", robot.links[i].name));
         let link = |name: &str| robot.link_index(name).expect("the engine names only its own links");
-        let movable: Vec<(usize, usize)> =
+        let movable: Vec<(LinkIndex, LinkIndex)> =
             robot.joints.iter().map(|j| (link(&j.parent_link), link(&j.child_link))).collect();
         let root_frame = FrameId::new(&format!("{prefix}{}", robot.root_link()));
         let base = OutHeader { stamp: Time::ZERO, frame_id: root_frame.clone() };
@@ -1623,7 +1623,7 @@ pub(crate) mod tests {
             let p = floats(&case["links"][n]["position"]);
             (p[0], p[1], p[2])
         };
-        let line = m[knee_link - 1].points.as_slice();
+        let line = m[knee_link.index() - 1].points.as_slice();
         let (a, b) = (at(&r.joints[knee].parent_link), at("FL_LOWER_LEG"));
         for (got, want) in [(line[0], a), (line[1], b)] {
             close(got.x, want.0, "marker");

@@ -14,7 +14,7 @@ use super::settings::Feet;
 pub use super::stance::ContactSettings;
 use crate::msgs::InWrenchStamped;
 use biped_model::centre_of_pressure::{centre_of_pressure, zero_moment_point, Plane, PointWrench};
-use biped_model::{Data, Robot};
+use biped_model::{Data, LinkIndex, Robot};
 use nalgebra::Vector3 as V3;
 
 /// Why a wrench was refused (one throttle slot per foot and reason).
@@ -36,7 +36,7 @@ pub type WrenchRefused = Refused<WrenchReason>;
 #[derive(Clone, Copy, Debug)]
 struct Sample {
     stamp_ns: i64,
-    link: usize,
+    link: LinkIndex,
     force: V3<f64>,
     torque: V3<f64>,
 }
@@ -48,7 +48,7 @@ pub struct FeetState {
     latest: [Option<Sample>; 2],
     /// The last frame_id of each foot's messages and the link it names (None: unknown):
     /// a sensor repeats one frame, so each distinct name is looked up once.
-    frames: [(String, Option<usize>); 2],
+    frames: [(String, Option<LinkIndex>); 2],
     /// The contact state of the latest accepted JointState (the hysteresis' memory).
     pub in_contact: [bool; 2],
     /// Whether that state came from the sensors.

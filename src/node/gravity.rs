@@ -6,6 +6,7 @@
 use super::input::Refused;
 use crate::msgs::{FrameId, Imu, JointTorquesRequest};
 use biped_model::inverse_dynamics::BaseState;
+use biped_model::LinkIndex;
 use biped_model::so3::quaternion_xyzw;
 use biped_model::thesis::footprint::{Attitude, Heading};
 use biped_model::so3::{matrix_from_xyzw, normalized_xyzw};
@@ -73,7 +74,7 @@ impl ImuRefused {
 pub struct Gravity {
     pub settings: ImuSettings,
     /// Index of the IMU's link in the path's own link list.
-    pub link: usize,
+    pub link: LinkIndex,
     pub frame_id: FrameId,
     world_r_imu: Option<Matrix3<f64>>,
     omega_imu: Vector3<f64>,
@@ -81,7 +82,7 @@ pub struct Gravity {
 }
 
 impl Gravity {
-    pub fn new(settings: ImuSettings, link: usize, frame_prefix: &str) -> Gravity {
+    pub fn new(settings: ImuSettings, link: LinkIndex, frame_prefix: &str) -> Gravity {
         let frame_id = FrameId::new(&format!("{frame_prefix}{}", settings.footprint_frame));
         Gravity { settings, link, frame_id, world_r_imu: None, omega_imu: Vector3::zeros(), omega_measured: false }
     }
@@ -180,7 +181,7 @@ mod tests {
     #[test]
     fn imu_readings_are_checked() {
         let s = ImuSettings::from_params(true, "", "base_footprint", "base").unwrap().unwrap();
-        let mut g = Gravity::new(s, 0, "r1/");
+        let mut g = Gravity::new(s, LinkIndex::new(0), "r1/");
         assert_eq!(g.frame_id.as_str(), "r1/base_footprint");
         assert!(g.attitude(&Matrix3::identity()).is_none());
         let h = std::f64::consts::FRAC_1_SQRT_2;

@@ -187,7 +187,7 @@ pub fn read_joints(
                 format!("unknown joint name {} (this robot's joints: {})", quoted(name), some_names(robot.joint_names(), robot.njoints())),
             );
         };
-        next = i + 1;
+        next = i.index() + 1;
         if seen[i] {
             return fail(Reason::DuplicateJoint, format!("joint {} is given more than once", quoted(name)));
         }
@@ -206,7 +206,7 @@ pub fn read_joints(
             .iter()
             .enumerate()
             .zip(seen.iter())
-            .filter(|((j, _), s)| !**s && robot.mimic.dof_of(*j).is_some())
+            .filter(|((j, _), s)| !**s && robot.mimic.dof_of(biped_model::JointIndex::new(*j)).is_some())
             .map(|((_, joint), _)| joint.name.as_str());
         let count = robot.nv() - known;
         if known == 0 && !names.is_empty() {

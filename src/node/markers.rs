@@ -12,7 +12,7 @@
 //! while unknown. New markers of one sample go after these, each in its own slot.
 
 use crate::msgs::*;
-use biped_model::{Data, Robot, Transform};
+use biped_model::{Data, LinkIndex, Robot, Transform};
 use nalgebra::Vector3 as V3;
 
 /// Marker colours besides the links'.
@@ -29,9 +29,9 @@ pub const LINK_COLOUR: [f64; 4] = [0.2, 0.4, 0.9, 1.0];
 #[derive(Clone, Debug, PartialEq)]
 enum Line {
     /// The two ends of its visual's long axis, in the link frame.
-    Visual { link: usize, ends: [V3<f64>; 2] },
+    Visual { link: LinkIndex, ends: [V3<f64>; 2] },
     /// From its parent link's origin to its own.
-    Joint { parent: usize, child: usize },
+    Joint { parent: LinkIndex, child: LinkIndex },
 }
 
 /// What the markers draw, and their size.
@@ -55,7 +55,7 @@ pub const EXTRA_MARKERS: usize = 6;
 impl Drawing {
     /// The lines of the `published` links, from the URDF's visuals and materials; `rest`
     /// holds the link poses at the zero configuration.
-    pub fn new(urdf: &str, robot: &Robot, published: &[usize], rest: &Data) -> Result<Drawing, String> {
+    pub fn new(urdf: &str, robot: &Robot, published: &[LinkIndex], rest: &Data) -> Result<Drawing, String> {
         let doc = urdf_rs::read_from_string(urdf).map_err(|e| format!("the URDF's visuals: {e}"))?;
         let named: std::collections::HashMap<&str, [f64; 4]> =
             doc.materials.iter().filter_map(|m| Some((m.name.as_str(), m.color.as_ref()?.rgba.0))).collect();

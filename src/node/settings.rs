@@ -5,7 +5,7 @@ use crate::params::{as_bool, as_double, as_string, load_robot, ParameterValue, U
 use biped_model::thesis::pendulum::{Pivot, Stance};
 use biped_model::io::urdf_export::urdf;
 use biped_model::urdf_import::robot_from_urdf;
-use biped_model::{Convention, Link, Robot};
+use biped_model::{Convention, Link, LinkIndex, Robot};
 
 use nalgebra::Vector3;
 
@@ -423,7 +423,7 @@ pub fn urdf_source(p: &NodeParams) -> Result<Option<(String, String)>, String> {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Feet {
     /// [left, right]
-    pub links: [usize; 2],
+    pub links: [LinkIndex; 2],
     pub contacts: [Vector3<f64>; 2],
 }
 
@@ -438,7 +438,7 @@ pub struct RobotSettings {
     /// Where the robot comes from, for the start-up line.
     pub source: String,
     /// The links of `link_poses`, in message order (indices into `robot.links`).
-    pub published: Vec<usize>,
+    pub published: Vec<LinkIndex>,
     pub feet: Option<Feet>,
     /// What the pendulum stands on (for the start-up line), or why there is none.
     pub pendulum: Result<String, String>,
@@ -448,7 +448,7 @@ pub struct RobotSettings {
     pub publish_robot_description: bool,
     pub publish_markers: bool,
     /// With `use_imu`: the IMU parameters and the index of the IMU's link.
-    pub imu: Option<(ImuSettings, usize)>,
+    pub imu: Option<(ImuSettings, LinkIndex)>,
     /// The feet's sensors and how contacts are decided (used only with feet).
     pub contacts: super::stance::ContactSettings,
     /// With feet: each foot's sole, for the support polygon.
@@ -581,7 +581,7 @@ impl RobotSettings {
             }
             _ => return Err("parameters 'left_foot_frame' and 'right_foot_frame': give both feet, or neither".into()),
         };
-        let published = (0..robot.links.len()).collect();
+        let published = robot.link_indices().collect();
         RobotSettings::finish(p, robot, urdf, format!("{source} (URDF)"), published, feet, pendulum)
     }
 
@@ -622,7 +622,7 @@ impl RobotSettings {
         let robot = renamed_root(model.robot.clone(), root)?;
         let urdf = urdf(&model, "", root);
         let link = |name: &str| robot.link_index(name).expect("the frame tree has every link of the description");
-        let published = Link::ALL.iter().map(|l| link(if *l == Link::Pelvis { root } else { l.name() })).collect();
+        let published = Link::ALL.iter().map(|&l| model.link_index(l)).collect();
         // Each pivot is the origin of a frame of the foot: the sole's centre, the toe, the ankle.
         let frame = match pivot {
             Pivot::FootCentre => "sole",
@@ -640,7 +640,7 @@ impl RobotSettings {
         robot: Robot,
         urdf: String,
         source: String,
-        published: Vec<usize>,
+        published: Vec<LinkIndex>,
         feet: Option<Feet>,
         pendulum: Result<String, String>,
     ) -> Result<RobotSettings, String> {

@@ -2,7 +2,7 @@
 //! (the feet's sensors, thresholds, the height band) and each foot's sole. Nothing here
 //! knows the node's other settings, so that the settings can hold these.
 
-use biped_model::{Robot, Transform};
+use biped_model::{LinkIndex, Robot, Transform};
 use nalgebra::Vector3 as V3;
 
 /// What the contact parameters select.
@@ -109,7 +109,7 @@ pub fn soles(
     (sole_length, sole_width, sole_offset): (f64, f64, &[f64]),
     urdf: &str,
     robot: &Robot,
-    feet: [(usize, V3<f64>); 2],
+    feet: [(LinkIndex, V3<f64>); 2],
 ) -> Result<[SoleShape; 2], String> {
     if sole_length > 0.0 {
         return Ok([0, 1].map(|s| {

@@ -10,7 +10,7 @@ use biped_model::contact_inverse_dynamics::Contact;
 use biped_model::data::Force;
 use biped_model::thesis::footprint::Footprint;
 use biped_model::support_polygon::SupportPolygon;
-use biped_model::Robot;
+use biped_model::{LinkIndex, Robot};
 use nalgebra::Vector3 as V3;
 
 /// The per-message state of this module, sized at start-up.
@@ -30,7 +30,7 @@ pub struct Balance {
 
 impl Balance {
     pub fn new(robot: &Robot, feet: Option<&Feet>) -> Balance {
-        let frame = |l: usize| robot.frame_id(&robot.links[l].name).map(Contact::flat);
+        let frame = |l: LinkIndex| Some(Contact::flat(l));
         let contacts = feet.map_or([None, None], |f| f.links.map(frame));
         Balance { contacts, dofs: (0..robot.nv()).collect(), ..Default::default() }
     }

@@ -85,7 +85,7 @@ fn from_root(pose: &Transform, w: &Force) -> Force {
 fn contact_poses(robot: &Robot, data: &mut Data, contacts: &[Contact]) {
     data.contact_pose.clear();
     for c in contacts {
-        let link = &robot.links[c.frame.link_index()];
+        let link = &robot.links[c.frame];
         fill_support(robot, data, link.body);
         let mut pose = Transform::IDENTITY;
         for k in (0..data.support.len()).rev() {
@@ -130,7 +130,7 @@ fn check_contacts(robot: &Robot, contacts: &[Contact]) -> Result<(), Error> {
     for (k, c) in contacts.iter().enumerate() {
         check_frame(robot, c.frame)?;
         if contacts[..k].iter().any(|o| o.frame == c.frame) {
-            return Err(Error::Domain(format!("contact '{}' is given more than once", robot.links[c.frame.link_index()].name)));
+            return Err(Error::Domain(format!("contact '{}' is given more than once", robot.links[c.frame].name)));
         }
     }
     Ok(())
@@ -206,7 +206,7 @@ pub(crate) fn least_norm(robot: &Robot, data: &mut Data, contacts: &[Contact], w
     let miss = (Vector6::from(carried.to_array()) - wv).amax();
     let scale = wv.amax().max(robot.total_mass * robot.gravity).max(1.0);
     if !(miss <= 1e-9 * scale) {
-        let names: Vec<&str> = contacts.iter().map(|c| robot.links[c.frame.link_index()].name.as_str()).collect();
+        let names: Vec<&str> = contacts.iter().map(|c| robot.links[c.frame].name.as_str()).collect();
         return Err(Error::Domain(format!(
             "the contacts {} cannot carry the base's wrench (they leave {miss:.3e} of it, in N or N·m, unbalanced: add a flat contact or a third point)",
             names.join(", ")
@@ -220,7 +220,7 @@ pub(crate) fn least_norm(robot: &Robot, data: &mut Data, contacts: &[Contact], w
 pub(crate) fn torques_from_contacts(robot: &Robot, data: &mut Data, contacts: &[Contact]) {
     for (k, c) in contacts.iter().enumerate() {
         let w = data.contact_root_wrench[k];
-        subtract_along_support(robot, data, robot.links[c.frame.link_index()].body, &w);
+        subtract_along_support(robot, data, robot.links[c.frame].body, &w);
     }
 }
 

@@ -142,7 +142,7 @@ fn distance(d: f64) -> String {
 
 /// Why no distribution holds the motion, in one line with the figure.
 fn diagnose(robot: &Robot, contacts: &[Contact], poses: &[Transform], w: &Force, mu: Option<f64>) -> Result<Error, Error> {
-    let names: Vec<&str> = contacts.iter().map(|c| robot.links[c.frame.link_index()].name.as_str()).collect();
+    let names: Vec<&str> = contacts.iter().map(|c| robot.links[c.frame].name.as_str()).collect();
     let free = Limits { mu: None, soles: false, margin: 0.0 };
     if !feasible(contacts, poses, w, free)? {
         return Ok(Error::Domain(format!(
@@ -235,7 +235,7 @@ fn check_limits(robot: &Robot, contacts: &[Contact], mu: Option<f64>) -> Result<
     }
     for c in contacts {
         if let Some(s) = c.sole {
-            let name = &robot.links[c.frame.link_index()].name;
+            let name = &robot.links[c.frame].name;
             if c.kind == ContactKind::Point {
                 return Err(Error::Domain(format!("contact '{name}' is a point contact: a sole applies to flat contacts only")));
             }
@@ -312,7 +312,7 @@ pub fn contact_inverse_dynamics_qp(
         if !meets(c, &f, mu, tol) {
             return Err(Error::Domain(format!(
                 "the contact QP's answer breaks a limit at '{}' beyond {tol:.1e} N: refused",
-                robot.links[c.frame.link_index()].name
+                robot.links[c.frame].name
             )));
         }
         let root = to_root(pose, &f);

@@ -18,7 +18,7 @@ use crate::spatial::transform::Transform;
 use nalgebra::Vector3;
 
 fn bias(robot: &Robot, data: &mut Data, root: &Transform, v0: Motion, frame: FrameId, reference: Reference, q: &[f64], qd: &[f64]) -> Motion {
-    let link = &robot.links[frame.link_index()];
+    let link = &robot.links[frame];
     fill_support(robot, data, link.body);
     data.body_pose[0] = *root;
     data.velocity[0] = v0;

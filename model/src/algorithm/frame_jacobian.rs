@@ -11,21 +11,15 @@ use crate::multibody::data::Data;
 use crate::error::Error;
 use crate::algorithm::kinematics::{check_input, child_pose, joint_transform};
 use crate::multibody::data::with_full;
+use crate::multibody::index::LinkIndex;
 use crate::multibody::robot::{JointType, Robot};
 use crate::spatial::transform::Transform;
 use nalgebra::{Matrix6xX, Vector3};
 
 /// A frame of a robot: one of its links (moving or fixed to another), by
-/// [`Robot::frame_id`]. Not a body index: a link merged into its body has its own frame.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub struct FrameId(usize);
-
-impl FrameId {
-    /// The index of the frame's link in `robot.links`.
-    pub fn link_index(self) -> usize {
-        self.0
-    }
-}
+/// [`Robot::frame_id`]; the frames are the links, so a frame is its link's index. Not a
+/// body index: a link merged into its body has its own frame.
+pub type FrameId = LinkIndex;
 
 impl Robot {
     /// The frame of link `name`, moving or merged.
@@ -37,7 +31,7 @@ impl Robot {
     /// assert!(robot.frame_id("no_such_link").is_none());
     /// ```
     pub fn frame_id(&self, name: &str) -> Option<FrameId> {
-        self.link_index(name).map(FrameId)
+        self.link_index(name)
     }
 
     /// As [`Robot::frame_id`], with an error naming the link when there is none.
@@ -124,9 +118,9 @@ pub(crate) fn fill_support(robot: &Robot, data: &mut Data, body: usize) {
 /// The frame's pose from its body's, already in `data.body_pose`.
 #[inline(always)]
 pub(crate) fn frame_pose_of(robot: &Robot, data: &Data, frame: FrameId) -> Transform {
-    let link = &robot.links[frame.0];
+    let link = &robot.links[frame];
     let body = &data.body_pose[link.body];
-    if robot.link_placement_free[frame.0] {
+    if robot.link_placement_free[frame] {
         *body
     } else {
         body.compose(&link.placement)
@@ -134,10 +128,10 @@ pub(crate) fn frame_pose_of(robot: &Robot, data: &Data, frame: FrameId) -> Trans
 }
 
 pub(crate) fn check_frame(robot: &Robot, frame: FrameId) -> Result<(), Error> {
-    if frame.0 < robot.links.len() {
+    if frame.index() < robot.links.len() {
         Ok(())
     } else {
-        Err(Error::Domain(format!("frame {} is not a frame of robot '{}' (it has {} links)", frame.0, robot.name, robot.links.len())))
+        Err(Error::Domain(format!("frame {} is not a frame of robot '{}' (it has {} links)", frame, robot.name, robot.links.len())))
     }
 }
 
@@ -153,7 +147,7 @@ pub(crate) fn set(jac: &mut Matrix6xX<f64>, col: usize, (lin, ang): (Vector3<f64
 }
 
 fn fill(robot: &Robot, data: &mut Data, root: &Transform, frame: FrameId, reference: Reference, q: &[f64], floating: bool) {
-    let body = robot.links[frame.0].body;
+    let body = robot.links[frame].body;
     with_full(robot, data, q, &[], &[], |data, q, _, _| support_poses(robot, data, root, body, q));
     let pose = frame_pose_of(robot, data, frame);
     data.frame_pose = pose;

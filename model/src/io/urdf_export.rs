@@ -84,13 +84,12 @@ pub fn urdf(model: &Model, frame_prefix: &str, root: &str) -> String {
         let link = if frame.parent.is_none() { Some(Link::Pelvis) } else { Link::ALL.iter().find(|l| l.name() == frame.name).copied() };
         let _ = writeln!(out, "  <link name=\"{frame_prefix}{}\">", xml(&frame.name));
         if let Some(link) = link {
-            let i = link as usize;
             let (com, visual) = match link {
                 Link::Pelvis => (Vector3::zeros(), format!(
                     "<origin xyz=\"0 0 0\" rpy=\"0 0 0\"/><geometry><box size=\"{} {} {}\"/></geometry><material name=\"pelvis\"/>",
                     fmt(2.0 * g.pelvis_half_width), fmt(2.0 * radius), fmt(2.0 * radius))),
                 _ => {
-                    let seg = (i - 1) % 3;
+                    let seg = link.segment();
                     let (len, name) = [(g.thigh_length, "thigh"), (g.shank_length, "shank"), (g.foot_length, "foot")][seg];
                     if seg < 2 {
                         (model.com_offset[seg], format!(
@@ -103,8 +102,8 @@ pub fn urdf(model: &Model, frame_prefix: &str, root: &str) -> String {
                     }
                 }
             };
-            let m = model.link_mass[i];
-            let inertia: Matrix3<f64> = model.link_inertia[i];
+            let m = model.mass(link);
+            let inertia: Matrix3<f64> = model.inertia(link);
             let _ = writeln!(out, "    <inertial>");
             let _ = writeln!(out, "      <origin xyz=\"{}\" rpy=\"0 0 0\"/>", v3(&com));
             let _ = writeln!(out, "      <mass value=\"{}\"/>", fmt(m));

@@ -27,11 +27,12 @@
 //! assert_eq!(q_full, [0.03, 0.03]);
 //! ```
 
+use crate::multibody::index::JointIndex;
 use nalgebra::{DMatrix, DVector, Dim, Dyn, Matrix, Matrix3xX, RawStorage, RawStorageMut};
 
 /// The index of an independent coordinate: an entry of `data.tau`, a column of a
-/// Jacobian after the base's. A joint index (the tree's, mimic joints included) is a bare
-/// `usize`; the two differ as soon as a robot has a mimic joint.
+/// Jacobian after the base's. A joint index (the tree's, mimic joints included) is a
+/// [`JointIndex`]; the two differ as soon as a robot has a mimic joint.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct Dof(pub usize);
 
@@ -102,11 +103,12 @@ impl MimicMap {
 
     /// The joint of an independent coordinate.
     #[inline(always)]
-    pub fn joint_of(&self, dof: Dof) -> usize {
-        self.dof_joint[dof.0]
+    pub fn joint_of(&self, dof: Dof) -> JointIndex {
+        JointIndex::new(self.dof_joint[dof.0])
     }
 
-    pub fn dof_of(&self, joint: usize) -> Option<Dof> {
+    /// The coordinate of an independent joint (None for a mimic joint).
+    pub fn dof_of(&self, joint: JointIndex) -> Option<Dof> {
         match self.per_joint[joint] {
             Coordinate::Independent(d) => Some(d),
             Coordinate::Mimic { .. } => None,
@@ -114,9 +116,9 @@ impl MimicMap {
     }
 
     /// The joints that are mimic joints, with what they follow (resolved).
-    pub fn mimic_joints(&self) -> impl Iterator<Item = (usize, Dof, f64, f64)> + '_ {
+    pub fn mimic_joints(&self) -> impl Iterator<Item = (JointIndex, Dof, f64, f64)> + '_ {
         self.per_joint.iter().enumerate().filter_map(|(j, c)| match *c {
-            Coordinate::Mimic { primary, multiplier, offset } => Some((j, primary, multiplier, offset)),
+            Coordinate::Mimic { primary, multiplier, offset } => Some((JointIndex::new(j), primary, multiplier, offset)),
             Coordinate::Independent(_) => None,
         })
     }

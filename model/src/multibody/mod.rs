@@ -3,5 +3,6 @@
 //! [`Data`](data::Data).
 
 pub mod data;
+pub mod index;
 pub mod mimic;
 pub mod robot;

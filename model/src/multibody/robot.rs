@@ -10,6 +10,7 @@
 //! Every algorithm's results live in a `Data` workspace sized for the robot.
 
 use crate::error::Error;
+use crate::multibody::index::{JointIndex, LinkIndex};
 use crate::multibody::mimic::{Coordinate, Dof, MimicMap};
 use crate::spatial::transform::{AxisKind, Transform};
 use nalgebra::{Matrix3, Vector3};
@@ -174,8 +175,9 @@ pub struct LinkFrame {
     pub placement: Transform,
     /// Attached by a fixed joint (so merged into `body`).
     pub merged: bool,
-    /// The link's own mass (before merging).
-    pub mass: f64,
+    /// The link's own mass properties as the description gives them (before merging), in
+    /// its own frame.
+    pub inertial: Inertial,
     /// The joint whose child this link is (None for the root), and its parent link.
     pub parent_joint: Option<String>,
     pub parent_link: Option<String>,
@@ -211,8 +213,8 @@ pub struct Robot {
     pub(crate) link_placement_free: Vec<bool>,
     /// Link and joint indices by name: a lookup per name of a 10⁵-link tree made
     /// start-up quadratic.
-    link_by_name: std::collections::HashMap<String, usize>,
-    joint_by_name: std::collections::HashMap<String, usize>,
+    link_by_name: std::collections::HashMap<String, LinkIndex>,
+    joint_by_name: std::collections::HashMap<String, JointIndex>,
 }
 
 impl Robot {
@@ -257,22 +259,32 @@ impl Robot {
         &self.bodies[0].name
     }
 
-    pub fn joint_index(&self, name: &str) -> Option<usize> {
+    pub fn joint_index(&self, name: &str) -> Option<JointIndex> {
         self.joint_by_name.get(name).copied()
     }
 
     /// As [`Robot::joint_index`], trying `hint` first. JointStates mostly list the joints
     /// in the model's order: with `hint` = the index found for the previous name plus one,
     /// mapping a whole message costs one comparison per name instead of a scan.
-    pub fn joint_index_from(&self, name: &str, hint: usize) -> Option<usize> {
+    pub fn joint_index_from(&self, name: &str, hint: usize) -> Option<JointIndex> {
         match self.joints.get(hint) {
-            Some(j) if j.name == name => Some(hint),
+            Some(j) if j.name == name => Some(JointIndex::new(hint)),
             _ => self.joint_index(name),
         }
     }
 
-    pub fn link_index(&self, name: &str) -> Option<usize> {
+    pub fn link_index(&self, name: &str) -> Option<LinkIndex> {
         self.link_by_name.get(name).copied()
+    }
+
+    /// Every link's index, in the description's order.
+    pub fn link_indices(&self) -> impl Iterator<Item = LinkIndex> {
+        (0..self.links.len()).map(LinkIndex::new)
+    }
+
+    /// Every moving joint's index, in tree order.
+    pub fn joint_indices(&self) -> impl Iterator<Item = JointIndex> {
+        (0..self.joints.len()).map(JointIndex::new)
     }
 
     /// Gives link `old` the name `new` everywhere it is named (its body, its children's
@@ -286,7 +298,7 @@ impl Robot {
     ///      <joint name='j' type='revolute'><parent link='base'/><child link='arm'/><axis xyz='0 0 1'/>\
     ///      <limit lower='-1' upper='1' effort='1' velocity='1'/></joint></robot>").unwrap();
     /// r.rename_link("base", "base_link").unwrap();
-    /// assert_eq!(r.link_index("base_link"), Some(0));
+    /// assert_eq!(r.link_index("base_link").map(|l| l.index()), Some(0));
     /// assert_eq!(r.link_index("base"), None);
     /// assert_eq!(r.joints[0].parent_link, "base_link");
     /// assert!(r.rename_link("arm", "base_link").is_err());
@@ -580,7 +592,7 @@ impl RobotBuilder {
             body: 0,
             placement: Transform::IDENTITY,
             merged: false,
-            mass: self.links[root].1.mass,
+            inertial: self.links[root].1,
             parent_joint: None,
             parent_link: None,
         });
@@ -623,7 +635,7 @@ impl RobotBuilder {
                         ));
                     }
                     bodies[b].inertial = merged;
-                    LinkFrame { name: name.clone(), body: b, placement, merged: true, mass: inertial.mass, parent_joint: Some(spec.name.clone()), parent_link: Some(spec.parent.clone()) }
+                    LinkFrame { name: name.clone(), body: b, placement, merged: true, inertial: *inertial, parent_joint: Some(spec.name.clone()), parent_link: Some(spec.parent.clone()) }
                 }
                 Some(kind) => {
                     let axis = crate::spatial::so3::unit_direction(&spec.axis).expect("checked above");
@@ -651,7 +663,7 @@ impl RobotBuilder {
                         body: bodies.len() - 1,
                         placement: Transform::IDENTITY,
                         merged: false,
-                        mass: inertial.mass,
+                        inertial: *inertial,
                         parent_joint: Some(spec.name.clone()),
                         parent_link: Some(spec.parent.clone()),
                     }
@@ -699,8 +711,8 @@ impl RobotBuilder {
         // weight's torque here, and the algorithms check their outputs anyway.
         let links: Vec<LinkFrame> = link_frames.into_iter().map(|l| l.expect("every link was placed")).collect();
         let link_placement_free = links.iter().map(|l| l.placement.is_identity()).collect();
-        let link_by_name = links.iter().enumerate().map(|(i, l)| (l.name.clone(), i)).collect();
-        let joint_by_name = joints.iter().enumerate().map(|(i, j)| (j.name.clone(), i)).collect();
+        let link_by_name = links.iter().enumerate().map(|(i, l)| (l.name.clone(), LinkIndex::new(i))).collect();
+        let joint_by_name = joints.iter().enumerate().map(|(i, j)| (j.name.clone(), JointIndex::new(i))).collect();
         Ok(Robot {
             name: self.name.clone(),
             joints,

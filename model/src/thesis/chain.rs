@@ -5,7 +5,7 @@ use crate::io::description::Convention;
 use crate::thesis::joints::{JointVector, LegPoint, Link, Side, NUM_JOINTS, NUM_LINKS};
 use crate::thesis::model::Model;
 use crate::multibody::data::Data;
-use crate::thesis::frames::{FramePose, FrameTree, FRAMES_PER_LEG, NUM_FRAMES};
+use crate::thesis::frames::{first_frame, FramePose, FrameTree, NUM_FRAMES};
 use crate::{algorithm::centre_of_mass, algorithm::kinematics, spatial::so3};
 use nalgebra::{Matrix3, Vector3};
 
@@ -15,9 +15,10 @@ use nalgebra::{Matrix3, Vector3};
 pub struct Kinematics {
     pub convention: Convention,
     pub q: JointVector,
-    /// Per side (right, left), hip C, knee R, ankle T, toe D.
+    /// Per side ([left, right], indexed by a `Side`), hip C, knee R, ankle T, toe D
+    /// (indexed by a `LegPoint`).
     pub points: [[Vector3<f64>; 4]; 2],
-    /// Per link, in `Link` order.
+    /// Per link, in `Link` order (indexed by a `Link`).
     pub link_com: [Vector3<f64>; NUM_LINKS],
     pub link_rotation: [Matrix3<f64>; NUM_LINKS],
     /// The axis u_i of each joint at q (θ1…θ8 order).
@@ -27,7 +28,7 @@ pub struct Kinematics {
     pub joint_rotation: [Matrix3<f64>; NUM_JOINTS],
     pub sin_cos: [(f64, f64); NUM_JOINTS],
     /// Orientation after the hip pitch joint alone (the massless link between the two
-    /// hip joints), per side.
+    /// hip joints), per side ([left, right]).
     pub hip_rotation: [Matrix3<f64>; 2],
     /// Whole-body centre of mass (eq 28).
     pub com: Vector3<f64>,
@@ -63,7 +64,7 @@ impl Kinematics {
     }
 
     pub fn point(&self, side: Side, point: LegPoint) -> Vector3<f64> {
-        self.points[side as usize][point as usize]
+        self.points[side][point]
     }
 
     /// The proximal joint point of a link: the link frame's origin (hip for the pelvis's
@@ -71,12 +72,12 @@ impl Kinematics {
     pub fn link_origin(&self, link: Link) -> Vector3<f64> {
         match link {
             Link::Pelvis => Vector3::zeros(),
-            Link::RightThigh => self.points[0][0],
-            Link::RightShank => self.points[0][1],
-            Link::RightFoot => self.points[0][2],
-            Link::LeftThigh => self.points[1][0],
-            Link::LeftShank => self.points[1][1],
-            Link::LeftFoot => self.points[1][2],
+            Link::RightThigh => self.points[Side::Right][LegPoint::Hip],
+            Link::RightShank => self.points[Side::Right][LegPoint::Knee],
+            Link::RightFoot => self.points[Side::Right][LegPoint::Ankle],
+            Link::LeftThigh => self.points[Side::Left][LegPoint::Hip],
+            Link::LeftShank => self.points[Side::Left][LegPoint::Knee],
+            Link::LeftFoot => self.points[Side::Left][LegPoint::Ankle],
         }
     }
 
@@ -117,14 +118,14 @@ pub fn forward_kinematics(model: &Model, kin: &mut Kinematics, q: &JointVector) 
                 leg_points(model, kin, side);
             }
             let mut weighted = Vector3::zeros();
-            for i in 1..NUM_LINKS {
-                weighted += kin.link_com[i] * model.link_mass[i];
+            for link in &Link::ALL[1..] {
+                weighted += kin.link_com[*link] * model.mass(*link);
             }
             kin.com = weighted / model.total_mass();
         }
     }
-    kin.link_com[Link::Pelvis as usize] = Vector3::zeros();
-    kin.link_rotation[Link::Pelvis as usize] = Matrix3::identity();
+    kin.link_com[Link::Pelvis] = Vector3::zeros();
+    kin.link_rotation[Link::Pelvis] = Matrix3::identity();
 }
 
 /// Each axis fixed in its parent link, O_j = O_(j−1) · R(x_j, θ_j): the general engine on
@@ -137,19 +138,19 @@ fn chained(model: &Model, kin: &mut Kinematics) {
     let foot_length = model.description.geometry.foot_length;
     for side in Side::BOTH {
         let j0 = side.first_joint();
-        let l = Link::of_leg(side, 0) as usize;
+        let l = Link::of_leg(side, 0).index();
         // Body j + 1 moves with joint j: the hip's massless link, thigh, shank, foot.
         let pose = |k: usize| &kin.data.body_pose[j0 + k + 1];
         let (hip, thigh, shank, foot) = (*pose(0), *pose(1), *pose(2), *pose(3));
         for k in 0..4 {
             kin.joint_axis[j0 + k] = kin.data.body_pose[j0 + k + 1].rotation * robot.joints[j0 + k].axis;
         }
-        kin.hip_rotation[side as usize] = hip.rotation;
+        kin.hip_rotation[side] = hip.rotation;
         kin.link_rotation[l] = thigh.rotation;
         kin.link_rotation[l + 1] = shank.rotation;
         kin.link_rotation[l + 2] = foot.rotation;
         let toe = foot.translation + foot.rotation.column(1) * foot_length;
-        kin.points[side as usize] = [thigh.translation, shank.translation, foot.translation, toe];
+        kin.points[side] = [thigh.translation, shank.translation, foot.translation, toe];
         for (seg, body) in [thigh, shank, foot].iter().enumerate() {
             kin.link_com[l + seg] = body.act(&model.com_offset[seg]);
         }
@@ -162,7 +163,7 @@ fn thesis_leg(model: &Model, kin: &mut Kinematics, side: Side) {
     let j0 = side.first_joint();
     let mut orientation = Matrix3::identity();
     let mut previous = Matrix3::identity();
-    let l = Link::of_leg(side, 0) as usize;
+    let l = Link::of_leg(side, 0).index();
     for k in 0..4 {
         let (s, c) = so3::sin_cos(kin.q[j0 + k]);
         let u = if k == 0 { model.axes[0].unit() } else { previous * model.axes[k].unit() };
@@ -172,7 +173,7 @@ fn thesis_leg(model: &Model, kin: &mut Kinematics, side: Side) {
         kin.joint_axis[j0 + k] = u;
         kin.joint_rotation[j0 + k] = r;
         if k == 0 {
-            kin.hip_rotation[side as usize] = orientation;
+            kin.hip_rotation[side] = orientation;
         } else {
             kin.link_rotation[l + k - 1] = orientation;
         }
@@ -185,14 +186,14 @@ fn thesis_leg(model: &Model, kin: &mut Kinematics, side: Side) {
 /// so each point is a scaled column of the orientation.
 #[inline]
 fn leg_points(model: &Model, kin: &mut Kinematics, side: Side) {
-    let l = Link::of_leg(side, 0) as usize;
+    let l = Link::of_leg(side, 0).index();
     let g = &model.description.geometry;
     let (thigh, shank, foot) = (kin.link_rotation[l], kin.link_rotation[l + 1], kin.link_rotation[l + 2]);
-    let hip = model.hips[side as usize];
+    let hip = model.hips[side];
     let knee = hip - thigh.column(2) * g.thigh_length;
     let ankle = knee - shank.column(2) * g.shank_length;
     let toe = ankle + foot.column(1) * g.foot_length;
-    kin.points[side as usize] = [hip, knee, ankle, toe];
+    kin.points[side] = [hip, knee, ankle, toe];
     kin.link_com[l] = hip - thigh.column(2) * g.thigh_com;
     kin.link_com[l + 1] = knee - shank.column(2) * g.shank_com;
     kin.link_com[l + 2] = ankle + foot.column(1) * g.foot_com;
@@ -212,14 +213,14 @@ pub struct LegDifferentials {
 impl LegDifferentials {
     /// ∂p/∂θ_k of a point `p` fixed on the foot.
     pub fn foot_point(&self, kin: &Kinematics, side: Side, p: &Vector3<f64>, k: usize) -> Vector3<f64> {
-        self.d_ankle[k] + self.omega[k][2].cross(&(p - kin.points[side as usize][2]))
+        self.d_ankle[k] + self.omega[k][2].cross(&(p - kin.points[side][LegPoint::Ankle]))
     }
 }
 
 pub fn leg_differentials(kin: &Kinematics, side: Side) -> LegDifferentials {
     let j0 = side.first_joint();
     let mut d = LegDifferentials::default();
-    let [hip, knee, ankle, _toe] = kin.points[side as usize];
+    let [hip, knee, ankle, _toe] = kin.points[side];
     for k in 0..4 {
         // Angular differential of each link's orientation O_j (j = 1..4 per joint) w.r.t. θ_k.
         let mut link_omega = [Vector3::zeros(); 4];
@@ -261,11 +262,11 @@ pub fn leg_differentials(kin: &Kinematics, side: Side) -> LegDifferentials {
 pub fn frame_poses(kin: &Kinematics, out: &mut [FramePose; NUM_FRAMES]) {
     out[0] = FramePose::default();
     for side in Side::BOTH {
-        let base = 1 + side as usize * FRAMES_PER_LEG;
-        let l = Link::of_leg(side, 0) as usize;
-        let p = &kin.points[side as usize];
+        let base = first_frame(side);
+        let l = Link::of_leg(side, 0).index();
+        let p = &kin.points[side];
         let foot = kin.link_rotation[l + 2];
-        out[base] = FramePose { rotation: kin.hip_rotation[side as usize], translation: p[0] };
+        out[base] = FramePose { rotation: kin.hip_rotation[side], translation: p[0] };
         out[base + 1] = FramePose { rotation: kin.link_rotation[l], translation: p[0] };
         out[base + 2] = FramePose { rotation: kin.link_rotation[l + 1], translation: p[1] };
         out[base + 3] = FramePose { rotation: foot, translation: p[2] };

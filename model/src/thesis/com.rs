@@ -43,15 +43,15 @@ fn chained_leg_com_jacobian(model: &Model, kin: &Kinematics, side: Side) -> Matr
 /// Any convention, from the links' angular differentials.
 fn generic_leg_com_jacobian(model: &Model, kin: &Kinematics, side: Side) -> Matrix3x4<f64> {
     let d = leg_differentials(kin, side);
-    let l = Link::of_leg(side, 0) as usize;
-    let m = &model.link_mass;
-    let [hip, knee, ankle, _] = kin.points[side as usize];
+    let l = Link::of_leg(side, 0).index();
+    let m = [Link::of_leg(side, 0), Link::of_leg(side, 1), Link::of_leg(side, 2)].map(|link| model.mass(link));
+    let [hip, knee, ankle, _] = kin.points[side];
     let mut out = Matrix3x4::zeros();
     for k in 0..4 {
         let thigh = d.omega[k][0].cross(&(kin.link_com[l] - hip));
         let shank = d.d_knee[k] + d.omega[k][1].cross(&(kin.link_com[l + 1] - knee));
         let foot = d.d_ankle[k] + d.omega[k][2].cross(&(kin.link_com[l + 2] - ankle));
-        out.set_column(k, &((thigh * m[l] + shank * m[l + 1] + foot * m[l + 2]) / model.total_mass()));
+        out.set_column(k, &((thigh * m[0] + shank * m[1] + foot * m[2]) / model.total_mass()));
     }
     out
 }

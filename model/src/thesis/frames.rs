@@ -51,6 +51,12 @@ impl FramePose {
 pub const FRAMES_PER_LEG: usize = 6;
 pub const NUM_FRAMES: usize = 1 + 2 * FRAMES_PER_LEG;
 
+/// Index of a leg's first frame (its hip) in the frame tree's order.
+#[inline(always)]
+pub(crate) fn first_frame(side: Side) -> usize {
+    1 + side.thesis_leg() * FRAMES_PER_LEG
+}
+
 /// The frames in a fixed order: pelvis, then per leg (right first) `<side>_hip`,
 /// `<side>_thigh`, `<side>_shank`, `<side>_foot`, `<side>_toe`, `<side>_sole`.
 #[derive(Clone, Debug, PartialEq)]
@@ -65,13 +71,13 @@ impl FrameTree {
         let g = &description.geometry;
         let hip = |side: Side| Vector3::new(side.sign() * g.pelvis_half_width, 0.0, 0.0);
         let mut frames = vec![Frame { name: Link::Pelvis.name().into(), parent: None, joint: FrameJoint::Root }];
-        for side in Side::BOTH {
+        for side in Side::THESIS_ORDER {
             let base = frames.len();
             let s = side.name();
             let revolute = |j: LegJoint, origin: Vector3<f64>| FrameJoint::Revolute {
                 name: description.joints[j.index(side)].clone(),
                 index: j.index(side),
-                axis: axes[j as usize].unit(),
+                axis: axes[j].unit(),
                 origin,
             };
             frames.push(Frame { name: format!("{s}_hip"), parent: Some(0), joint: revolute(LegJoint::HipPitch, hip(side)) });

@@ -6,15 +6,47 @@ use std::ops::{Index, IndexMut};
 pub const NUM_JOINTS: usize = 8;
 pub const JOINTS_PER_LEG: usize = 4;
 
-/// A leg. The right leg carries θ1…θ4, the left θ5…θ8.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+/// A leg. Per-side arrays (`[T; 2]`) hold [left, right], as the node's feet and REP-120's
+/// `l_`/`r_` pairs do, and are indexed by a `Side` (`points[Side::Left]`). The thesis numbers
+/// the right leg first: θ1…θ4 are the right leg's joints, θ5…θ8 the left's
+/// ([`Side::first_joint`]), and its links and frames follow that order ([`Side::THESIS_ORDER`]).
+///
+/// ```
+/// use biped_model::Side;
+/// let hips = ["left hip", "right hip"];
+/// assert_eq!(hips[Side::Left], "left hip");
+/// assert_eq!((Side::Right.first_joint(), Side::Left.first_joint()), (0, 4));
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Side {
-    Right = 0,
-    Left = 1,
+    Left,
+    Right,
 }
 
 impl Side {
-    pub const BOTH: [Side; 2] = [Side::Right, Side::Left];
+    /// Both sides in array order: [left, right].
+    pub const BOTH: [Side; 2] = [Side::Left, Side::Right];
+    /// Both sides in the thesis's order (θ1…θ4 on the right leg first): the order of its
+    /// joints, links, frames and printed outputs.
+    pub const THESIS_ORDER: [Side; 2] = [Side::Right, Side::Left];
+
+    /// The position in a per-side array: 0 left, 1 right.
+    #[inline(always)]
+    pub fn index(self) -> usize {
+        match self {
+            Side::Left => 0,
+            Side::Right => 1,
+        }
+    }
+
+    /// The leg's position in the thesis's numbering: 0 right, 1 left.
+    #[inline(always)]
+    pub(crate) fn thesis_leg(self) -> usize {
+        match self {
+            Side::Right => 0,
+            Side::Left => 1,
+        }
+    }
 
     /// +1 for the right leg (the pelvis frame's x points right), −1 for the left.
     pub fn sign(self) -> f64 {
@@ -39,8 +71,30 @@ impl Side {
     }
 
     /// Index of this leg's first joint in a [`JointVector`].
+    #[inline(always)]
     pub fn first_joint(self) -> usize {
-        self as usize * JOINTS_PER_LEG
+        self.thesis_leg() * JOINTS_PER_LEG
+    }
+
+    /// Index of this leg's first link (its thigh) in `Link` order.
+    #[inline(always)]
+    pub(crate) fn first_link(self) -> usize {
+        1 + self.thesis_leg() * 3
+    }
+}
+
+impl<T> Index<Side> for [T; 2] {
+    type Output = T;
+    #[inline(always)]
+    fn index(&self, side: Side) -> &T {
+        &self[side.index()]
+    }
+}
+
+impl<T> IndexMut<Side> for [T; 2] {
+    #[inline(always)]
+    fn index_mut(&mut self, side: Side) -> &mut T {
+        &mut self[side.index()]
     }
 }
 
@@ -51,6 +105,14 @@ pub enum LegJoint {
     HipRoll = 1,
     Knee = 2,
     Ankle = 3,
+}
+
+impl<T> Index<LegJoint> for [T; JOINTS_PER_LEG] {
+    type Output = T;
+    #[inline(always)]
+    fn index(&self, joint: LegJoint) -> &T {
+        &self[joint as usize]
+    }
 }
 
 impl LegJoint {
@@ -136,7 +198,10 @@ impl Index<(Side, LegJoint)> for JointVector {
     }
 }
 
-/// The seven massive links, in the order used by every per-link array.
+/// The seven massive links, in the order used by every per-link array (`[T; NUM_LINKS]`,
+/// indexed by a `Link`: `kin.link_com[Link::LeftFoot]`). A position in the thesis's arrays,
+/// not in the robot's: [`Model::link_index`](crate::thesis::model::Model::link_index) gives
+/// a link's [`LinkIndex`](crate::multibody::index::LinkIndex) in `model.robot`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Link {
     Pelvis = 0,
@@ -175,7 +240,33 @@ impl Link {
 
     /// The link of `side` at position `segment` (0 thigh, 1 shank, 2 foot).
     pub fn of_leg(side: Side, segment: usize) -> Link {
-        Link::ALL[1 + side as usize * 3 + segment]
+        Link::ALL[side.first_link() + segment]
+    }
+
+    /// The link's segment of its leg (0 thigh, 1 shank, 2 foot); 0 for the pelvis too.
+    pub(crate) fn segment(self) -> usize {
+        (self as usize).saturating_sub(1) % 3
+    }
+
+    /// The position in a per-link array (`Link` order).
+    #[inline(always)]
+    pub fn index(self) -> usize {
+        self as usize
+    }
+}
+
+impl<T> Index<Link> for [T; NUM_LINKS] {
+    type Output = T;
+    #[inline(always)]
+    fn index(&self, link: Link) -> &T {
+        &self[link as usize]
+    }
+}
+
+impl<T> IndexMut<Link> for [T; NUM_LINKS] {
+    #[inline(always)]
+    fn index_mut(&mut self, link: Link) -> &mut T {
+        &mut self[link as usize]
     }
 }
 
@@ -188,8 +279,22 @@ pub enum LegPoint {
     Toe = 3,
 }
 
+impl<T> Index<LegPoint> for [T; 4] {
+    type Output = T;
+    #[inline(always)]
+    fn index(&self, point: LegPoint) -> &T {
+        &self[point as usize]
+    }
+}
+
 impl LegPoint {
     pub const ALL: [LegPoint; 4] = [LegPoint::Hip, LegPoint::Knee, LegPoint::Ankle, LegPoint::Toe];
+
+    /// The position in a leg's points (`kin.points[side]`).
+    #[inline(always)]
+    pub fn index(self) -> usize {
+        self as usize
+    }
 
     pub fn name(self) -> &'static str {
         match self {

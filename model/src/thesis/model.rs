@@ -8,26 +8,31 @@ use crate::thesis::joints::{LegJoint, Link, Side, JOINTS_PER_LEG, NUM_JOINTS, NU
 use crate::spatial::so3::Axis;
 use crate::thesis::frames::{FrameJoint, FrameTree};
 use crate::multibody::robot::{Inertial, JointSpec, JointType, Robot, RobotBuilder};
+use crate::multibody::index::LinkIndex;
 use crate::spatial::transform::Transform;
 use nalgebra::{Matrix3, Vector3};
 
 /// The thesis robot's frame tree as a rigid-body tree: the frames are its links, the
 /// revolute frames its joints in θ order, the toe and sole fixed links of the feet.
-fn tree_of(
-    d: &RobotDescription,
-    axes: &[Axis; JOINTS_PER_LEG],
-    link_mass: &[f64; NUM_LINKS],
-    link_inertia: &[Matrix3<f64>; NUM_LINKS],
-    com_offset: &[Vector3<f64>; 3],
-) -> Result<Robot, Error> {
+/// The description's masses and inertias are read here only: the robot is their one home.
+fn tree_of(d: &RobotDescription, axes: &[Axis; JOINTS_PER_LEG], com_offset: &[Vector3<f64>; 3]) -> Result<Robot, Error> {
+    let m = &d.masses;
+    let link_mass = [m.pelvis, m.thigh, m.shank, m.foot, m.thigh, m.shank, m.foot];
+    let inertia_of = |i: &crate::io::description::Inertia| Matrix3::new(i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz);
+    let link_inertia = match &d.inertia {
+        None => [Matrix3::zeros(); NUM_LINKS],
+        Some(i) => {
+            let (p, t, s, f) = (inertia_of(&i.pelvis), inertia_of(&i.thigh), inertia_of(&i.shank), inertia_of(&i.foot));
+            [p, t, s, f, t, s, f]
+        }
+    };
     let frames = FrameTree::from_parts(d, axes);
     let mut b = RobotBuilder::new(&d.name);
     for frame in &frames.frames {
         let inertial = match Link::ALL.iter().find(|l| l.name() == frame.name || (frame.parent.is_none() && **l == Link::Pelvis)) {
             Some(&link) => {
-                let i = link as usize;
-                let com = if link == Link::Pelvis { Vector3::zeros() } else { com_offset[(i - 1) % 3] };
-                Inertial { mass: link_mass[i], com, inertia: link_inertia[i] }
+                let com = if link == Link::Pelvis { Vector3::zeros() } else { com_offset[link.segment()] };
+                Inertial { mass: link_mass[link], com, inertia: link_inertia[link] }
             }
             None => Inertial::default(),
         };
@@ -52,18 +57,16 @@ pub struct Model {
     pub convention: Convention,
     /// Zero-angle joint axes within the leg, hip pitch to ankle (same for both legs).
     pub axes: [Axis; JOINTS_PER_LEG],
-    /// Hip positions in the pelvis frame: (±P, 0, 0), right first.
+    /// Hip positions in the pelvis frame, [left, right] (indexed by a `Side`): (∓P, 0, 0).
     pub hips: [Vector3<f64>; 2],
-    /// Link CoM offsets from the proximal joint, in the link frame.
+    /// Link CoM offsets from the proximal joint, in the link frame: thigh, shank, foot.
     pub com_offset: [Vector3<f64>; 3],
-    /// Per link (`Link` order).
-    pub link_mass: [f64; NUM_LINKS],
-    /// Rotational inertia about each link's CoM, in its link frame.
-    pub link_inertia: [Matrix3<f64>; NUM_LINKS],
-    pub has_inertia: bool,
     /// The same robot as a rigid-body tree for the general engine (body j + 1 moves with
-    /// θ(j+1); links in frame-tree order). Every `chained` algorithm runs on it.
+    /// θ(j+1); links in frame-tree order), and the one home of its masses, inertias, total
+    /// mass and gravity. Every `chained` algorithm runs on it.
     pub robot: Robot,
+    /// Per thesis link, its index in `robot` (see [`Model::link_index`]).
+    links: [LinkIndex; NUM_LINKS],
 }
 
 impl Model {
@@ -78,34 +81,24 @@ impl Model {
             let u = if (a.norm() - 1.0).abs() < 1e-15 { a } else { crate::spatial::so3::unit_direction(&a).expect("validated") };
             Axis::from_unit(u)
         });
-        let m = &d.masses;
-        let link_mass = [m.pelvis, m.thigh, m.shank, m.foot, m.thigh, m.shank, m.foot];
-        let inertia_of = |i: &crate::io::description::Inertia| {
-            Matrix3::new(i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz)
-        };
-        let link_inertia = match &d.inertia {
-            None => [Matrix3::zeros(); NUM_LINKS],
-            Some(i) => {
-                let (p, t, s, f) = (inertia_of(&i.pelvis), inertia_of(&i.thigh), inertia_of(&i.shank), inertia_of(&i.foot));
-                [p, t, s, f, t, s, f]
-            }
-        };
-        let has_inertia = link_inertia.iter().any(|i| i.norm() > 0.0);
         let com_offset = [
             Vector3::new(0.0, 0.0, -g.thigh_com),
             Vector3::new(0.0, 0.0, -g.shank_com),
             Vector3::new(0.0, g.foot_com, 0.0),
         ];
-        let robot = tree_of(d, &axes, &link_mass, &link_inertia, &com_offset)?;
+        let robot = tree_of(d, &axes, &com_offset)?;
+        // The pelvis is the root, whatever its name; the other links are named as `Link`.
+        let links = Link::ALL.map(|l| match l {
+            Link::Pelvis => LinkIndex::new(0),
+            _ => robot.link_index(l.name()).expect("the frame tree has every link"),
+        });
         Ok(Model {
             convention: d.axis_convention,
             axes,
-            hips: [Vector3::new(g.pelvis_half_width, 0.0, 0.0), Vector3::new(-g.pelvis_half_width, 0.0, 0.0)],
+            hips: Side::BOTH.map(|side| Vector3::new(side.sign() * g.pelvis_half_width, 0.0, 0.0)),
             com_offset,
-            link_mass,
-            link_inertia,
-            has_inertia,
             robot,
+            links,
             description,
         })
     }
@@ -217,11 +210,38 @@ impl Model {
         Ok(out)
     }
 
+    /// The robot's index of a thesis link: `model.robot.links[model.link_index(link)]` is
+    /// that link, `data.link_pose[model.link_index(link)]` its pose.
+    ///
+    /// ```
+    /// use biped_model::{Link, Model};
+    /// let model = Model::thesis();
+    /// let foot = model.link_index(Link::LeftFoot);
+    /// assert_eq!(model.robot.links[foot].name, "left_foot");
+    /// assert_eq!(model.robot.links[model.link_index(Link::Pelvis)].name, model.robot.root_link());
+    /// ```
+    #[inline(always)]
+    pub fn link_index(&self, link: Link) -> LinkIndex {
+        self.links[link]
+    }
+
+    /// A link's mass (kg), as the robot has it.
+    #[inline(always)]
     pub fn mass(&self, link: Link) -> f64 {
-        self.link_mass[link as usize]
+        self.robot.links[self.links[link]].inertial.mass
+    }
+
+    /// A link's rotational inertia about its CoM, in its link frame, as the robot has it.
+    pub fn inertia(&self, link: Link) -> Matrix3<f64> {
+        self.robot.links[self.links[link]].inertial.inertia
+    }
+
+    /// True when some link has a rotational inertia (not only point masses).
+    pub fn has_inertia(&self) -> bool {
+        Link::ALL.iter().any(|&l| self.inertia(l).norm() > 0.0)
     }
 
     pub fn hip(&self, side: Side) -> Vector3<f64> {
-        self.hips[side as usize]
+        self.hips[side]
     }
 }

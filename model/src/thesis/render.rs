@@ -93,8 +93,8 @@ pub fn svg(kin: &Kinematics, pendulum: Option<&RobotPendulum>, title: &str) -> S
         };
         let (r_hip, l_hip) = (kin.point(Side::Right, LegPoint::Hip), kin.point(Side::Left, LegPoint::Hip));
         line("pelvis", &r_hip, &l_hip, &colour(0), 6.0, "");
-        for side in Side::BOTH {
-            let p = &kin.points[side as usize];
+        for side in Side::THESIS_ORDER {
+            let p = &kin.points[side];
             for (seg, name) in [(1, "thigh"), (2, "shank"), (3, "foot")] {
                 line(&format!("{}_{name}", side.name()), &p[seg - 1], &p[seg], &colour(seg), 5.0, "");
             }
@@ -102,7 +102,7 @@ pub fn svg(kin: &Kinematics, pendulum: Option<&RobotPendulum>, title: &str) -> S
         if let Some(pend) = pendulum {
             line("leg_line", &pend.pivot, &kin.com, "rgb(120,120,120)", 1.5, " stroke-dasharray=\"6 4\"");
         }
-        for side in Side::BOTH {
+        for side in Side::THESIS_ORDER {
             for point in LegPoint::ALL {
                 let (x, y) = at(&kin.point(side, point));
                 let _ = writeln!(

@@ -13,7 +13,7 @@
 use crate::thesis::chain::{forward_kinematics, Kinematics};
 use crate::io::description::Convention;
 use crate::error::Error;
-use crate::thesis::joints::{JointVector, NUM_JOINTS, NUM_LINKS};
+use crate::thesis::joints::{JointVector, Link, NUM_JOINTS};
 use crate::thesis::model::Model;
 use crate::{algorithm::crba, algorithm::inverse_dynamics};
 use nalgebra::SMatrix;
@@ -104,7 +104,7 @@ pub fn energy(model: &Model, ws: &mut DynamicsWorkspace, q: &JointVector, qd: &J
     forward_kinematics(model, &mut ws.kin, q);
     let v = nalgebra::SVector::<f64, 8>::from(qd.0);
     let kinetic = 0.5 * (v.transpose() * mm * v)[0];
-    let potential: f64 = (0..NUM_LINKS).map(|i| model.link_mass[i] * model.gravity() * ws.kin.link_com[i].z).sum();
+    let potential: f64 = Link::ALL.iter().map(|&l| model.mass(l) * model.gravity() * ws.kin.link_com[l].z).sum();
     Ok(kinetic + potential)
 }
 
