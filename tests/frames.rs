@@ -59,7 +59,7 @@ fn composing_the_tree_gives_the_link_poses_in_both_conventions() {
         for link in Link::ALL {
             let i = tree.index(link.name()).unwrap();
             assert!((absolute[i].translation - kin.link_origin(link)).norm() < 1e-13);
-            assert!((absolute[i].rotation - kin.link_rotation[link as usize]).norm() < 1e-13);
+            assert!((absolute[i].rotation - kin.link_rotation[link]).norm() < 1e-13);
         }
         let toe = tree.index("left_toe").unwrap();
         assert!((absolute[toe].translation - kin.point(biped_model::Side::Left, biped_model::LegPoint::Toe)).norm() < 1e-13);

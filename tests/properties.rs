@@ -55,7 +55,7 @@ proptest! {
             // Link lengths are preserved by any pose.
             let g = &model.description.geometry;
             for side in Side::BOTH {
-                let p = kin.points[side as usize];
+                let p = kin.points[side];
                 prop_assert!(((p[1] - p[0]).norm() - g.thigh_length).abs() < 1e-13);
                 prop_assert!(((p[2] - p[1]).norm() - g.shank_length).abs() < 1e-13);
                 prop_assert!(((p[3] - p[2]).norm() - g.foot_length).abs() < 1e-13);

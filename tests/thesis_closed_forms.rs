@@ -265,13 +265,13 @@ fn closed_forms(q: &[f64; 8]) -> Vec<(Side, &'static str, V3)> {
 /// The library's value for a gold key.
 fn library_value(kin: &Kinematics, side: Side, key: &str) -> V3 {
     let v = match key {
-        "hip" => kin.points[side as usize][LegPoint::Hip as usize],
-        "knee" => kin.points[side as usize][LegPoint::Knee as usize],
-        "ankle" => kin.points[side as usize][LegPoint::Ankle as usize],
-        "toe" => kin.points[side as usize][LegPoint::Toe as usize],
-        "thigh" => kin.link_com[Link::of_leg(side, 0) as usize],
-        "shank" => kin.link_com[Link::of_leg(side, 1) as usize],
-        "foot" => kin.link_com[Link::of_leg(side, 2) as usize],
+        "hip" => kin.points[side][LegPoint::Hip],
+        "knee" => kin.points[side][LegPoint::Knee],
+        "ankle" => kin.points[side][LegPoint::Ankle],
+        "toe" => kin.points[side][LegPoint::Toe],
+        "thigh" => kin.link_com[Link::of_leg(side, 0)],
+        "shank" => kin.link_com[Link::of_leg(side, 1)],
+        "foot" => kin.link_com[Link::of_leg(side, 2)],
         other => panic!("unknown key {other}"),
     };
     [v.x, v.y, v.z]
@@ -436,7 +436,7 @@ fn closed_forms_match_library_thesis_convention() {
                 side_key(side)
             );
         }
-        assert!(kin.link_com[Link::Pelvis as usize].norm() == 0.0, "eq 90: the pelvis CoM is the origin");
+        assert!(kin.link_com[Link::Pelvis].norm() == 0.0, "eq 90: the pelvis CoM is the origin");
     }
     eprintln!("closed forms vs library (thesis convention), {RANDOM_CASES} cases: max |Δ| = {worst:e}");
 }

@@ -691,7 +691,7 @@ pub(crate) mod tests {
     use biped_model::thesis::pendulum::{generalized_forces, robot_pendulum, robot_pendulum_rates, Pivot};
     use biped_model::thesis::rnea::{inverse_dynamics, inverse_dynamics_floating, BaseState, DynamicsWorkspace};
     use biped_model::io::urdf_export::{urdf, SEGMENT_COLOURS};
-    use biped_model::{JointVector, Link, Model, Transform};
+    use biped_model::{JointVector, LegPoint, Link, Model, Side, Transform};
     use counting::allocations;
     use serde_json::Value;
     use std::collections::HashMap;
@@ -1178,9 +1178,10 @@ pub(crate) mod tests {
             assert_eq!(mk.action, if mk.ns.as_str() == "zmp" { marker::DELETE } else { marker::ADD });
         }
         let p = |v: &V3<f64>| point(v);
-        near(m[0].points.as_slice(), &[p(&kin.points[0][0]), p(&kin.points[1][0])][..]);
-        near(m[3].points.as_slice(), &[p(&kin.points[0][2]), p(&kin.points[0][3])][..]);
-        near(m[5].points.as_slice(), &[p(&kin.points[1][1]), p(&kin.points[1][2])][..]);
+        let at = |side, point| p(&kin.point(side, point));
+        near(m[0].points.as_slice(), &[at(Side::Right, LegPoint::Hip), at(Side::Left, LegPoint::Hip)][..]);
+        near(m[3].points.as_slice(), &[at(Side::Right, LegPoint::Ankle), at(Side::Right, LegPoint::Toe)][..]);
+        near(m[5].points.as_slice(), &[at(Side::Left, LegPoint::Knee), at(Side::Left, LegPoint::Ankle)][..]);
         for (k, segment) in [(0, 0), (1, 1), (2, 2), (3, 3), (4, 1), (5, 2), (6, 3)] {
             assert_eq!(m[k].kind, marker::LINE_STRIP);
             assert_eq!(m[k].color, ColorRgba::from_rgba(SEGMENT_COLOURS[segment].1));
