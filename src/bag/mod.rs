@@ -12,7 +12,7 @@
 pub mod plot;
 pub mod schema;
 
-use crate::msgs::{Imu, JointState, Time};
+use crate::msgs::{Imu, InWrenchStamped, JointState, Time};
 use crate::node::offline::{Offline, Sample, Sink, Topic};
 use crate::params::{params_from_file, read_params_file, ParameterValue};
 use byteorder::{BigEndian, LittleEndian};
@@ -151,15 +151,26 @@ fn not_mcap(input: &Path, e: impl std::fmt::Display) -> String {
     format!("{}: not a complete MCAP file (truncated, or not MCAP): {e}", input.display())
 }
 
-/// The first pass: every channel (by id) and the first message of `wanted` topics.
-fn scan(input: &Path, bytes: &[u8]) -> Result<(BTreeMap<u16, InChannel>, HashMap<u16, u64>), String> {
+/// What the first pass found: every channel (by id), the messages per channel, and
+/// whether the file holds its messages in log-time order (as rosbag2 writes them).
+struct Scan {
+    channels: BTreeMap<u16, InChannel>,
+    counts: HashMap<u16, u64>,
+    in_log_order: bool,
+}
+
+/// The first pass over every message.
+fn scan(input: &Path, bytes: &[u8]) -> Result<Scan, String> {
     // A recording that was cut off has no footer; its last chunk may be cut too.
     mcap::read::footer(bytes).map_err(|e| not_mcap(input, format!("no footer at the end ({e})")))?;
     let mut channels = BTreeMap::new();
     let mut counts = HashMap::new();
+    let (mut in_log_order, mut last) = (true, 0);
     let stream = mcap::MessageStream::new(bytes).map_err(|e| not_mcap(input, e))?;
     for m in stream {
         let m = m.map_err(|e| not_mcap(input, e))?;
+        in_log_order &= m.log_time >= last;
+        last = m.log_time;
         let c = &m.channel;
         *counts.entry(c.id).or_insert(0u64) += 1;
         channels.entry(c.id).or_insert_with(|| InChannel {
@@ -169,7 +180,42 @@ fn scan(input: &Path, bytes: &[u8]) -> Result<(BTreeMap<u16, InChannel>, HashMap
             message_encoding: c.message_encoding.clone(),
         });
     }
-    Ok((channels, counts))
+    Ok(Scan { channels, counts, in_log_order })
+}
+
+/// Calls `f(channel, log time, publish time, data)` for each message on `channels`, in
+/// log-time order (messages of equal log times in file order): the order the node would
+/// have received them. A file written out of order (merged, converted) is sorted in memory.
+fn in_log_order(
+    input: &Path,
+    bytes: &[u8],
+    sorted: bool,
+    channels: &[u16],
+    mut f: impl FnMut(u16, u64, u64, &[u8]) -> Result<(), String>,
+) -> Result<(), String> {
+    let stream = mcap::MessageStream::new(bytes).map_err(|e| not_mcap(input, e))?;
+    if sorted {
+        for m in stream {
+            let m = m.map_err(|e| not_mcap(input, e))?;
+            if channels.contains(&m.channel.id) {
+                f(m.channel.id, m.log_time, m.publish_time, &m.data)?;
+            }
+        }
+        return Ok(());
+    }
+    let mut all = Vec::new();
+    for m in stream {
+        let m = m.map_err(|e| not_mcap(input, e))?;
+        if channels.contains(&m.channel.id) {
+            all.push((m.log_time, m.publish_time, m.channel.id, m.data.into_owned()));
+        }
+    }
+    // stable: equal log times keep the file's order
+    all.sort_by_key(|m| m.0);
+    for (log_time, publish_time, id, data) in all {
+        f(id, log_time, publish_time, &data)?;
+    }
+    Ok(())
 }
 
 /// The JointState topic: the one asked for, else `/joint_states`, else the only topic
@@ -284,13 +330,18 @@ fn resolve(namespace: &str, name: &str) -> String {
     }
 }
 
+/// How many instants of the run the picture draws the support polygon at.
+const POLYGON_SNAPSHOTS: u64 = 5;
+
 fn seconds(t: &Time) -> f64 {
     t.to_nanos() as f64 * 1e-9
 }
 
-/// The picture of the run: CoM and capture point against time, and on the ground plane
-/// (with the pivots, where the feet are).
-pub fn run_plot(samples: &[Sample], title: &str, subtitle: &str, frame: &str) -> String {
+/// The picture of the run: CoM, capture point and ZMP against time, and on the ground
+/// plane with the pivots (where the feet are) and the support polygon at a few instants
+/// (`polygons`: when, and its vertices); with a support polygon, the balance margins
+/// against time.
+pub fn run_plot(samples: &[Sample], polygons: &[(Time, Vec<[f64; 3]>)], title: &str, subtitle: &str, frame: &str) -> String {
     use plot::{Panel, Series, Style};
     let t0 = samples.first().map_or(0.0, |s| seconds(&s.stamp));
     let t = |s: &Sample| seconds(&s.stamp) - t0;
@@ -301,23 +352,54 @@ pub fn run_plot(samples: &[Sample], title: &str, subtitle: &str, frame: &str) ->
         style: Style::Line,
         points,
     };
+    let with_zmp = samples.iter().any(|s| s.zmp.is_some());
+    let mut against_time = vec![
+        line("com-x", "CoM x", "#1f77b4", samples.iter().map(|s| (t(s), s.com[0])).collect()),
+        line("com-y", "CoM y", "#2ca02c", samples.iter().map(|s| (t(s), s.com[1])).collect()),
+        line("com-z", "CoM z", "#9467bd", samples.iter().map(|s| (t(s), s.com[2])).collect()),
+        line("capture-point-x", "capture point x", "#ff7f0e", samples.iter().filter_map(|s| s.capture_point.map(|c| (t(s), c[0]))).collect()),
+        line("capture-point-y", "capture point y", "#d62728", samples.iter().filter_map(|s| s.capture_point.map(|c| (t(s), c[1]))).collect()),
+    ];
+    if with_zmp {
+        against_time.push(line("zmp-x", "ZMP x", "#8c564b", samples.iter().filter_map(|s| s.zmp.map(|z| (t(s), z[0]))).collect()));
+        against_time.push(line("zmp-y", "ZMP y", "#e377c2", samples.iter().filter_map(|s| s.zmp.map(|z| (t(s), z[1]))).collect()));
+    }
     let time = Panel {
         title: "against time".into(),
         x_label: "time since the first JointState (s)".into(),
         y_label: format!("position in {frame} (m)"),
         equal_aspect: false,
-        series: vec![
-            line("com-x", "CoM x", "#1f77b4", samples.iter().map(|s| (t(s), s.com[0])).collect()),
-            line("com-y", "CoM y", "#2ca02c", samples.iter().map(|s| (t(s), s.com[1])).collect()),
-            line("com-z", "CoM z", "#9467bd", samples.iter().map(|s| (t(s), s.com[2])).collect()),
-            line("capture-point-x", "capture point x", "#ff7f0e", samples.iter().filter_map(|s| s.capture_point.map(|c| (t(s), c[0]))).collect()),
-            line("capture-point-y", "capture point y", "#d62728", samples.iter().filter_map(|s| s.capture_point.map(|c| (t(s), c[1]))).collect()),
-        ],
+        series: against_time,
     };
-    let mut ground = vec![
-        line("com-ground", "CoM", "#1f77b4", samples.iter().map(|s| (s.com[0], s.com[1])).collect()),
-        line("capture-point-ground", "capture point", "#ff7f0e", samples.iter().filter_map(|s| s.capture_point.map(|c| (c[0], c[1]))).collect()),
-    ];
+    // the polygons first: the paths are drawn over them
+    let greys = ["#2f6f4f", "#4f8f6f", "#6faf8f", "#8fcfaf", "#afdfc7"];
+    let mut ground: Vec<Series> = polygons
+        .iter()
+        .enumerate()
+        .map(|(k, (when, p))| Series {
+            id: format!("support-polygon-{k}"),
+            label: format!("support polygon, {:.2} s", seconds(when) - t0),
+            colour: greys[k % greys.len()],
+            style: Style::Polygon,
+            points: p.iter().map(|v| (v[0], v[1])).collect(),
+        })
+        .collect();
+    ground.push(line("com-ground", "CoM", "#1f77b4", samples.iter().map(|s| (s.com[0], s.com[1])).collect()));
+    ground.push(line(
+        "capture-point-ground",
+        "capture point",
+        "#ff7f0e",
+        samples.iter().filter_map(|s| s.capture_point.map(|c| (c[0], c[1]))).collect(),
+    ));
+    if with_zmp {
+        ground.push(Series {
+            id: "zmp-ground".into(),
+            label: "ZMP".into(),
+            colour: "#8c564b",
+            style: Style::Dots,
+            points: samples.iter().filter_map(|s| s.zmp.map(|z| (z[0], z[1]))).collect(),
+        });
+    }
     if samples.iter().any(|s| s.pivot.is_some()) {
         ground.push(Series {
             id: "pivot-ground".into(),
@@ -334,7 +416,21 @@ pub fn run_plot(samples: &[Sample], title: &str, subtitle: &str, frame: &str) ->
         equal_aspect: true,
         series: ground,
     };
-    plot::svg(title, subtitle, &[time, plane])
+    let mut panels = vec![time, plane];
+    if samples.iter().any(|s| s.margins.is_some()) {
+        let margin = |k: usize| samples.iter().filter_map(|s| s.margins.map(|m| (t(s), m[k]))).collect();
+        panels.push(Panel {
+            title: "balance margins (distance inside the support polygon; negative: outside)".into(),
+            x_label: "time since the first JointState (s)".into(),
+            y_label: "margin (m)".into(),
+            equal_aspect: false,
+            series: vec![
+                line("capture-point-margin", "capture point", "#ff7f0e", margin(0)),
+                line("zmp-margin", "ZMP", "#8c564b", margin(1)),
+            ],
+        });
+    }
+    plot::svg(title, subtitle, &panels)
 }
 
 /// Reasons JointStates (or Imus) were not used: the count and the first message of each.
@@ -355,7 +451,7 @@ impl Dropped {
 pub fn run(o: &Options) -> Result<serde_json::Value, String> {
     let input = &o.input;
     let bytes = std::fs::read(input).map_err(|e| format!("cannot read {}: {e}", input.display()))?;
-    let (channels, counts) = scan(input, &bytes)?;
+    let Scan { channels, counts, in_log_order: sorted } = scan(input, &bytes)?;
     let js_topic = joint_state_topic(input, &channels, o.joint_states.as_deref())?;
     for c in channels.values().filter(|c| c.topic == js_topic) {
         c.require("sensor_msgs/msg/JointState", input)?;
@@ -396,20 +492,29 @@ pub fn run(o: &Options) -> Result<serde_json::Value, String> {
         }
     }
     let (mut offline, warnings) = Offline::new(&values).map_err(|e| format!("{}: {e}", input.display()))?;
-    let imu_topic = resolve(&namespace, "imu");
-    let imu_ids: Vec<u16> = if offline.uses_imu() {
-        let ids: Vec<u16> = channels.iter().filter(|(_, c)| c.topic == imu_topic).map(|(id, _)| *id).collect();
+    // The node's other inputs, under the names it would resolve in that namespace.
+    let ids_of = |topic: &str, ty: &str, why: &str| -> Result<Vec<u16>, String> {
+        let ids: Vec<u16> = channels.iter().filter(|(_, c)| c.topic == topic).map(|(id, _)| *id).collect();
         if ids.is_empty() {
-            return Err(format!("{}: use_imu is true but there is no '{imu_topic}' topic", input.display()));
+            return Err(format!("{}: {why} but there is no '{topic}' topic", input.display()));
         }
         for id in &ids {
-            channels[id].require("sensor_msgs/msg/Imu", input)?;
+            channels[id].require(ty, input)?;
         }
-        ids
-    } else {
-        Vec::new()
+        Ok(ids)
     };
-
+    let imu_topic = resolve(&namespace, "imu");
+    let imu_ids = match offline.uses_imu() {
+        true => ids_of(&imu_topic, "sensor_msgs/msg/Imu", "use_imu is true")?,
+        false => Vec::new(),
+    };
+    let wrench_topics = ["left_foot/wrench", "right_foot/wrench"].map(|t| resolve(&namespace, t));
+    let mut wrench_ids = [Vec::new(), Vec::new()];
+    if offline.uses_wrenches() {
+        for (ids, topic) in wrench_ids.iter_mut().zip(&wrench_topics) {
+            *ids = ids_of(topic, "geometry_msgs/msg/WrenchStamped", "foot_wrenches is true")?;
+        }
+    }
     // The output, written beside its destination.
     let pending = Pending::new(&o.output);
     let file = std::fs::File::create(&pending.tmp).map_err(|e| format!("cannot create {}: {e}", pending.tmp.display()))?;
@@ -440,14 +545,23 @@ pub fn run(o: &Options) -> Result<serde_json::Value, String> {
 
     let mut dropped = Dropped::default();
     let mut imu_dropped = Dropped::default();
+    let mut wrench_dropped = Dropped::default();
+    let mut wrench_warned = Dropped::default();
     let (mut received, mut processed, mut imus, mut not_increasing) = (0u64, 0u64, 0u64, 0u64);
+    let mut wrenches = [0u64; 2];
     let mut samples = Vec::new();
+    // The support polygon at a few instants, evenly spread over the JointStates.
+    let js_count: u64 = counts.iter().filter(|(id, _)| js_ids.contains(id)).map(|(_, n)| n).sum();
+    let snapshot_at = |k: u64| (k * js_count.saturating_sub(1)) / (POLYGON_SNAPSHOTS - 1);
+    let mut polygons: Vec<(Time, Vec<[f64; 3]>)> = Vec::new();
+    let mut next_snapshot = 0;
     let mut first = true;
-    for m in mcap::MessageStream::new(&bytes).map_err(|e| not_mcap(input, e))? {
-        let m = m.map_err(|e| not_mcap(input, e))?;
-        if imu_ids.contains(&m.channel.id) {
+    let wanted: Vec<u16> = js_ids.iter().chain(&imu_ids).chain(wrench_ids.iter().flatten()).copied().collect();
+    let max_age = offline.foot_wrench_max_age();
+    in_log_order(input, &bytes, sorted, &wanted, |id, log_time, publish_time, data| {
+        if imu_ids.contains(&id) {
             imus += 1;
-            match from_cdr::<Imu>(&m.data) {
+            match from_cdr::<Imu>(data) {
                 Ok(imu) => {
                     if let Err(e) = offline.imu(&imu) {
                         imu_dropped.add("refused", || e);
@@ -455,21 +569,31 @@ pub fn run(o: &Options) -> Result<serde_json::Value, String> {
                 }
                 Err(e) => imu_dropped.add("not a valid sensor_msgs/msg/Imu", || e),
             }
-            continue;
+            return Ok(());
         }
-        if !js_ids.contains(&m.channel.id) {
-            continue;
+        if let Some(side) = wrench_ids.iter().position(|ids| ids.contains(&id)) {
+            wrenches[side] += 1;
+            let topic = &wrench_topics[side];
+            match from_cdr::<InWrenchStamped>(data) {
+                Ok(w) => {
+                    if let Err(e) = offline.foot_wrench(side, &w) {
+                        wrench_dropped.add(&format!("{:?}", e.reason), || format!("dropped a wrench on {topic}: {}", e.message));
+                    }
+                }
+                Err(e) => wrench_dropped.add("not a valid geometry_msgs/msg/WrenchStamped", || format!("on {topic}: {e}")),
+            }
+            return Ok(());
         }
         received += 1;
-        let js: JointState = match from_cdr(&m.data) {
+        let js: JointState = match from_cdr(data) {
             Ok(js) => js,
             Err(e) => {
                 dropped.add("not a valid sensor_msgs/msg/JointState", || format!("message {received}: {e}"));
-                continue;
+                return Ok(());
             }
         };
-        sink.log_time = m.log_time;
-        sink.publish_time = m.publish_time;
+        sink.log_time = log_time;
+        sink.publish_time = publish_time;
         if first {
             offline.latched(js.header.stamp, &mut sink);
         }
@@ -478,14 +602,49 @@ pub fn run(o: &Options) -> Result<serde_json::Value, String> {
                 first = false;
                 processed += 1;
                 not_increasing += u64::from(stamp_not_increasing);
+                // the node's warnings, counted
+                for (side, topic) in wrench_topics.iter().enumerate() {
+                    if let Some(age) = sample.wrench_stale[side] {
+                        wrench_warned.add("stale", || {
+                            let what = if age.is_finite() {
+                                format!("the latest wrench on {topic} is {age:.3} s older than the JointState")
+                            } else {
+                                format!("no valid wrench has arrived on {topic}")
+                            };
+                            format!("message {received}: {what} (foot_wrench_max_age {max_age} s): contacts from the kinematics, no CoP or ZMP")
+                        });
+                    }
+                    if let Some(f) = sample.wrench_pulling[side] {
+                        wrench_warned.add("pulling", || {
+                            format!(
+                                "message {received}: the wrench on {topic} pulls the foot into the ground (normal force {f:.1} N): \
+                                 is the sensor mounted the other way? (foot_wrench_sign flips it)"
+                            )
+                        });
+                    }
+                }
+                let polygon = offline.support_polygon();
+                if next_snapshot < POLYGON_SNAPSHOTS && received > snapshot_at(next_snapshot) && !polygon.is_empty() {
+                    // the same polygon again (a robot standing still) is drawn once
+                    let same = polygons.last().is_some_and(|(_, p)| {
+                        p.len() == polygon.len() && p.iter().zip(polygon).all(|(a, b)| (0..3).all(|i| (a[i] - b[i]).abs() < 1e-6))
+                    });
+                    if !same {
+                        polygons.push((sample.stamp, polygon.to_vec()));
+                    }
+                    while next_snapshot < POLYGON_SNAPSHOTS && received > snapshot_at(next_snapshot) {
+                        next_snapshot += 1;
+                    }
+                }
                 samples.push(sample);
             }
             Err(r) => dropped.add(&format!("{:?}", r.reason), || format!("message {received}: {}", r.message)),
         }
-        if let Some(e) = sink.error.take() {
-            return Err(cannot_write(&e));
+        match sink.error.take() {
+            Some(e) => Err(cannot_write(&e)),
+            None => Ok(()),
         }
-    }
+    })?;
     if processed == 0 {
         let why = dropped.0.values().next().map_or("there are none".to_string(), |(_, m)| format!("the first: {m}"));
         return Err(format!(
@@ -506,7 +665,7 @@ pub fn run(o: &Options) -> Result<serde_json::Value, String> {
             let name = input.file_name().map_or_else(|| input.display().to_string(), |n| n.to_string_lossy().into_owned());
             let title = format!("{name}: {processed} JointStates on {js_topic}");
             let subtitle = format!("{}; positions in '{frame}'", offline.describe());
-            std::fs::write(&p.tmp, run_plot(&samples, &title, &subtitle, &frame))
+            std::fs::write(&p.tmp, run_plot(&samples, &polygons, &title, &subtitle, &frame))
                 .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
             Some(p)
         }
@@ -524,10 +683,13 @@ pub fn run(o: &Options) -> Result<serde_json::Value, String> {
         "plot": o.plot.as_ref().map(|p| p.display().to_string()),
         "robot": offline.describe(),
         "robot_from": robot_from,
-        "joint_states": {"topic": js_topic, "messages": counts.iter().filter(|(id, _)| js_ids.contains(id)).map(|(_, n)| n).sum::<u64>(),
+        "joint_states": {"topic": js_topic, "messages": js_count,
                           "processed": processed, "dropped": dropped.total(), "reasons": reasons(&dropped),
                           "rates_not_differenced": not_increasing},
         "imu": {"topic": offline.uses_imu().then_some(imu_topic), "messages": imus, "refused": imu_dropped.total(), "reasons": reasons(&imu_dropped)},
+        "wrenches": {"topics": offline.uses_wrenches().then_some(wrench_topics), "messages": wrenches,
+                     "refused": wrench_dropped.total(), "reasons": reasons(&wrench_dropped),
+                     "warnings": reasons(&wrench_warned)},
         "warnings": warnings,
         "topics": sink.counts,
     }))

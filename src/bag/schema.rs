@@ -6,11 +6,16 @@
 
 /// (package/Type, definition)
 const DEFINITIONS: &[(&str, &str)] = &[
+    ("biped_dynamics_interfaces/BalanceMargins", include_str!("../../msg/msg/BalanceMargins.msg")),
     ("biped_dynamics_interfaces/CentroidalMomentum", include_str!("../../msg/msg/CentroidalMomentum.msg")),
+    ("biped_dynamics_interfaces/Contacts", include_str!("../../msg/msg/Contacts.msg")),
     ("builtin_interfaces/Duration", include_str!("msg/builtin_interfaces/Duration.msg")),
     ("builtin_interfaces/Time", include_str!("msg/builtin_interfaces/Time.msg")),
     ("geometry_msgs/Point", include_str!("msg/geometry_msgs/Point.msg")),
+    ("geometry_msgs/Point32", include_str!("msg/geometry_msgs/Point32.msg")),
     ("geometry_msgs/PointStamped", include_str!("msg/geometry_msgs/PointStamped.msg")),
+    ("geometry_msgs/Polygon", include_str!("msg/geometry_msgs/Polygon.msg")),
+    ("geometry_msgs/PolygonStamped", include_str!("msg/geometry_msgs/PolygonStamped.msg")),
     ("geometry_msgs/Pose", include_str!("msg/geometry_msgs/Pose.msg")),
     ("geometry_msgs/PoseArray", include_str!("msg/geometry_msgs/PoseArray.msg")),
     ("geometry_msgs/Quaternion", include_str!("msg/geometry_msgs/Quaternion.msg")),
@@ -19,6 +24,7 @@ const DEFINITIONS: &[(&str, &str)] = &[
     ("geometry_msgs/Vector3", include_str!("msg/geometry_msgs/Vector3.msg")),
     ("geometry_msgs/Vector3Stamped", include_str!("msg/geometry_msgs/Vector3Stamped.msg")),
     ("sensor_msgs/CompressedImage", include_str!("msg/sensor_msgs/CompressedImage.msg")),
+    ("sensor_msgs/JointState", include_str!("msg/sensor_msgs/JointState.msg")),
     ("std_msgs/ColorRGBA", include_str!("msg/std_msgs/ColorRGBA.msg")),
     ("std_msgs/Header", include_str!("msg/std_msgs/Header.msg")),
     ("std_msgs/String", include_str!("msg/std_msgs/String.msg")),
