@@ -21,6 +21,8 @@ import numpy as np
 import pytest
 
 import reference_model as ref
+import test_feet
+import test_support
 from conftest import REPO, spin_until
 
 ROBOT = ref.Robot()
@@ -201,6 +203,9 @@ def test_thesis_output_topics_types_and_times(thesis_bag):
         "/pendulum/coordinates": "geometry_msgs/msg/Vector3Stamped",
         "/pendulum/rates": "geometry_msgs/msg/Vector3Stamped", "/capture_point": "geometry_msgs/msg/PointStamped",
         "/centroidal_momentum": "biped_dynamics_interfaces/msg/CentroidalMomentum",
+        "/contacts": "biped_dynamics_interfaces/msg/Contacts", "/zmp": "geometry_msgs/msg/PointStamped",
+        "/support_polygon": "geometry_msgs/msg/PolygonStamped",
+        "/balance_margins": "biped_dynamics_interfaces/msg/BalanceMargins",
         "/markers": "visualization_msgs/msg/MarkerArray", "/tf": "tf2_msgs/msg/TFMessage",
         "/tf_static": "tf2_msgs/msg/TFMessage", "/robot_description": "std_msgs/msg/String",
     }, types
@@ -212,8 +217,24 @@ def test_thesis_output_topics_types_and_times(thesis_bag):
     stance = [ref.pendulum_state(ROBOT, q)["stance"] for _, q, _ in run]
     no_rates = sum(1 for k, (_, _, qd) in enumerate(run) if qd is None and stance[k] != stance[k - 1])
     assert no_rates == 1  # the run is made so that the case is there
+    # the model's ZMP from the second JointState on (the joint accelerations are the
+    # velocities' difference with the previous sample), where the ground carries weight:
+    # m (c̈_z + g) > 0, c̈ along q + q̇ t + q̈ t²/2 by central differences
+    with_zmp, qd_prev = [], None
+    for k, (t, q, qd) in enumerate(run):
+        qd = qd if qd is not None else (q - run[k - 1][1]) / (t - run[k - 1][0])
+        if qd_prev is not None:
+            qdd, h = (qd - qd_prev) / (t - run[k - 1][0]), 1e-3
+            c = [ref.com(ROBOT, q + qd * d + qdd * d * d / 2) for d in (-h, 0.0, h)]
+            cdd_z = (c[0][2] - 2 * c[1][2] + c[2][2]) / h**2
+            assert abs(cdd_z + ROBOT.gravity) > 0.01 * ROBOT.gravity  # not a borderline case
+            if cdd_z + ROBOT.gravity > 0:
+                with_zmp.append(key(t))
+        qd_prev = qd
+    assert 0 < len(with_zmp) < n - 1  # the run has both
+    assert sorted(by_stamp(out["/zmp"])) == with_zmp
     assert counts == {**{t: n for t in types}, "/tf_static": 1, "/robot_description": 1,
-                      "/pendulum/rates": n - no_rates}, counts
+                      "/pendulum/rates": n - no_rates, "/zmp": len(with_zmp)}, counts
     assert summary["topics"] == counts, summary
     # each output at its input's log time
     want = [int(round((t + 0.5) * 1e9)) for t, _, _ in run]
@@ -305,41 +326,87 @@ def test_bolt_from_the_recorded_robot_description_equals_pinocchio(tmp_path):
 # the same messages through the running node
 # --------------------------------------------------------------------------------------
 
+def out_types():
+    from biped_dynamics_interfaces.msg import BalanceMargins, Contacts
+    from geometry_msgs.msg import PointStamped, PolygonStamped, Vector3Stamped
+    from sensor_msgs.msg import JointState
+
+    points = ["/com", "/capture_point", "/pendulum/pivot", "/left_foot/cop", "/right_foot/cop", "/zmp"]
+    return {**{t: PointStamped for t in points}, "/com_velocity": Vector3Stamped, "/pendulum/coordinates": Vector3Stamped,
+            "/contacts": Contacts, "/support_polygon": PolygonStamped, "/balance_margins": BalanceMargins,
+            "/standing_torques": JointState}
+
+
 def live_outputs(start_node, probe, executor, ros_args, records, topics):
-    """Publishes the records' Imu and JointState messages to a running node one by one,
-    waiting for its answer on `com` each time; returns topic -> {stamp: message}."""
-    from geometry_msgs.msg import PointStamped, Vector3Stamped
+    """Publishes the records' Imu, WrenchStamped and JointState messages to a running node
+    one by one in log-time order (as the node would have received them), waiting for its
+    answer on `com` after each JointState; returns topic -> {stamp: message}."""
+    from geometry_msgs.msg import WrenchStamped
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rosidl_runtime_py.set_message import set_message_fields
     from sensor_msgs.msg import Imu, JointState
 
     node = start_node(*ros_args)
-    got = {t: {} for t in topics}
-    types = {"/com": PointStamped, "/capture_point": PointStamped, "/com_velocity": Vector3Stamped,
-             "/pendulum/coordinates": Vector3Stamped}
-    for t in topics:
+    got = {t: {} for t in {"/com", *topics}}
+    types = out_types()
+    for t in got:
         probe.create_subscription(types[t], t, lambda m, t=t: got[t].__setitem__(
             (m.header.stamp.sec, m.header.stamp.nanosec), m), 100)
     reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-    pubs = {"/joint_states": probe.create_publisher(JointState, "/joint_states", reliable),
-            "/imu": probe.create_publisher(Imu, "/imu", reliable)}
-    # until the node hears us and we hear it (then every message is delivered: reliable)
+    in_types = {"sensor_msgs/msg/JointState": JointState, "sensor_msgs/msg/Imu": Imu,
+                "geometry_msgs/msg/WrenchStamped": WrenchStamped}
+    pubs = {topic: probe.create_publisher(in_types[ty], topic, reliable) for topic, ty, _, _ in records}
+    # until the node hears us and we hear it (then every JointState is delivered: reliable)
     assert spin_until(executor, lambda: all(p.get_subscription_count() > 0 for p in pubs.values()) and
-                      all(probe.count_publishers(t) > 0 for t in topics), 30), node.log()
+                      all(probe.count_publishers(t) > 0 for t in got), 30), node.log()
+    # The sensors' readers are best effort: until the node takes our wrenches (one with a
+    # frame the robot does not have, refused without changing its state).
+    for topic in [t for t in pubs if t.endswith("/wrench")]:
+        w = WrenchStamped()
+        w.header.frame_id = "warm_up"
+        assert spin_until(executor, lambda: f"dropped a wrench on {topic}" in node.log(), 30,
+                          every=lambda: pubs[topic].publish(w), every_period=0.1), node.log()
     spin_until(executor, lambda: False, 0.5)
-    for topic, ty, msg, _ in records:
-        m = (JointState if ty.endswith("JointState") else Imu)()
+    for topic, ty, msg, _ in sorted(records, key=lambda r: r[3]):
+        m = in_types[ty]()
         set_message_fields(m, msg)
-        if topic == "/imu":
-            pubs["/imu"].publish(m)
+        if ty != "sensor_msgs/msg/JointState":
+            pubs[topic].publish(m)
             spin_until(executor, lambda: False, 0.05)
             continue
         s = (m.header.stamp.sec, m.header.stamp.nanosec)
-        pubs["/joint_states"].publish(m)
+        pubs[topic].publish(m)
         assert spin_until(executor, lambda: s in got["/com"], 10), node.log()
     # the outputs published after com for the last one
     spin_until(executor, lambda: False, 1.0)
     return got
+
+
+def fields(m) -> list:
+    """The values of an output message (rclpy's or mcap_ros2's), for comparison."""
+    if hasattr(m, "point"):
+        return list(xyz(m.point))
+    if hasattr(m, "vector"):
+        return list(xyz(m.vector))
+    if hasattr(m, "polygon"):
+        return [v for p in m.polygon.points for v in (p.x, p.y, p.z)]
+    if hasattr(m, "capture_point_margin"):
+        return [m.capture_point_margin, m.zmp_margin]
+    if hasattr(m, "left_in_contact"):
+        return [m.left_in_contact, m.right_in_contact, m.left_normal_force, m.right_normal_force, m.source, m.zmp_source]
+    return [*m.name, *m.position, *m.velocity, *m.effort]
+
+
+def assert_same_as_live(out, live, topics):
+    for topic in topics:
+        bag = by_stamp(out.get(topic, []))
+        assert set(bag) == set(live[topic]), (topic, sorted(set(bag) ^ set(live[topic])))
+        for s, m in bag.items():
+            n = live[topic][s]
+            assert m.header.frame_id == n.header.frame_id, (topic, s)
+            # the same engine on the same inputs: the same numbers, to the bit (NaN too)
+            np.testing.assert_array_equal(np.array(fields(m), dtype=object).astype(str),
+                                          np.array(fields(n), dtype=object).astype(str), err_msg=f"{topic} {s}")
 
 
 def test_imu_bag_equals_the_running_node(tmp_path, start_node, probe, executor):
@@ -362,17 +429,214 @@ def test_imu_bag_equals_the_running_node(tmp_path, start_node, probe, executor):
     assert summary["joint_states"]["dropped"] == 1 and "NoImu" in summary["joint_states"]["reasons"], summary
     assert summary["imu"]["messages"] == len(run), summary
     out = read_bag(tmp_path / "out.mcap")
-    topics = ["/com", "/capture_point", "/com_velocity", "/pendulum/coordinates"]
+    # the model's ZMP, the contacts from the kinematics and the polygon too
+    topics = ["/com", "/capture_point", "/com_velocity", "/pendulum/coordinates", "/contacts", "/zmp",
+              "/support_polygon", "/balance_margins"]
     live = live_outputs(start_node, probe, executor, ["--params-file", str(params)], records[1:], topics)
+    assert_same_as_live(out, live, topics)
     for topic in topics:
-        bag = by_stamp(out[topic])
-        assert set(bag) == set(live[topic]), topic
-        for s, m in bag.items():
-            n = live[topic][s]
-            assert m.header.frame_id == n.header.frame_id == "base_footprint"
-            a = xyz(m.point if hasattr(m, "point") else m.vector)
-            b = xyz(n.point if hasattr(n, "point") else n.vector)
-            assert np.array_equal(a, b), (topic, s, a, b)
+        assert out[topic] and all(m.header.frame_id == "base_footprint" for _, _, m in out[topic]), topic
+    assert {m.source for _, _, m in out["/contacts"]} == {"kinematics"}
+
+
+# --------------------------------------------------------------------------------------
+# the feet's force/torque sensors: how the robot stands
+# --------------------------------------------------------------------------------------
+
+STANDING = ["/contacts", "/left_foot/cop", "/right_foot/cop", "/zmp", "/support_polygon", "/balance_margins",
+            "/standing_torques", "/com", "/capture_point"]
+# (left, right) normal force as fractions of the weight, per JointState; None: no wrench
+# recorded (stale after foot_wrench_max_age), NaN: a wrench the node refuses
+LOADS = [(0.6, 0.4), (0.6, 0.3), (0.7, 0.2), (0.8, 0.05), (0.7, 0.2), (0.6, 0.4), (math.nan, 0.4),
+         None, None, None, None, None, (0.5, 0.5), (0.4, 0.6)]
+SOLE = (0.1, 0.05, [0.01, 0.0, 0.0])  # length, width, offset in the foot frame
+
+
+def wrench_dict(frame, force, torque, t):
+    v = lambda a: dict(zip("xyz", map(float, a)))  # noqa: E731
+    return {"header": {"stamp": stamp(t), "frame_id": frame}, "wrench": {"force": v(force), "torque": v(torque)}}
+
+
+def standing_run(robot, names, pose_at, dt=0.01, t0=20.0):
+    """JointStates of `names` at pose_at(k) -> (q, qd) every dt, each after both feet's
+    wrenches (stamped and logged 3 ms before it) from LOADS; the last JointState's wrenches
+    are written after it in the file (merged recordings are not in log-time order)."""
+    records, readings = [], []
+    for k, load in enumerate(LOADS):
+        t = t0 + dt * k
+        q, qd = pose_at(k)
+        robot.set_pose(q)
+        step = None
+        if load is not None:
+            step = {}
+            for side, frac in zip(("left", "right"), load):
+                f, tau = test_feet.sensor_reading(robot, side, frac * robot.weight, (0.02 * robot.weight, -0.01 * robot.weight),
+                                        (0.01, -0.02, 0.003))
+                step[side] = (f, tau)
+                records.append((f"/{side}_foot/wrench", "geometry_msgs/msg/WrenchStamped",
+                                wrench_dict(robot.sensors[("left", "right").index(side)], f, tau, t - 0.003), t - 0.003))
+        readings.append(step)
+        records.append(("/joint_states", "sensor_msgs/msg/JointState", joint_state(t, names, q, qd), t))
+    records.append(records.pop(-3))
+    records.append(records.pop(-3))
+    return records, readings
+
+
+def standing_params(path, *lines):
+    path.write_text("/**:\n  ros__parameters:\n    foot_wrenches: true\n    publish_standing_torques: true\n"
+                    "    foot_wrench_max_age: 0.05\n    contact_load_on: 0.3\n    contact_load_off: 0.1\n"
+                    + "".join(f"    {line}\n" for line in lines))
+    return path
+
+
+def test_bolt_wrenches_bag_equals_the_running_node_and_numpy(tmp_path, start_node, probe, executor):
+    """Bolt with both feet's sensors (in the lower legs): the contacts with hysteresis (the
+    right foot's load crosses both thresholds), the CoPs and the ZMP against the closed form
+    in numpy from the URDF's kinematics, the polygon of the soles in contact and its margins
+    against a numpy hull; a refused wrench and stale ones; everything equal to the node's."""
+    robot = test_feet.Robot("bolt")
+    urdf_path = GOLD_DIR / "bolt.urdf"
+    base = dict(robot.values)
+    names = list(base)
+
+    def pose_at(k):
+        q = {n: v + 0.02 * math.sin(0.5 * k + j) for j, (n, v) in enumerate(base.items())}
+        qd = {n: 0.02 * 0.5 / 0.01 * math.cos(0.5 * k + j) for j, n in enumerate(base)}
+        return [q[n] for n in names], [qd[n] for n in names]
+
+    def set_pose(q):
+        robot.values = dict(zip(names, q))
+        robot.poses = test_feet.urdf_poses(urdf_path, robot.values)
+    robot.set_pose = set_pose
+    records, readings = standing_run(robot, names, pose_at)
+    length, width, offset = SOLE
+    params = standing_params(tmp_path / "params.yaml", f"config_file: {urdf_path}", "left_foot_frame: FL_FOOT",
+                             "right_foot_frame: FR_FOOT", f"sole_length: {length}", f"sole_width: {width}",
+                             f"sole_offset: {offset}")
+    write_bag(tmp_path / "bolt.mcap", records)
+    res = run_bag(tmp_path / "bolt.mcap", "-o", tmp_path / "out.mcap", "--params", params, "--plot", tmp_path / "run.svg")
+    summary = json.loads(res.stdout)
+    w = summary["wrenches"]
+    assert w["topics"] == ["/left_foot/wrench", "/right_foot/wrench"], summary
+    assert w["messages"] == [sum(1 for r in LOADS if r is not None)] * 2, summary
+    assert w["refused"] == 1 and "NonFinite" in w["reasons"], summary
+    assert "older than the JointState" in w["warnings"]["stale"]["first"], summary
+    out = read_bag(tmp_path / "out.mcap")
+    assert {t: out[t][0][1] for t in STANDING} == {
+        "/contacts": "biped_dynamics_interfaces/msg/Contacts", "/left_foot/cop": "geometry_msgs/msg/PointStamped",
+        "/right_foot/cop": "geometry_msgs/msg/PointStamped", "/zmp": "geometry_msgs/msg/PointStamped",
+        "/support_polygon": "geometry_msgs/msg/PolygonStamped",
+        "/balance_margins": "biped_dynamics_interfaces/msg/BalanceMargins",
+        "/standing_torques": "sensor_msgs/msg/JointState", "/com": "geometry_msgs/msg/PointStamped",
+        "/capture_point": "geometry_msgs/msg/PointStamped"}
+
+    # numpy, from the URDF: hysteresis, normal forces, CoPs, ZMP, polygon, margins
+    contacts, cops = by_stamp(out["/contacts"]), [by_stamp(out["/left_foot/cop"]), by_stamp(out["/right_foot/cop"])]
+    zmps, polys, margins = by_stamp(out["/zmp"]), by_stamp(out["/support_polygon"]), by_stamp(out["/balance_margins"])
+    caps = by_stamp(out["/capture_point"])
+    state, last_good, seen = [False, False], [None, None], {"force": 0, "kinematics": 0}
+    for k, load in enumerate(LOADS):
+        t = 20.0 + 0.01 * k
+        s = key(t)
+        set_pose(pose_at(k)[0])
+        if load is not None:
+            for j, side in enumerate(("left", "right")):
+                if not math.isnan(load[j]):
+                    last_good[j] = (t - 0.003, readings[k][side])
+        fresh = all(g is not None and t - g[0] <= 0.05 + 1e-9 for g in last_good)
+        c = contacts[s]
+        seen[c.source] += 1
+        assert c.header.frame_id == "base_link"
+        if not fresh:
+            assert c.source == "kinematics" and s not in zmps and s not in cops[0] and s not in cops[1], k
+            state = [False, False]
+            continue
+        want = test_feet.expected(robot, {side: last_good[j][1] for j, side in enumerate(("left", "right"))})
+        normal = [want["left"]["normal"], want["right"]["normal"]]
+        on, off = 0.3 * robot.weight, 0.1 * robot.weight
+        state = [n > (off if was else on) for n, was in zip(normal, state)]
+        assert (c.source, c.zmp_source) == ("force", "force"), k
+        assert [c.left_in_contact, c.right_in_contact] == state, (k, normal)
+        np.testing.assert_allclose([c.left_normal_force, c.right_normal_force], normal, atol=1e-9)
+        for j, side in enumerate(("left", "right")):
+            if state[j]:
+                np.testing.assert_allclose(xyz(cops[j][s].point), want[side]["cop"], atol=1e-9)
+            else:
+                assert s not in cops[j], (k, side)
+        np.testing.assert_allclose(xyz(zmps[s].point), want["zmp"], atol=1e-9)
+        corners = []
+        for j, side in enumerate(("left", "right")):
+            if state[j]:
+                R, p = robot.foot(side)
+                corners += [p + R @ (np.asarray(offset) + [sx * length / 2, sy * width / 2, 0.0])
+                            for sx, sy in [(1, 1), (-1, 1), (-1, -1), (1, -1)]]
+        hull = test_support.numpy_hull(corners)
+        got = np.array([[v.x, v.y, v.z] for v in polys[s].polygon.points])
+        assert len(got) == len(hull), (k, got, hull)
+        shift = int(np.argmin(np.linalg.norm(hull - got[0, :2], axis=1)))
+        np.testing.assert_allclose(got[:, :2], np.roll(hull, -shift, axis=0), atol=1e-6)
+        np.testing.assert_allclose(got[:, 2], want["floor"][2], atol=1e-6)
+        m = margins[s]
+        np.testing.assert_allclose(m.zmp_margin, test_support.numpy_signed_distance(hull, want["zmp"]), atol=1e-6)
+        if s in caps:
+            np.testing.assert_allclose(m.capture_point_margin,
+                                       test_support.numpy_signed_distance(hull, xyz(caps[s].point)), atol=1e-6)
+    assert seen["force"] >= 8 and seen["kinematics"] >= 2, seen
+    assert len(out["/standing_torques"]) == len(LOADS)
+    assert list(out["/standing_torques"][0][2].name) == robot_dofs(urdf_path)
+
+    # the same messages through the running node
+    live = live_outputs(start_node, probe, executor, ["--params-file", str(params)], records, STANDING)
+    assert_same_as_live(out, live, STANDING)
+
+    # the picture has the ZMP and the polygons
+    root = ET.parse(tmp_path / "run.svg").getroot()
+    z = np.array([xyz(m.point) for _, _, m in out["/zmp"]])
+    _, px = series_points(root, "zmp-ground")
+    assert len(px) == len(z) and affine_residual(z[:, 0], px[:, 0]) < 0.02 and affine_residual(z[:, 1], px[:, 1]) < 0.02
+    polygons = root.findall(f".//{SVG}polygon[@class='series']")
+    assert 1 <= len(polygons) <= 5, len(polygons)
+    zm = [(t, m.zmp_margin) for t, _, m in out["/balance_margins"] if math.isfinite(m.zmp_margin)]
+    _, mp = series_points(root, "zmp-margin")
+    assert len(mp) == len(zm) < len(out["/balance_margins"])  # none while stale
+    assert affine_residual(np.array([t for t, _ in zm]) * 1e-9, mp[:, 0]) < 0.02
+    assert affine_residual(np.array([v for _, v in zm]), mp[:, 1]) < 0.02
+
+
+def robot_dofs(urdf_path):
+    """The movable joints of a URDF, in its order (the names of standing_torques)."""
+    return [j.get("name") for j in ET.parse(urdf_path).getroot().findall("joint") if j.get("type") != "fixed"]
+
+
+def test_thesis_wrenches_and_imu_bag_equals_the_running_node(tmp_path, start_node, probe, executor):
+    """The thesis robot with its IMU and both feet's sensors: every standing output, in
+    the gravity-aligned footprint frame, equal to the node's for the same messages."""
+    robot = test_feet.Robot("thesis")
+    base = np.array(list(robot.values.values()))
+
+    def pose_at(k):
+        return base + 0.02 * np.sin(0.5 * k + np.arange(8)), 0.02 * 0.5 / 0.01 * np.cos(0.5 * k + np.arange(8))
+
+    robot.set_pose = lambda q: None  # the sensors' readings are taken at the base pose
+    records, _ = standing_run(robot, ref.JOINT_NAMES, pose_at)
+    for k in range(len(LOADS)):
+        t = 20.0 + 0.01 * k
+        yaw, pitch = 0.1 * k, 0.03 * math.sin(k)
+        quat = np.array([0.0, math.sin(pitch / 2), math.sin(yaw / 2), math.cos(pitch / 2) * math.cos(yaw / 2)])
+        records.append(("/imu", "sensor_msgs/msg/Imu", imu_msg(t - 0.005, quat / np.linalg.norm(quat)), t - 0.005))
+    params = standing_params(tmp_path / "params.yaml", "use_imu: true", "footprint_heading: world")
+    write_bag(tmp_path / "thesis.mcap", records)
+    res = run_bag(tmp_path / "thesis.mcap", "-o", tmp_path / "out.mcap", "--params", params)
+    summary = json.loads(res.stdout)
+    assert summary["joint_states"]["processed"] == len(LOADS), summary
+    out = read_bag(tmp_path / "out.mcap")
+    assert {m.source for _, _, m in out["/contacts"]} == {"force", "kinematics"}
+    for topic in STANDING:
+        # joint efforts have no frame
+        frame = "" if topic == "/standing_torques" else "base_footprint"
+        assert out[topic] and all(m.header.frame_id == frame for _, _, m in out[topic]), topic
+    live = live_outputs(start_node, probe, executor, ["--params-file", str(params)], records, STANDING)
+    assert_same_as_live(out, live, STANDING)
 
 
 # --------------------------------------------------------------------------------------
@@ -407,6 +671,23 @@ def test_a_string_on_joint_states_is_refused_by_name(tmp_path):
     write_bag(tmp_path / "in.mcap", [("/joint_states", "std_msgs/msg/String", {"data": "not a joint state"}, 1.0)])
     res = run_bag(tmp_path / "in.mcap", "-o", tmp_path / "out.mcap", check=False)
     assert_refused(res, tmp_path, "'/joint_states'", "std_msgs/msg/String", "not sensor_msgs/msg/JointState")
+
+
+def test_a_string_on_a_wrench_topic_is_refused_by_name(tmp_path):
+    params = standing_params(tmp_path / "params.yaml")
+    records = [("/joint_states", "sensor_msgs/msg/JointState", joint_state(1.0, ref.JOINT_NAMES, [0.1] * 8), 1.0),
+               ("/left_foot/wrench", "geometry_msgs/msg/WrenchStamped",
+                wrench_dict("left_foot", [0, 0, 10], [0, 0, 0], 1.0), 1.0),
+               ("/right_foot/wrench", "std_msgs/msg/String", {"data": "not a wrench"}, 1.0)]
+    write_bag(tmp_path / "in.mcap", records)
+    res = run_bag(tmp_path / "in.mcap", "-o", tmp_path / "out.mcap", "--params", params, "--plot", tmp_path / "run.svg",
+                  check=False)
+    assert_refused(res, tmp_path, "'/right_foot/wrench'", "std_msgs/msg/String", "not geometry_msgs/msg/WrenchStamped")
+    assert not (tmp_path / "run.svg").exists()
+    # and a foot without its sensor's topic, by name
+    write_bag(tmp_path / "in.mcap", records[:2])
+    res = run_bag(tmp_path / "in.mcap", "-o", tmp_path / "out.mcap", "--params", params, check=False)
+    assert_refused(res, tmp_path, "foot_wrenches is true", "'/right_foot/wrench'")
 
 
 def test_joint_states_of_another_robot_are_refused(tmp_path):
