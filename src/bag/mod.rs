@@ -340,8 +340,16 @@ fn seconds(t: &Time) -> f64 {
 /// The picture of the run: CoM, capture point and ZMP against time, and on the ground
 /// plane with the pivots (where the feet are) and the support polygon at a few instants
 /// (`polygons`: when, and its vertices); with a support polygon, the balance margins
-/// against time.
-pub fn run_plot(samples: &[Sample], polygons: &[(Time, Vec<[f64; 3]>)], title: &str, subtitle: &str, frame: &str) -> String {
+/// against time. The model's ZMP (`measured_zmp` false: from differenced accelerations)
+/// can be noisy: its far outliers do not set the axes.
+pub fn run_plot(
+    samples: &[Sample],
+    polygons: &[(Time, Vec<[f64; 3]>)],
+    measured_zmp: bool,
+    title: &str,
+    subtitle: &str,
+    frame: &str,
+) -> String {
     use plot::{Panel, Series, Style};
     let t0 = samples.first().map_or(0.0, |s| seconds(&s.stamp));
     let t = |s: &Sample| seconds(&s.stamp) - t0;
@@ -351,7 +359,9 @@ pub fn run_plot(samples: &[Sample], polygons: &[(Time, Vec<[f64; 3]>)], title: &
         colour,
         style: Style::Line,
         points,
+        robust: false,
     };
+    let noisy = |s: Series| Series { robust: !measured_zmp, ..s };
     let with_zmp = samples.iter().any(|s| s.zmp.is_some());
     let mut against_time = vec![
         line("com-x", "CoM x", "#1f77b4", samples.iter().map(|s| (t(s), s.com[0])).collect()),
@@ -361,8 +371,8 @@ pub fn run_plot(samples: &[Sample], polygons: &[(Time, Vec<[f64; 3]>)], title: &
         line("capture-point-y", "capture point y", "#d62728", samples.iter().filter_map(|s| s.capture_point.map(|c| (t(s), c[1]))).collect()),
     ];
     if with_zmp {
-        against_time.push(line("zmp-x", "ZMP x", "#8c564b", samples.iter().filter_map(|s| s.zmp.map(|z| (t(s), z[0]))).collect()));
-        against_time.push(line("zmp-y", "ZMP y", "#e377c2", samples.iter().filter_map(|s| s.zmp.map(|z| (t(s), z[1]))).collect()));
+        against_time.push(noisy(line("zmp-x", "ZMP x", "#8c564b", samples.iter().filter_map(|s| s.zmp.map(|z| (t(s), z[0]))).collect())));
+        against_time.push(noisy(line("zmp-y", "ZMP y", "#e377c2", samples.iter().filter_map(|s| s.zmp.map(|z| (t(s), z[1]))).collect())));
     }
     let time = Panel {
         title: "against time".into(),
@@ -378,10 +388,11 @@ pub fn run_plot(samples: &[Sample], polygons: &[(Time, Vec<[f64; 3]>)], title: &
         .enumerate()
         .map(|(k, (when, p))| Series {
             id: format!("support-polygon-{k}"),
-            label: format!("support polygon, {:.2} s", seconds(when) - t0),
+            label: format!("polygon at {:.2} s", seconds(when) - t0),
             colour: greys[k % greys.len()],
             style: Style::Polygon,
             points: p.iter().map(|v| (v[0], v[1])).collect(),
+            robust: false,
         })
         .collect();
     ground.push(line("com-ground", "CoM", "#1f77b4", samples.iter().map(|s| (s.com[0], s.com[1])).collect()));
@@ -398,6 +409,7 @@ pub fn run_plot(samples: &[Sample], polygons: &[(Time, Vec<[f64; 3]>)], title: &
             colour: "#8c564b",
             style: Style::Dots,
             points: samples.iter().filter_map(|s| s.zmp.map(|z| (z[0], z[1]))).collect(),
+            robust: !measured_zmp,
         });
     }
     if samples.iter().any(|s| s.pivot.is_some()) {
@@ -407,6 +419,7 @@ pub fn run_plot(samples: &[Sample], polygons: &[(Time, Vec<[f64; 3]>)], title: &
             colour: "#7f7f7f",
             style: Style::Dots,
             points: samples.iter().filter_map(|s| s.pivot.map(|p| (p[0], p[1]))).collect(),
+            robust: false,
         });
     }
     let plane = Panel {
@@ -426,7 +439,7 @@ pub fn run_plot(samples: &[Sample], polygons: &[(Time, Vec<[f64; 3]>)], title: &
             equal_aspect: false,
             series: vec![
                 line("capture-point-margin", "capture point", "#ff7f0e", margin(0)),
-                line("zmp-margin", "ZMP", "#8c564b", margin(1)),
+                noisy(line("zmp-margin", "ZMP", "#8c564b", margin(1))),
             ],
         });
     }
@@ -665,7 +678,7 @@ pub fn run(o: &Options) -> Result<serde_json::Value, String> {
             let name = input.file_name().map_or_else(|| input.display().to_string(), |n| n.to_string_lossy().into_owned());
             let title = format!("{name}: {processed} JointStates on {js_topic}");
             let subtitle = format!("{}; positions in '{frame}'", offline.describe());
-            std::fs::write(&p.tmp, run_plot(&samples, &polygons, &title, &subtitle, &frame))
+            std::fs::write(&p.tmp, run_plot(&samples, &polygons, offline.uses_wrenches(), &title, &subtitle, &frame))
                 .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
             Some(p)
         }

@@ -21,6 +21,9 @@ pub struct Series {
     pub style: Style,
     /// (x, y) in data units; non-finite points are left out.
     pub points: Vec<(f64, f64)>,
+    /// The axes leave out its far outliers (per axis), which are clipped: a noisy series (the model's ZMP from differenced accelerations) does not squash the
+    /// others into a line.
+    pub robust: bool,
 }
 
 #[derive(Clone, Debug)]
@@ -69,6 +72,30 @@ fn range(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
     r.map(|(a, b)| if b - a < 1e-9 { (a - 0.5e-3 - a.abs() * 0.05, b + 0.5e-3 + b.abs() * 0.05) } else { (a, b) })
 }
 
+/// `values` without the far outliers (beyond Tukey's far-out fences, three interquartile
+/// ranges outside the quartiles).
+fn central(mut values: Vec<f64>) -> Vec<f64> {
+    values.retain(|v| v.is_finite());
+    if values.len() < 4 {
+        return values;
+    }
+    values.sort_by(f64::total_cmp);
+    let quartile = |f: f64| values[((values.len() - 1) as f64 * f).round() as usize];
+    let (q1, q3) = (quartile(0.25), quartile(0.75));
+    let (lo, hi) = (q1 - 3.0 * (q3 - q1), q3 + 3.0 * (q3 - q1));
+    values.into_iter().filter(|v| (lo..=hi).contains(v)).collect()
+}
+
+/// The values the axes must cover on one axis (`x`: the first coordinate).
+fn axis_values(series: &[Series], x: bool) -> Vec<f64> {
+    let mut out = Vec::new();
+    for s in series {
+        let v: Vec<f64> = s.points.iter().map(|q| if x { q.0 } else { q.1 }).collect();
+        out.extend(if s.robust { central(v) } else { v });
+    }
+    out
+}
+
 fn decimate(points: &[(f64, f64)]) -> Vec<(f64, f64)> {
     let finite: Vec<(f64, f64)> = points.iter().copied().filter(|(x, y)| x.is_finite() && y.is_finite()).collect();
     if finite.len() <= MAX_POINTS {
@@ -83,11 +110,11 @@ fn label_number(v: f64, step: f64) -> String {
     format!("{:.*}", decimals, if v.abs() < step * 1e-6 { 0.0 } else { v })
 }
 
-fn panel_svg(out: &mut String, p: &Panel, top: f64) {
+fn panel_svg(out: &mut String, p: &Panel, top: f64, index: usize) {
     let (x0, x1) = (MARGIN_LEFT, WIDTH - MARGIN_RIGHT);
     let (y0, y1) = (top + MARGIN_TOP, top + PANEL_HEIGHT - MARGIN_BOTTOM);
-    let all = || p.series.iter().flat_map(|s| s.points.iter());
-    let (Some(mut xr), Some(mut yr)) = (range(all().map(|q| q.0)), range(all().map(|q| q.1))) else {
+    let (xs, ys) = (axis_values(&p.series, true), axis_values(&p.series, false));
+    let (Some(mut xr), Some(mut yr)) = (range(xs.into_iter()), range(ys.into_iter())) else {
         let _ = write!(
             out,
             r#"<text x="{:.1}" y="{:.1}" font-size="14" text-anchor="middle">{}: no data</text>"#,
@@ -152,8 +179,15 @@ fn panel_svg(out: &mut String, p: &Panel, top: f64) {
         r#"<text x="{lx:.1}" y="{ly:.1}" font-size="13" text-anchor="middle" transform="rotate(-90 {lx:.1} {ly:.1})">{}</text>"#,
         escape(&p.y_label)
     );
+    let _ = write!(
+        out,
+        r#"<clipPath id="clip-{index}"><rect x="{x0:.1}" y="{y0:.1}" width="{:.1}" height="{:.1}"/></clipPath>"#,
+        x1 - x0,
+        y1 - y0
+    );
     for (k, s) in p.series.iter().enumerate() {
         let pts = decimate(&s.points);
+        let _ = write!(out, r#"<g clip-path="url(#clip-{index})">"#);
         let coords: Vec<String> = pts.iter().map(|&(x, y)| format!("{:.2},{:.2}", px(x), py(y))).collect();
         let (id, label) = (escape(&s.id), escape(&s.label));
         match s.style {
@@ -181,6 +215,7 @@ fn panel_svg(out: &mut String, p: &Panel, top: f64) {
                 out.push_str("</g>");
             }
         }
+        out.push_str("</g>");
         // legend
         let (gx, gy) = (x1 + 16.0, y0 + 14.0 + 20.0 * k as f64);
         let _ = match s.style {
@@ -210,7 +245,7 @@ pub fn svg(title: &str, subtitle: &str, panels: &[Panel]) -> String {
         escape(subtitle)
     );
     for (k, p) in panels.iter().enumerate() {
-        panel_svg(&mut out, p, HEAD + PANEL_HEIGHT * k as f64);
+        panel_svg(&mut out, p, HEAD + PANEL_HEIGHT * k as f64, k);
         out.push('\n');
     }
     out.push_str("</svg>\n");
@@ -234,6 +269,7 @@ mod tests {
                 colour: "red",
                 style: Style::Line,
                 points: vec![(0.0, 0.0), (1.0, f64::NAN), (2.0, 1.0)],
+                robust: false,
             }],
         };
         let s = svg("run", "of a test", &[p]);
@@ -252,6 +288,22 @@ mod tests {
             assert!(x > MARGIN_LEFT && x < WIDTH - MARGIN_RIGHT && y > HEAD + MARGIN_TOP && y < HEAD + PANEL_HEIGHT);
         }
         assert!(xy[1].0 > xy[0].0 && xy[1].1 < xy[0].1);
+    }
+
+    #[test]
+    fn a_robust_series_leaves_its_outliers_out_of_the_axes() {
+        let mut v: Vec<f64> = (0..40).map(|k| (k as f64 * 0.3).sin()).collect();
+        v.extend([30.0, -25.0, f64::NAN]);
+        let kept = central(v.clone());
+        assert_eq!(kept.len(), 40);
+        assert!(kept.iter().all(|x| x.abs() <= 1.0));
+        let series = |robust| Series { id: "z".into(), label: "z".into(), colour: "red", style: Style::Dots, points: v.iter().map(|&y| (0.0, y)).collect(), robust };
+        assert_eq!(axis_values(&[series(false)], false).len(), 43);
+        assert_eq!(axis_values(&[series(true)], false).len(), 40);
+        // every point is still drawn (the panel clips them)
+        let s = svg("t", "", &[Panel { title: "p".into(), x_label: "x".into(), y_label: "y".into(), equal_aspect: false, series: vec![series(true)] }]);
+        assert_eq!(s.matches("<circle cx").count(), 42 + 1);
+        assert!(s.contains(r#"<g clip-path="url(#clip-0)">"#));
     }
 
     #[test]

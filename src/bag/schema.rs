@@ -126,6 +126,14 @@ mod tests {
         ] {
             assert!(marker.lines().any(|l| l == dep), "{dep} missing");
         }
+        let sections = |t: &str| -> Vec<String> {
+            ros2msg(t).unwrap().lines().filter_map(|l| l.strip_prefix("MSG: ")).map(str::to_string).collect()
+        };
+        // rosbag2's order: breadth first, each once
+        assert_eq!(sections("geometry_msgs/msg/PolygonStamped"), ["std_msgs/Header", "geometry_msgs/Polygon", "builtin_interfaces/Time", "geometry_msgs/Point32"]);
+        assert_eq!(sections("biped_dynamics_interfaces/msg/Contacts"), ["std_msgs/Header", "builtin_interfaces/Time"]);
+        assert_eq!(sections("sensor_msgs/msg/JointState"), ["std_msgs/Header", "builtin_interfaces/Time"]);
+        assert!(ros2msg("biped_dynamics_interfaces/msg/BalanceMargins").unwrap().contains("float64 zmp_margin"));
         assert!(ros2msg("std_msgs/msg/String").unwrap().starts_with("# This was originally provided"));
         assert_eq!(ros2msg("sensor_msgs/msg/Imu"), None);
     }
