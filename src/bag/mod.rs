@@ -2,8 +2,9 @@
 //! ([`crate::node::offline`]), every output topic written into a new MCAP file as ROS 2
 //! messages (CDR, with their ros2msg schemas), and optionally an SVG picture of the run.
 //!
-//! The input is read as the node would have received it: the JointStates in the order
-//! they were recorded, each with the latest Imu recorded before it (with `use_imu`). The
+//! The input is read as the node would have received it: the JointStates in log-time
+//! order, each with the latest Imu (with `use_imu`) and the latest wrench of each foot
+//! (with `foot_wrenches`) recorded before it. The
 //! outputs keep the input's log and publish times, so that a player replays them at the
 //! moments the node would have published them. Nothing is left at OUT (or the plot's
 //! path) unless the whole run succeeded: both are written to temporary files beside
@@ -27,8 +28,9 @@ pub const USAGE: &str = "\
 usage: biped bag IN.mcap -o OUT.mcap [--config ROBOT.urdf|ROBOT.yaml] [--params PARAMS.yaml]
                  [--plot RUN.svg] [--joint-states TOPIC]
 
-Runs the JointStates of a rosbag2 MCAP recording (and its Imus, with use_imu) through the
-node's computation, with the node's parameters, and writes every topic the node publishes
+Runs the JointStates of a rosbag2 MCAP recording (and its Imus, with use_imu, and the
+feet's WrenchStamped on left_foot/wrench and right_foot/wrench, with foot_wrenches), in
+log-time order, through the node's computation, with the node's parameters, and writes every topic the node publishes
 into OUT.mcap (CDR with ros2msg schemas: Foxglove, PlotJuggler, `ros2 bag play`).
   --joint-states TOPIC  the JointState topic (default: /joint_states, or the one topic
                         named .../joint_states); the outputs are named in its namespace
@@ -36,7 +38,8 @@ into OUT.mcap (CDR with ros2msg schemas: Foxglove, PlotJuggler, `ros2 bag play`)
   --config FILE         the robot (URDF or YAML), as the node's config_file parameter;
                         without it and without a robot in --params: the robot_description
                         recorded in IN, else the embedded thesis robot
-  --plot FILE.svg       CoM and capture point against time and on the ground plane
+  --plot FILE.svg       CoM, capture point and ZMP against time and on the ground plane
+                        with the support polygon; the balance margins against time
 Prints a JSON summary on stdout; on bad input one line on stderr, exit status 2, and no
 output file.";
 
