@@ -265,9 +265,28 @@ struct BagSink<W: Write + std::io::Seek> {
     sequence: HashMap<Topic, u32>,
     counts: BTreeMap<String, u64>,
     names: HashMap<Topic, String>,
+    namespace: String,
     log_time: u64,
     publish_time: u64,
     error: Option<String>,
+}
+
+impl<W: Write + std::io::Seek> BagSink<W> {
+    /// The channel of `topic`, added with its schema when first written (a robot rebuilt
+    /// from a new URDF may publish topics the first did not).
+    fn channel(&mut self, topic: Topic) -> Result<u16, String> {
+        if let Some(&id) = self.channels.get(&topic) {
+            return Ok(id);
+        }
+        let ty = topic.type_name();
+        let schema = schema::ros2msg(ty).ok_or_else(|| format!("internal: no schema for {ty}"))?;
+        let sid = self.writer.add_schema(ty, "ros2msg", schema.as_bytes()).map_err(|e| e.to_string())?;
+        let name = resolve(&self.namespace, topic.name());
+        let cid = self.writer.add_channel(sid, &name, "cdr", &BTreeMap::new()).map_err(|e| e.to_string())?;
+        self.channels.insert(topic, cid);
+        self.names.insert(topic, name);
+        Ok(cid)
+    }
 }
 
 impl<W: Write + std::io::Seek> Sink for BagSink<W> {
@@ -275,9 +294,12 @@ impl<W: Write + std::io::Seek> Sink for BagSink<W> {
         if self.error.is_some() {
             return;
         }
-        let Some(&channel_id) = self.channels.get(&topic) else {
-            self.error = Some(format!("internal: no channel for {topic:?}"));
-            return;
+        let channel_id = match self.channel(topic) {
+            Ok(id) => id,
+            Err(e) => {
+                self.error = Some(e);
+                return;
+            }
         };
         let seq = self.sequence.entry(topic).or_insert(0);
         *seq += 1;
@@ -490,6 +512,9 @@ pub fn run(o: &Options) -> Result<serde_json::Value, String> {
     }
     let set = |name: &str| values.iter().rev().find(|(n, _)| n == name).is_some_and(|(_, v)| !matches!(v, ParameterValue::String(s) if s.trim().is_empty()) && !matches!(v, ParameterValue::NotSet));
     let mut robot_from = "parameters";
+    // With the robot from the recording, a later different URDF on that topic rebuilds it
+    // (the node's description_source topic).
+    let (mut current_urdf, mut description_channel) = (String::new(), None::<(String, u16)>);
     if !set("config_file") && !set("robot_description") {
         robot_from = "the embedded thesis robot";
         let wanted = [resolve(&namespace, "robot_description"), "/robot_description".to_string()];
@@ -497,14 +522,17 @@ pub fn run(o: &Options) -> Result<serde_json::Value, String> {
             let (&id, c) = channels.iter().find(|(_, c)| &c.topic == t)?;
             c.require("std_msgs/msg/String", input).ok()?;
             let stream = mcap::MessageStream::new(&bytes).ok()?;
-            stream.flatten().find(|m| m.channel.id == id).map(|m| (t.clone(), m.data.into_owned()))
+            let first = stream.flatten().filter(|m| m.channel.id == id).min_by_key(|m| m.log_time)?;
+            Some((t.clone(), id, first.data.into_owned()))
         });
-        if let Some((topic, data)) = description {
+        if let Some((topic, id, data)) = description {
             let urdf: crate::msgs::StringMsg = from_cdr(&data)
                 .map_err(|e| format!("{}: the first message on '{topic}' is not a std_msgs/msg/String: {e}", input.display()))?;
+            current_urdf = urdf.data.clone();
             values.push(("robot_description".into(), ParameterValue::String(urdf.data)));
             values.push(("description_source".into(), ParameterValue::String("auto".into())));
             robot_from = "the recorded robot_description";
+            description_channel = Some((topic, id));
         }
     }
     let (mut offline, warnings) = Offline::new(&values).map_err(|e| format!("{}: {e}", input.display()))?;
@@ -546,17 +574,13 @@ pub fn run(o: &Options) -> Result<serde_json::Value, String> {
         sequence: HashMap::new(),
         counts: BTreeMap::new(),
         names: HashMap::new(),
+        namespace: namespace.clone(),
         log_time: 0,
         publish_time: 0,
         error: None,
     };
     for t in offline.topics() {
-        let schema = schema::ros2msg(t.type_name()).ok_or_else(|| format!("internal: no schema for {}", t.type_name()))?;
-        let sid = sink.writer.add_schema(t.type_name(), "ros2msg", schema.as_bytes()).map_err(|e| cannot_write(&e))?;
-        let name = resolve(&namespace, t.name());
-        let cid = sink.writer.add_channel(sid, &name, "cdr", &BTreeMap::new()).map_err(|e| cannot_write(&e))?;
-        sink.channels.insert(t, cid);
-        sink.names.insert(t, name);
+        sink.channel(t).map_err(|e| cannot_write(&e))?;
     }
 
     let mut dropped = Dropped::default();
@@ -572,9 +596,46 @@ pub fn run(o: &Options) -> Result<serde_json::Value, String> {
     let mut polygons: Vec<(Time, Vec<[f64; 3]>)> = Vec::new();
     let mut next_snapshot = 0;
     let mut first = true;
-    let wanted: Vec<u16> = js_ids.iter().chain(&imu_ids).chain(wrench_ids.iter().flatten()).copied().collect();
+    let description_id = description_channel.as_ref().map(|(_, id)| *id);
+    let (mut descriptions, mut rebuilds, mut description_refused) = (0u64, 0u64, Dropped::default());
+    let wanted: Vec<u16> =
+        js_ids.iter().chain(&imu_ids).chain(wrench_ids.iter().flatten()).chain(&description_id).copied().collect();
     let max_age = offline.foot_wrench_max_age();
     in_log_order(input, &bytes, sorted, &wanted, |id, log_time, publish_time, data| {
+        if Some(id) == description_id {
+            descriptions += 1;
+            let topic = description_channel.as_ref().map_or("", |(t, _)| t.as_str());
+            let urdf = match from_cdr::<crate::msgs::StringMsg>(data) {
+                Ok(m) if m.data == current_urdf => return Ok(()),
+                Ok(m) => m.data,
+                Err(e) => {
+                    description_refused.add("not a valid std_msgs/msg/String", || format!("on {topic}: {e}"));
+                    return Ok(());
+                }
+            };
+            // As the node: built beside the running robot, swapped in between two
+            // JointStates, the old one's markers cleared; a bad one refused, the robot kept.
+            let mut with = values.clone();
+            with.push(("robot_description".into(), ParameterValue::String(urdf.clone())));
+            match Offline::new(&with) {
+                Ok((new, _)) => {
+                    sink.log_time = log_time;
+                    sink.publish_time = publish_time;
+                    offline.clear_markers(&mut sink);
+                    offline = new;
+                    current_urdf = urdf;
+                    first = true;
+                    rebuilds += 1;
+                }
+                Err(e) => description_refused.add("refused", || {
+                    format!("refused the URDF on {topic} (message {descriptions}): {e}; still serving {}", offline.describe())
+                }),
+            }
+            return match sink.error.take() {
+                Some(e) => Err(cannot_write(&e)),
+                None => Ok(()),
+            };
+        }
         if imu_ids.contains(&id) {
             imus += 1;
             match from_cdr::<Imu>(data) {
@@ -703,6 +764,8 @@ pub fn run(o: &Options) -> Result<serde_json::Value, String> {
                           "processed": processed, "dropped": dropped.total(), "reasons": reasons(&dropped),
                           "rates_not_differenced": not_increasing},
         "imu": {"topic": offline.uses_imu().then_some(imu_topic), "messages": imus, "refused": imu_dropped.total(), "reasons": reasons(&imu_dropped)},
+        "robot_description": {"topic": description_channel.as_ref().map(|(t, _)| t.clone()), "messages": descriptions,
+                              "rebuilds": rebuilds, "refused": description_refused.total(), "reasons": reasons(&description_refused)},
         "wrenches": {"topics": offline.uses_wrenches().then_some(wrench_topics), "messages": wrenches,
                      "refused": wrench_dropped.total(), "reasons": reasons(&wrench_dropped),
                      "warnings": reasons(&wrench_warned)},

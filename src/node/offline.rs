@@ -233,6 +233,18 @@ impl Offline {
         }
     }
 
+    /// Before this robot is replaced by one from a new URDF, as the node: one DELETEALL
+    /// marker in its root frame (RViz keeps markers until told, and the new robot may
+    /// have fewer lines).
+    pub fn clear_markers(&self, sink: &mut impl Sink) {
+        use crate::msgs::{marker, Marker, MarkerList, OutHeader, SharedSeq};
+        if self.params.publish_markers {
+            let header = OutHeader { stamp: Time::ZERO, frame_id: self.core.root_frame().clone() };
+            let clear = Marker { header, action: marker::DELETEALL, ..Marker::default() };
+            sink.put(Topic::Markers, &MarkerList { markers: SharedSeq::new(vec![clear]) });
+        }
+    }
+
     /// An Imu, as the node's `imu` input (only with use_imu).
     pub fn imu(&mut self, m: &Imu) -> Result<(), String> {
         self.core.imu(m).map_err(|e| e.message)

@@ -322,6 +322,49 @@ def test_bolt_from_the_recorded_robot_description_equals_pinocchio(tmp_path):
     assert out["/robot_description"][0][2].data == urdf
 
 
+def test_a_new_recorded_urdf_rebuilds_the_robot_between_joint_states(tmp_path):
+    """Bolt, then a broken URDF (refused by name, Bolt kept), then the humanoid: each
+    JointState is computed with the robot recorded before it, against Pinocchio's CoMs."""
+    bolt, humanoid = GOLD["bolt"], json.loads((GOLD_DIR / "gold2.json").read_text())["simple_humanoid_classical"]
+    records = [("/robot_description", "std_msgs/msg/String", {"data": (GOLD_DIR / bolt["file"]).read_text()}, 1.0)]
+    t = 2.0
+    for case in bolt["cases"]:
+        records.append(("/joint_states", "sensor_msgs/msg/JointState",
+                        joint_state(t, list(case["q"]), list(case["q"].values()), list(case["qd"].values())), t))
+        t += 1.0
+    # the same URDF again changes nothing; a broken one is refused
+    records.append(("/robot_description", "std_msgs/msg/String", records[0][2], t - 0.5))
+    records.append(("/robot_description", "std_msgs/msg/String", {"data": "<robot name='broken'><link"}, t - 0.4))
+    records.append(("/joint_states", "sensor_msgs/msg/JointState", records[1][2] | {"header": {"stamp": stamp(t), "frame_id": ""}}, t))
+    t += 1.0
+    records.append(("/robot_description", "std_msgs/msg/String",
+                    {"data": (GOLD_DIR / humanoid["file"]).read_text()}, t - 0.5))
+    for case in humanoid["cases"]:
+        records.append(("/joint_states", "sensor_msgs/msg/JointState",
+                        joint_state(t, list(case["q"]), list(case["q"].values()), list(case["qd"].values())), t))
+        t += 1.0
+    write_bag(tmp_path / "in.mcap", records)
+    res = run_bag(tmp_path / "in.mcap", "-o", tmp_path / "out.mcap")
+    summary = json.loads(res.stdout)
+    d = summary["robot_description"]
+    assert d["messages"] == 4 and d["rebuilds"] == 1 and d["refused"] == 1, summary
+    assert "still serving robot 'bolt'" in d["reasons"]["refused"]["first"], summary
+    assert summary["joint_states"]["processed"] == len(bolt["cases"]) + 1 + len(humanoid["cases"]), summary
+    out = read_bag(tmp_path / "out.mcap")
+    com = by_stamp(out["/com"])
+    n = len(bolt["cases"])
+    for k, case in enumerate(bolt["cases"] + [bolt["cases"][0]]):
+        np.testing.assert_allclose(xyz(com[(2 + k, 0)].point), case["com"], atol=1e-9)
+    for k, case in enumerate(humanoid["cases"]):
+        np.testing.assert_allclose(xyz(com[(3 + n + k, 0)].point), case["com"], atol=1e-9)
+    # the new robot's URDF and fixed frames, and the old one's markers cleared
+    descriptions = [m.data for _, _, m in out["/robot_description"]]
+    assert len(descriptions) == 2 and "simple_humanoid" in descriptions[1] and "bolt" in descriptions[0]
+    assert len(out["/tf_static"]) == 2
+    clear = [m for _, _, m in out["/markers"] if len(m.markers) == 1 and m.markers[0].action == 3]
+    assert len(clear) == 1 and clear[0].markers[0].header.frame_id == bolt["root"]
+
+
 # --------------------------------------------------------------------------------------
 # the same messages through the running node
 # --------------------------------------------------------------------------------------
