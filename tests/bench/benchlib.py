@@ -221,3 +221,26 @@ def require_netns() -> None:
     if names != {"lo"}:
         sys.exit(f"refusing to speak DDS outside a loopback-only network namespace (interfaces: "
                  f"{sorted(names)}); run through tests/ros/netns.sh")
+
+
+class Stop:
+    """rclpy initialised without its own signal handlers: SIGINT and SIGTERM set this flag,
+    so that a probe's loop ends and it writes its results (rclpy's handlers would raise
+    inside a callback instead)."""
+
+    def __init__(self) -> None:
+        import signal
+
+        import rclpy
+        from rclpy.signals import SignalHandlerOptions
+
+        self.requested = False
+        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+        signal.signal(signal.SIGINT, self._on_signal)
+        signal.signal(signal.SIGTERM, self._on_signal)
+
+    def _on_signal(self, _sig, _frm) -> None:
+        self.requested = True
+
+    def __bool__(self) -> bool:
+        return self.requested

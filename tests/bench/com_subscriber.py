@@ -16,7 +16,6 @@ until SIGINT/SIGTERM, then writes OUT.npz (stamps, receipt times) and OUT.json.
 from __future__ import annotations
 
 import argparse
-import signal
 import struct
 import sys
 import time
@@ -47,17 +46,8 @@ def main() -> int:
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rclpy.serialization import deserialize_message
-    from rclpy.signals import SignalHandlerOptions
 
-    stop = False
-
-    def on_signal(_sig, _frm):
-        nonlocal stop
-        stop = True
-
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
+    stop = bl.Stop()
     node = rclpy.create_node("bench_com_sub")
     stamps = array("q")
     recv = array("q")

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import signal
 import sys
 import time
 
@@ -29,17 +28,8 @@ def main() -> int:
 
     import rclpy
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-    from rclpy.signals import SignalHandlerOptions
 
-    stop = False
-
-    def on_signal(_sig, _frm):
-        nonlocal stop
-        stop = True
-
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
+    stop = bl.Stop()
     node = rclpy.create_node("bench_listener")
     qos = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
     specs = list(args.subs)
