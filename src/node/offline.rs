@@ -3,9 +3,9 @@
 //! publishers. `biped bag` runs recorded JointStates through it.
 
 use super::engine::{Core, Heard};
+use super::feet::WrenchRefused;
 use super::input::Rejected;
 use super::settings::{self, NodeParams};
-use super::feet::WrenchRefused;
 use crate::msgs::{Imu, InWrenchStamped, JointState, StringMsg, Time};
 use crate::params::ParameterValue;
 use serde::Serialize;
