@@ -703,6 +703,7 @@ impl Default for Marker {
 
 /// visualization_msgs/Marker type and action constants.
 pub mod marker {
+    pub const ARROW: i32 = 0;
     pub const CUBE: i32 = 1;
     pub const SPHERE: i32 = 2;
     pub const CYLINDER: i32 = 3;

@@ -148,8 +148,9 @@ pub struct Core {
     gravity: Option<Gravity>,
     /// The feet's sensors and the contact state (`feet_in_contact`).
     feet_state: FeetState,
-    /// `contacts.source`: "force", "kinematics" (shared: no allocation per message).
-    sources: [FrameId; 2],
+    /// `contacts.source` and `zmp_source`: "force", "kinematics", "model" (shared: no
+    /// allocation per message).
+    sources: [FrameId; 3],
     /// The outputs to fill; the others are left as they were (nobody would get them).
     pub heard: Heard,
 }
@@ -209,7 +210,8 @@ impl Core {
         } else {
             Drawing::default()
         };
-        out.markers.markers = SharedSeq::new(drawing.markers(&base, settings.feet.is_some()));
+        let sensed = settings.feet.is_some() && settings.contacts.wrenches;
+        out.markers.markers = SharedSeq::new(drawing.markers(&base, settings.feet.is_some(), sensed));
         Ok(Core {
             data,
             q: vec![0.0; n],
@@ -227,7 +229,7 @@ impl Core {
             latest: None,
             gravity,
             feet_state: FeetState::new(settings.contacts.clone()),
-            sources: [FrameId::new("force"), FrameId::new("kinematics")],
+            sources: [FrameId::new("force"), FrameId::new("kinematics"), FrameId::new("model")],
             heard: Heard::default(),
             settings,
         })
@@ -521,6 +523,8 @@ impl Core {
             [c.left_in_contact, c.right_in_contact] = st.in_contact;
             [c.left_normal_force, c.right_normal_force] = st.normal_force;
             c.source = if st.from_force { self.sources[0].clone() } else { self.sources[1].clone() };
+            // Stale wrenches: the model's ZMP stands in for the measured one.
+            c.zmp_source = if st.from_force { self.sources[0].clone() } else { self.sources[2].clone() };
             for side in 0..2 {
                 if let Some(p) = &st.cop[side] {
                     out.foot_cop[side].header.stamp = stamp;
@@ -570,6 +574,9 @@ impl Core {
             let z = self.balance.floor;
             let vertices = polygon.iter().map(|p| to_root(V3::new(p[0], p[1], z)));
             self.drawing.update_support(markers, zmp.map(to_root), vertices);
+            if let (Some(st), true) = (&stand, self.settings.contacts.wrenches) {
+                self.drawing.update_feet(markers, [0, 1].map(|s| st.cop[s].zip(st.wrench[s].map(|w| w.force))));
+            }
         }
         if self.settings.publish_standing_torques && self.heard.standing_torques && self.settings.feet.is_some() {
             self.standing_torques(stamp);
@@ -631,6 +638,12 @@ impl Core {
     /// with `foot_wrenches` (hysteresis on the normal force), else from the kinematics.
     pub(super) fn feet_in_contact(&self) -> [bool; 2] {
         self.feet_state.in_contact
+    }
+
+    /// Whether those contacts were measured (both feet's wrenches fresh): the `zmp` is
+    /// then the measured one, else the model's.
+    pub(super) fn feet_measured(&self) -> bool {
+        self.feet_state.from_force
     }
 
     /// An Imu message: the base orientation for the next JointStates.

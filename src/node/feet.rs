@@ -6,8 +6,9 @@
 //! foot, expressed in its `frame_id` (a link or fixed frame of the robot) about that frame's
 //! origin; `foot_wrench_sign: -1.0` takes sensors that report the foot's wrench on the
 //! ground instead. The latest valid sample of each foot is kept; a JointState uses it when
-//! it is at most `foot_wrench_max_age` older than the JointState, else the contacts of that
-//! JointState come from the kinematics.
+//! its stamp is within `foot_wrench_max_age` of the JointState's, else the contacts of
+//! that JointState come from the kinematics (and its ZMP from the model: nothing measured
+//! is published from an old sample).
 
 use super::input::Refused;
 use super::settings::Feet;
@@ -68,7 +69,8 @@ pub struct Stand {
     pub cop: [Option<V3<f64>>; 2],
     /// With the sensors and a foot in contact: the ZMP on the floor.
     pub zmp: Option<V3<f64>>,
-    /// Per foot: Some(age in seconds; infinite when none came) when its sample was too old.
+    /// Per foot: Some(age in seconds; infinite when none came, negative when stamped after
+    /// the JointState) when its sample was too far from the JointState's stamp.
     pub stale: [Option<f64>; 2],
     /// Per foot: the (negative) normal force when the ground pulls it.
     pub pulling: [Option<f64>; 2],
@@ -147,7 +149,9 @@ impl FeetState {
             let mut fresh = true;
             for side in 0..2 {
                 match self.latest[side] {
-                    Some(s) if stamp_ns - s.stamp_ns <= self.settings.max_age_ns => {
+                    // A sample stamped well after the JointState is no measurement of it
+                    // either (another clock): it would stay "fresh" after the sensor stops.
+                    Some(s) if (stamp_ns - s.stamp_ns).abs() <= self.settings.max_age_ns => {
                         let pose = &data.link_pose[s.link];
                         let w = PointWrench { point: pose.translation, force: pose.rotation * s.force, torque: pose.rotation * s.torque };
                         st.wrench[side] = Some(w);

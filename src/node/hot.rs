@@ -47,6 +47,10 @@ pub struct Hot {
     imu_throttle: Throttle<NUM_IMU_REASONS>,
     /// [left, right] × reason.
     wrench_throttle: [Throttle<NUM_WRENCH_REASONS>; 2],
+    /// Since the latest measured contacts, a JointState had a stale wrench: the return to
+    /// the sensors is worth a line (throttled, as the warnings are).
+    stale: bool,
+    fresh_throttle: Throttle<1>,
     first: bool,
     first_imu: bool,
 }
@@ -87,6 +91,8 @@ impl Hot {
             read_throttle: Throttle::new(THROTTLE_PERIOD),
             imu_throttle: Throttle::new(THROTTLE_PERIOD),
             wrench_throttle: [Throttle::new(THROTTLE_PERIOD), Throttle::new(THROTTLE_PERIOD)],
+            stale: false,
+            fresh_throttle: Throttle::new(THROTTLE_PERIOD),
             first: true,
             first_imu: true,
         }
@@ -102,16 +108,20 @@ impl Hot {
                 for side in 0..2 {
                     let topic = &n.foot_wrench[side];
                     if let Some(age) = out.wrench_stale[side] {
+                        self.stale = true;
                         if let Some(k) = self.wrench_throttle[side].check(WrenchReason::Stale as usize, Instant::now()) {
-                            let what = if age.is_finite() {
-                                format!("the latest wrench on {topic} is {age:.3} s older than the JointState")
-                            } else {
+                            let what = if age.is_infinite() {
                                 format!("no valid wrench has arrived on {topic}")
+                            } else if age < 0.0 {
+                                format!("the latest wrench on {topic} is stamped {:.3} s after the JointState (another clock?)", -age)
+                            } else {
+                                format!("the latest wrench on {topic} is {age:.3} s older than the JointState")
                             };
                             log.log(
                                 LogLevel::Warn,
                                 &format!(
-                                    "{what} (foot_wrench_max_age {} s): contacts from the kinematics, no CoP or ZMP{}",
+                                    "{what} (foot_wrench_max_age {} s): contacts from the kinematics and the ZMP \
+                                     from the model until fresh wrenches come, no CoP{}",
                                     max_age,
                                     suppressed(k)
                                 ),
@@ -129,6 +139,20 @@ impl Hot {
                                 ),
                             );
                         }
+                    }
+                }
+                if self.stale && out.has_contacts && out.contacts.source.as_str() == "force" {
+                    self.stale = false;
+                    if let Some(k) = self.fresh_throttle.check(0, Instant::now()) {
+                        log.log(
+                            LogLevel::Info,
+                            &format!(
+                                "fresh wrenches on {} and {}: contacts, CoP and ZMP measured{}",
+                                n.foot_wrench[0],
+                                n.foot_wrench[1],
+                                suppressed(k)
+                            ),
+                        );
                     }
                 }
                 if self.first {

@@ -9,7 +9,10 @@
 //! would be. Then the CoM (ns `com`), the pivot and the leg (ns `pendulum`, ids 0 and 1)
 //! and the capture point (ns `capture_point`), hidden without feet; then the ZMP (ns `zmp`)
 //! and the support polygon's closed outline on the floor (ns `support_polygon`), hidden
-//! while unknown. New markers of one sample go after these, each in its own slot.
+//! while unknown. With the feet's force/torque sensors, then each foot's CoP (ns `cop`,
+//! ids 0 left, 1 right) and the ground's force on it as an arrow from the CoP (ns
+//! `force`, same ids), hidden while the foot has no measured CoP. New markers of one
+//! sample go after these, each in its own slot.
 
 use crate::msgs::*;
 use biped_model::{Data, Robot, Transform};
@@ -22,6 +25,8 @@ pub const LEG_COLOUR: [f64; 4] = [0.9, 0.9, 0.9, 0.9];
 pub const CAPTURE_COLOUR: [f64; 4] = [0.85, 0.2, 0.85, 1.0];
 pub const ZMP_COLOUR: [f64; 4] = [0.1, 0.8, 0.3, 1.0];
 pub const SUPPORT_COLOUR: [f64; 4] = [0.1, 0.6, 0.9, 1.0];
+pub const COP_COLOUR: [f64; 4] = [1.0, 0.5, 0.0, 1.0];
+pub const FORCE_COLOUR: [f64; 4] = [1.0, 0.5, 0.0, 0.8];
 /// A link whose visual has no material.
 pub const LINK_COLOUR: [f64; 4] = [0.2, 0.4, 0.9, 1.0];
 
@@ -40,6 +45,8 @@ pub struct Drawing {
     lines: Vec<(Line, [f64; 4], i32)>,
     /// The longest line at rest: the scale of every marker.
     size: f64,
+    /// A force arrow's length per newton (m/N): the robot's weight m g is `size` long.
+    per_newton: f64,
 }
 
 /// The marker slots after the links' lines.
@@ -51,6 +58,11 @@ const ZMP: usize = 4;
 const SUPPORT: usize = 5;
 /// How many markers follow the links' lines.
 pub const EXTRA_MARKERS: usize = 6;
+/// With the feet's sensors, after those: the left and right CoP, then their force arrows.
+const COP: usize = EXTRA_MARKERS;
+const FORCE: usize = EXTRA_MARKERS + 2;
+/// How many markers the feet's sensors add.
+pub const FOOT_MARKERS: usize = 4;
 
 impl Drawing {
     /// The lines of the `published` links, from the URDF's visuals and materials; `rest`
@@ -89,14 +101,18 @@ impl Drawing {
             // Nothing to measure (a single link): from the mass, 1 kg a 0.7 m robot.
             size = 0.7 * robot.total_mass.max(1e-3).cbrt();
         }
-        Ok(Drawing { lines, size })
+        let weight = robot.total_mass * robot.gravity;
+        // A robot without weight has no scale for forces: 1 mm per N.
+        let per_newton = if weight > 0.0 && weight.is_finite() { size / weight } else { 1e-3 };
+        Ok(Drawing { lines, size, per_newton })
     }
 
-    /// Every marker, with all that does not change from one sample to the next.
-    pub fn markers(&self, header: &OutHeader, feet: bool) -> Vec<Marker> {
+    /// Every marker, with all that does not change from one sample to the next; `sensed`:
+    /// the feet's CoPs and force arrows too.
+    pub fn markers(&self, header: &OutHeader, feet: bool, sensed: bool) -> Vec<Marker> {
         let size = self.size;
         let n = self.lines.len();
-        let mut m = vec![Marker::default(); n + EXTRA_MARKERS];
+        let mut m = vec![Marker::default(); n + EXTRA_MARKERS + if sensed { FOOT_MARKERS } else { 0 }];
         for mk in m.iter_mut() {
             mk.header = header.clone();
             mk.action = marker::ADD;
@@ -147,6 +163,27 @@ impl Drawing {
         if !feet {
             for k in [PIVOT, LEG] {
                 m[n + k].action = marker::DELETE;
+            }
+        }
+        if sensed {
+            let (cop, force) = (FrameId::new("cop"), FrameId::new("force"));
+            for side in 0..2 {
+                let c = &mut m[n + COP + side];
+                c.ns = cop.clone();
+                c.id = side as i32;
+                c.kind = marker::SPHERE;
+                c.action = marker::DELETE;
+                c.scale = Vector3 { x: 0.06 * size, y: 0.06 * size, z: 0.06 * size };
+                c.color = ColorRgba::from_rgba(COP_COLOUR);
+                let f = &mut m[n + FORCE + side];
+                f.ns = force.clone();
+                f.id = side as i32;
+                f.kind = marker::ARROW;
+                f.action = marker::DELETE;
+                // With two points, an arrow's scale is its shaft's and head's diameters and
+                // the head's length.
+                f.scale = Vector3 { x: 0.015 * size, y: 0.04 * size, z: 0.06 * size };
+                f.color = ColorRgba::from_rgba(FORCE_COLOUR);
             }
         }
         m
@@ -211,6 +248,31 @@ impl Drawing {
         }
         s.points.len = k;
         s.action = if k > 0 { marker::ADD } else { marker::DELETE };
+    }
+}
+
+impl Drawing {
+    /// Per foot, its measured CoP and the ground's force on it (root frame), hidden when
+    /// it has none: the arrow goes from the CoP along the force, the robot's weight as
+    /// long as its longest link.
+    /// Only for markers made with `sensed`.
+    pub fn update_feet(&self, m: &mut [Marker], feet: [Option<(V3<f64>, V3<f64>)>; 2]) {
+        let n = self.lines.len();
+        for (side, foot) in feet.iter().enumerate() {
+            let [c, f] = [COP, FORCE].map(|k| n + k + side);
+            match foot {
+                Some((cop, force)) => {
+                    m[c].action = marker::ADD;
+                    m[c].pose.position = point(cop);
+                    m[f].action = marker::ADD;
+                    set_line(&mut m[f], cop, &(cop + force * self.per_newton));
+                }
+                None => {
+                    m[c].action = marker::DELETE;
+                    m[f].action = marker::DELETE;
+                }
+            }
+        }
     }
 }
 

@@ -18,8 +18,8 @@ fn f32_point(v: &V3<f64>) -> Point32 {
 }
 
 impl Core {
-    /// The ZMP (the feet's measured one with `foot_wrenches`, already in the outputs; else
-    /// the model's), the support polygon and the margins of an accepted sample, into the
+    /// The ZMP (the feet's measured one while their wrenches are fresh, already in the
+    /// outputs; else the model's), the support polygon and the margins of an accepted sample, into the
     /// outputs; for the markers, the ZMP and the polygon's vertices in the root frame.
     pub(super) fn support(&mut self, s: &Standing) -> Option<V3<f64>> {
         let robot = &self.settings.robot;
@@ -29,7 +29,9 @@ impl Core {
         // The floor: horizontal through the lower foot's contact point (up is z in both
         // published frames: the root's without the IMU, the footprint's with it).
         let floor = V3::new(0.0, 0.0, contacts[0].z.min(contacts[1].z));
-        let zmp = if self.settings.contacts.wrenches {
+        // Measured while the wrenches are fresh (the contacts' source "force"); the model's
+        // without sensors and while they are stale.
+        let zmp = if self.feet_measured() {
             let z = &self.out.zmp.point;
             self.out.has_zmp.then(|| V3::new(z.x, z.y, z.z))
         } else {

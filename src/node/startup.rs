@@ -70,9 +70,13 @@ pub fn lines(fqn: &str, domain: u16, range: &str, core: &Core, params: &NodePara
         } else {
             String::new()
         };
+        let source = if s.contacts.wrenches {
+            "force (the measured foot wrenches; while they are stale, the model's: the centroidal momentum rate)"
+        } else {
+            "model (the centroidal momentum rate, joint accelerations from consecutive velocities)"
+        };
         lines.push(format!(
-            "balance: ZMP source model (the centroidal momentum rate, joint accelerations from consecutive velocities) on {}; \
-             support polygon on {} and margins on {} from soles: {} ({}), {} ({}){torques}",
+            "balance: ZMP source {source} on {}; support polygon on {} and margins on {} from soles: {} ({}), {} ({}){torques}",
             n.zmp,
             n.support_polygon,
             n.balance_margins,
@@ -102,7 +106,7 @@ pub fn lines(fqn: &str, domain: u16, range: &str, core: &Core, params: &NodePara
             format!(
                 "foot_wrenches: contacts on {} from the force/torque sensors on {} and {} (the ground's wrench on the foot{}; \
                  in contact above {:.3} N, out below {:.3} N; a wrench older than {} s before the JointState is stale), \
-                 the CoP on {} and {}, the ZMP on {} from the measured wrenches; pendulum pivot {}",
+                 the CoP on {} and {}, the ZMP on {} from the measured wrenches (stale ones: the kinematics' contacts and the model's ZMP); pendulum pivot {}",
                 n.contacts,
                 n.foot_wrench[0],
                 n.foot_wrench[1],
