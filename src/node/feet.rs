@@ -308,7 +308,7 @@ mod tests {
                 c.foot_wrench(1, &w[1]).unwrap();
                 let out = c.process(js).unwrap();
                 assert!(out.has_zmp);
-                std::hint::black_box((out.contacts.clone(), out.zmp.clone(), out.foot_cop.clone()));
+                std::hint::black_box((out.contacts.clone(), out.zmp.clone(), out.foot_cop.clone(), out.markers.clone()));
             }
         });
         assert_eq!(n, 0, "allocations on the foot wrench path");
@@ -380,5 +380,118 @@ mod tests {
         assert!(m.x.abs() < 1e-12 && m.y.abs() < 1e-12, "{m}");
         // and the root frame's ZMP differs: its floor is the root's xy
         assert!((V3::new(a.zmp.point.x, a.zmp.point.y, a.zmp.point.z) - (r * z + t)).norm() > 1e-4);
+    }
+
+    fn v3(p: &crate::msgs::Point) -> V3<f64> {
+        V3::new(p.x, p.y, p.z)
+    }
+
+    /// Wrenches that stop: once the latest is older than `foot_wrench_max_age` (or stamped
+    /// that far after the JointState: another clock), nothing measured comes of it: the
+    /// contacts are the kinematics', the ZMP the model's (at rest: the CoM's projection on
+    /// the floor), no CoP and no CoP marker; fresh wrenches bring the measurement back.
+    #[test]
+    fn stale_wrenches_fall_back_to_the_model_and_fresh_ones_come_back() {
+        use crate::msgs::marker;
+        let g = gold();
+        let case = &g["bolt"]["cases"][0];
+        let q = standing(case);
+        let mut zero = case["qd"].clone();
+        zero.as_object_mut().unwrap().values_mut().for_each(|v| *v = 0.0.into());
+        let js = |sec: i32, nanosec: u32| {
+            let mut j = urdf_joint_state(&q, Some(&zero), sec);
+            j.header.stamp = Time::new(sec, nanosec);
+            j
+        };
+        let mut c = core_for("bolt.urdf", bolt_params());
+        let send = |c: &mut crate::node::engine::Core, sec: i32| {
+            c.foot_wrench(0, &wrench("FL_FOOT", [0.5, 0.2, 7.0], [0.02, -0.01, 0.0], sec)).unwrap();
+            c.foot_wrench(1, &wrench("FR_FOOT", [-0.3, 0.1, 6.0], [-0.01, 0.03, 0.0], sec)).unwrap();
+        };
+        let cops = |m: &[crate::msgs::Marker]| {
+            m.iter().filter(|k| matches!(k.ns.as_str(), "cop" | "force")).map(|k| k.action).collect::<Vec<_>>()
+        };
+        send(&mut c, 1);
+        let measured = c.process(&js(1, 0)).unwrap().clone();
+        assert_eq!((measured.contacts.source.as_str(), measured.contacts.zmp_source.as_str()), ("force", "force"));
+        assert!(measured.has_zmp && measured.has_foot_cop == [true, true]);
+        assert_eq!(cops(measured.markers.markers.as_slice()), [marker::ADD; 4]);
+        // 2 s on, no new wrench: stale (0.5 s at most)
+        c.process(&js(3, 0)).unwrap();
+        let stale = c.process(&js(3, 1_000_000)).unwrap().clone();
+        assert_eq!((stale.contacts.source.as_str(), stale.contacts.zmp_source.as_str()), ("kinematics", "model"));
+        assert!(stale.contacts.left_normal_force.is_nan() && stale.has_foot_cop == [false, false]);
+        for age in stale.wrench_stale {
+            assert!((age.unwrap() - 2.001).abs() < 1e-9, "{:?}", stale.wrench_stale);
+        }
+        let (z, com) = (v3(&stale.zmp.point), v3(&stale.com.point));
+        assert!(stale.has_zmp && (z.x - com.x).abs() < 1e-12 && (z.y - com.y).abs() < 1e-12, "{z} {com}");
+        let feet = c.settings.feet.as_ref().unwrap();
+        let floor = [0, 1].map(|s| c.data.link_pose[feet.links[s]].act(&feet.contacts[s]).z);
+        assert!((z.z - floor[0].min(floor[1])).abs() < 1e-12);
+        assert!((z - v3(&measured.zmp.point)).norm() > 1e-4, "the model's ZMP is not the measured one here");
+        assert_eq!(cops(stale.markers.markers.as_slice()), [marker::DELETE; 4]);
+        // the ZMP marker follows the model's
+        let zm = stale.markers.markers.as_slice().iter().find(|m| m.ns.as_str() == "zmp").unwrap();
+        assert_eq!((zm.action, zm.pose.position), (marker::ADD, stale.zmp.point));
+        // fresh again: measured, as before
+        send(&mut c, 4);
+        let back = c.process(&js(4, 0)).unwrap().clone();
+        assert_eq!((back.contacts.source.as_str(), back.contacts.zmp_source.as_str()), ("force", "force"));
+        assert!(back.wrench_stale == [None, None] && back.has_foot_cop == [true, true]);
+        assert!((v3(&back.zmp.point) - v3(&measured.zmp.point)).norm() < 1e-12);
+        // stamped 2 s after the JointState: no measurement of it either
+        send(&mut c, 7);
+        let ahead = c.process(&js(5, 0)).unwrap().clone();
+        assert_eq!(ahead.contacts.source.as_str(), "kinematics");
+        assert!(ahead.wrench_stale.iter().all(|a| (a.unwrap() + 2.0).abs() < 1e-9), "{:?}", ahead.wrench_stale);
+    }
+
+    /// The markers of the feet, with the IMU (the published CoPs in the footprint frame,
+    /// the markers in the root frame like the others): each loaded foot's CoP, and an arrow
+    /// from it along the ground's force, the robot's weight as long as its longest line;
+    /// a foot out of contact has neither.
+    #[test]
+    fn cop_and_force_markers_in_the_root_frame() {
+        use crate::msgs::marker;
+        let g = gold();
+        let case = &g["bolt"]["cases"][2];
+        let js = urdf_joint_state(&standing(case), None, 5);
+        let mut c = core_for("bolt.urdf", NodeParams { use_imu: true, ..bolt_params() });
+        c.imu(&Imu { orientation: Quaternion { x: 0.05, y: -0.1, z: 0.2, w: (1.0f64 - 0.0525).sqrt() }, ..Default::default() })
+            .unwrap();
+        let weight = c.robot().total_mass * 9.80665;
+        let (fl, fr) = ([0.1 * weight, -0.05 * weight, 0.7 * weight], [0.0, 0.0, 0.01 * weight]);
+        c.foot_wrench(0, &wrench("FL_LOWER_LEG", fl, [0.03, -0.02, 0.01], 5)).unwrap();
+        c.foot_wrench(1, &wrench("FR_FOOT", fr, [0.0; 3], 5)).unwrap();
+        let out = c.process(&js).unwrap().clone();
+        assert!(out.contacts.left_in_contact && !out.contacts.right_in_contact);
+        let m = out.markers.markers.as_slice();
+        let n = m.iter().filter(|k| k.ns.as_str() == "joints").count();
+        assert_eq!(m.len(), n + crate::node::markers::EXTRA_MARKERS + crate::node::markers::FOOT_MARKERS);
+        let ids: Vec<(&str, i32, i32)> = m[m.len() - 4..].iter().map(|k| (k.ns.as_str(), k.id, k.kind)).collect();
+        assert_eq!(ids, [("cop", 0, marker::SPHERE), ("cop", 1, marker::SPHERE), ("force", 0, marker::ARROW), ("force", 1, marker::ARROW)]);
+        let by = |ns: &str, id: i32| m.iter().find(|k| k.ns.as_str() == ns && k.id == id).unwrap();
+        assert!(m.iter().all(|k| k.header.frame_id.as_str() == "base_link"));
+        // root → footprint, from TF
+        let tf = &out.tf.transforms.as_slice().last().unwrap().transform;
+        let qr = &tf.rotation;
+        let (r, t) = (matrix_from_xyzw(&[qr.x, qr.y, qr.z, qr.w]), V3::new(tf.translation.x, tf.translation.y, tf.translation.z));
+        let cop = r * v3(&out.foot_cop[0].point) + t;
+        let (sphere, arrow) = (by("cop", 0), by("force", 0));
+        assert_eq!((sphere.action, arrow.action), (marker::ADD, marker::ADD));
+        assert!((v3(&sphere.pose.position) - cop).norm() < 1e-12);
+        let ends = arrow.points.as_slice();
+        assert!(ends.len() == 2 && (v3(&ends[0]) - cop).norm() < 1e-12);
+        // the force in the root frame: the sensor's reading turned by the lower leg's pose
+        let lower_leg = c.robot().link_index("FL_LOWER_LEG").unwrap();
+        let force = c.data.link_pose[lower_leg].rotation * V3::from(fl);
+        let longest = m[..n].iter().map(|k| (v3(&k.points.as_slice()[1]) - v3(&k.points.as_slice()[0])).norm()).fold(0.0, f64::max);
+        let want = cop + force * (longest / weight);
+        assert!((v3(&ends[1]) - want).norm() < 1e-12, "{:?} vs {want}", ends[1]);
+        assert_eq!((by("cop", 1).action, by("force", 1).action), (marker::DELETE, marker::DELETE));
+        // without the sensors, no such markers
+        let plain = core_for("bolt.urdf", NodeParams { foot_wrenches: false, ..bolt_params() });
+        assert_eq!(plain.out.markers.markers.as_slice().len(), n + crate::node::markers::EXTRA_MARKERS);
     }
 }
