@@ -78,7 +78,7 @@ publishes    link_poses             geometry_msgs/PoseArray (the links of parame
              support_polygon        geometry_msgs/PolygonStamped (convex hull of the soles in contact)
              balance_margins        biped_dynamics_interfaces/BalanceMargins (capture point, ZMP: + inside)
              standing_torques       sensor_msgs/JointState (efforts holding the pose; publish_standing_torques)
-             markers                visualization_msgs/MarkerArray (links, CoM, pendulum, capture point, ZMP, polygon)
+             markers                visualization_msgs/MarkerArray (links, CoM, pendulum, capture point, ZMP, polygon, CoPs, foot forces)
              robot_description      std_msgs/String (the URDF, no frame_prefix, transient local; description_source topic: read)
              /tf, /tf_static        tf2_msgs/TFMessage
 services     ~/pendulum_forces      biped_dynamics_interfaces/srv/PendulumForces

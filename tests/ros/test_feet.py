@@ -29,7 +29,7 @@ from test_node import Q as THESIS_Q, TIMEOUT, close, js_publisher
 
 GOLD_DIR = REPO / "tests" / "data" / "gold" / "urdf"
 GOLD2 = json.loads((GOLD_DIR / "gold2.json").read_text())
-G = 9.81  # the URDF robots' gravity (the node's default)
+G = 9.80665  # the URDF robots' gravity (the node's: standard gravity)
 SIDES = ("left", "right")
 
 
@@ -186,16 +186,22 @@ class Bench:
     """The node, its publishers and what it publishes."""
 
     def __init__(self, start_node, probe, executor, robot, *more):
-        from biped_dynamics_interfaces.msg import Contacts
-        from geometry_msgs.msg import PointStamped, WrenchStamped
+        from biped_dynamics_interfaces.msg import BalanceMargins, Contacts
+        from geometry_msgs.msg import PointStamped, PolygonStamped, WrenchStamped
         from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from visualization_msgs.msg import MarkerArray
 
         self.robot, self.executor = robot, executor
         self.node = start_node(*robot.args, "-p", "foot_wrenches:=true", *more)
         self.inbox = Inbox()
         for topic, ty in [("/contacts", Contacts), ("/left_foot/cop", PointStamped), ("/right_foot/cop", PointStamped),
-                          ("/zmp", PointStamped), ("/pendulum/pivot", PointStamped), ("/com", PointStamped)]:
+                          ("/zmp", PointStamped), ("/pendulum/pivot", PointStamped), ("/com", PointStamped),
+                          ("/capture_point", PointStamped), ("/support_polygon", PolygonStamped),
+                          ("/balance_margins", BalanceMargins)]:
             probe.create_subscription(ty, topic, self.inbox.callback(topic), 50)
+        # MarkerArray has no header: its own list, by the markers' stamp
+        self.markers = []
+        probe.create_subscription(MarkerArray, "/markers", self.markers.append, 50)
         qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
         self.wrench_pubs = {s: probe.create_publisher(WrenchStamped, f"/{s}_foot/wrench", qos) for s in SIDES}
         self.js = js_publisher(probe)
@@ -216,7 +222,9 @@ class Bench:
                         every=lambda: self.js.publish(js), every_period=0.1)
         assert ok, f"no contacts for the JointState at {stamp}\n{self.node.log()}"
         spin_until(self.executor, lambda: False, 0.2)  # the other outputs of that JointState
-        return {t: self.inbox.with_stamp(t, stamp) for t in self.inbox.messages}
+        got = {t: self.inbox.with_stamp(t, stamp) for t in self.inbox.messages}
+        got["/markers"] = [a for a in self.markers if a.markers and stamp_of(a.markers[0]) == stamp]
+        return got
 
     def warm_up(self, readings):
         """Until the wrench publishers are matched: the contacts say "force"."""
@@ -225,6 +233,9 @@ class Bench:
             if got["/contacts"][-1].source == "force":
                 return
         raise AssertionError("the wrenches never reached the node")
+
+
+ADD, DELETE, SPHERE, ARROW = 0, 2, 2, 0  # visualization_msgs/Marker
 
 
 def check_measured(got, want, robot):
@@ -288,17 +299,31 @@ def test_stale_and_malformed_wrenches_are_dropped_by_name(start_node, probe, exe
     got = bench.step((20, 200_000_000), {})
     check_measured(got, want, robot)
     spin_until(executor, lambda: False, 2.1)  # past the throttle of the warm-up's lines
-    # A JointState 3 s after the latest wrenches: stale, the contacts from the kinematics,
-    # no CoP and no ZMP; the other outputs as ever.
+    # A JointState 3 s after the latest wrenches (the sensors stopped): stale, nothing
+    # measured is published from them. The contacts are the kinematics', no CoP, and the
+    # ZMP is the model's: the robot at rest (the same positions throughout), so the CoM's
+    # projection on the floor through the lower foot. The other outputs as ever.
     stamp = (23, 0)
     got = bench.step(stamp, {})
     c = got["/contacts"][-1]
     assert c.source == "kinematics" and math.isnan(c.left_normal_force) and math.isnan(c.right_normal_force)
+    assert c.zmp_source == "model"
     lower = min(SIDES, key=lambda s: robot.foot(s)[1][2])
     assert getattr(c, f"{lower}_in_contact")
-    for topic in ["/left_foot/cop", "/right_foot/cop", "/zmp"]:
+    for topic in ["/left_foot/cop", "/right_foot/cop"]:
         assert not got.get(topic), f"{topic} from stale wrenches"
     assert got["/com"], "the com of the JointState with stale wrenches"
+    com = xyz(got["/com"][-1].point)
+    assert got["/zmp"], "no model ZMP while the wrenches are stale"
+    z = xyz(got["/zmp"][-1].point)
+    close(z, [com[0], com[1], robot.foot(lower)[1][2]], atol=1e-9)
+    assert np.linalg.norm(z - want["zmp"]) > 1e-4, "the measured ZMP again"
+    # the markers: the ZMP's follows the model's, the feet's are gone
+    assert got["/markers"], "no markers for the JointState with stale wrenches"
+    markers = got["/markers"][-1]
+    by_ns = {(m.ns, m.id): m for m in markers.markers}
+    close(xyz(by_ns[("zmp", 0)].pose.position), z, atol=1e-9)
+    assert all(by_ns[(ns, k)].action == DELETE for ns in ("cop", "force") for k in (0, 1))
     # the pivot falls back to the lower foot's contact point
     close(xyz(got["/pendulum/pivot"][-1].point), robot.foot(lower)[1], atol=1e-9)
     # and fresh wrenches bring the measurement back
@@ -316,6 +341,11 @@ def test_stale_and_malformed_wrenches_are_dropped_by_name(start_node, probe, exe
     for side in SIDES:
         stale = lines(f"the latest wrench on /{side}_foot/wrench is")
         assert len(stale) == 1 and "older than the JointState" in stale[0] and "0.5 s" in stale[0], stale
+        assert "ZMP from the model" in stale[0], stale
+    # the return to the sensors is said, after the stale lines
+    last_stale = max(i for i, line in enumerate(log) if "older than the JointState" in line)
+    fresh = [line for line in log[last_stale:] if line.startswith("[INFO]") and "fresh wrenches on" in line]
+    assert len(fresh) == 1 and "/left_foot/wrench" in fresh[0] and "measured" in fresh[0], log
 
 
 def test_the_sign_flip_and_a_reversed_sensor(start_node, probe, executor):
@@ -429,3 +459,168 @@ def test_best_effort_readers_under_remapped_names(start_node, probe, executor):
         (info,) = readers(topic)
         assert info.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT, topic
     assert not [i for i in probe.get_subscriptions_info_by_topic("/bolt/left_foot/wrench") if i.node_name == DEFAULT_NAME]
+
+
+def line_length(m):
+    a, b = (xyz(p) for p in m.points)
+    return np.linalg.norm(b - a)
+
+
+@pytest.mark.parametrize("robot_name", ["bolt", "simple_humanoid_classical"])
+def test_cop_and_force_markers_against_numpy(start_node, probe, executor, robot_name):
+    """The markers of the feet (root frame, like the other markers): a sphere at each loaded
+    foot's CoP (ns `cop`, id 0 left, 1 right) and an arrow from it along the ground's force
+    (ns `force`), as long as the robot's longest link line for the robot's weight; the foot
+    out of contact has neither (DELETE)."""
+    robot = Robot(robot_name)
+    w = robot.weight
+    bench = Bench(start_node, probe, executor, robot, "-p", "foot_wrench_max_age:=0.5")
+    readings = {"left": sensor_reading(robot, "left", 0.7 * w, (0.05 * w, -0.08 * w), (0.02 * w, -0.01 * w, 0.003 * w)),
+                "right": sensor_reading(robot, "right", 0.02 * w, (0, 0), (0, 0, 0))}
+    bench.warm_up(readings)
+    got = bench.step((60, 0), readings)
+    want = expected(robot, readings)
+    c = check_measured(got, want, robot)
+    assert c.left_in_contact and not c.right_in_contact
+    assert got["/markers"], bench.node.log()
+    markers = got["/markers"][-1].markers
+    by = {(m.ns, m.id): m for m in markers}
+    assert all(m.header.frame_id == robot.root for m in markers)
+    assert [(m.ns, m.id) for m in markers[-4:]] == [("cop", 0), ("cop", 1), ("force", 0), ("force", 1)]
+    sphere, arrow = by[("cop", 0)], by[("force", 0)]
+    assert (sphere.type, sphere.action, arrow.type, arrow.action) == (SPHERE, ADD, ARROW, ADD)
+    close(xyz(sphere.pose.position), want["left"]["cop"], atol=1e-9)
+    # the scale: the longest of the links' lines (rigid: the same in every configuration)
+    longest = max(line_length(m) for m in markers if m.ns in ("links", "joints"))
+    start, end = (xyz(p) for p in arrow.points)
+    close(start, want["left"]["cop"], atol=1e-9)
+    close(end, want["left"]["cop"] + want["left"]["force"] * longest / w, atol=1e-9)
+    assert np.linalg.norm(end - start) > 0.5 * longest
+    assert by[("cop", 1)].action == DELETE and by[("force", 1)].action == DELETE
+    # the right foot loaded too: both drawn
+    readings["right"] = sensor_reading(robot, "right", 0.4 * w, (-0.02 * w, 0.01 * w), (0, 0.01 * w, 0))
+    got = bench.step((61, 0), readings)
+    want = expected(robot, readings)
+    check_measured(got, want, robot)
+    by = {(m.ns, m.id): m for m in got["/markers"][-1].markers}
+    for k, side in enumerate(SIDES):
+        close(xyz(by[("cop", k)].pose.position), want[side]["cop"], atol=1e-9)
+        start, end = (xyz(p) for p in by[("force", k)].points)
+        close([start, end], [want[side]["cop"], want[side]["cop"] + want[side]["force"] * longest / w], atol=1e-9)
+
+
+def rz(a):
+    return ref.rodrigues(np.array([0.0, 0.0, 1.0]), a)
+
+
+def test_with_the_imu_cops_and_zmp_are_in_the_footprint_frame(start_node, probe, executor):
+    """use_imu with the sensors: "up" is gravity's, and the contacts, the CoPs and the ZMP
+    come in the gravity-aligned footprint frame `com` is published in. Expected in numpy:
+    the world is the IMU's (the root turned by its orientation), the footprint REP-120's
+    (z up, x along the base's heading, origin between the feet's contact points on the
+    floor through the lower one: both feet carry the robot here)."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import Imu
+
+    robot = Robot("simple_humanoid_classical")
+    w = robot.weight
+    bench = Bench(start_node, probe, executor, robot, "-p", "use_imu:=true", "-p", "foot_wrench_max_age:=0.5")
+    quat = np.array([0.06, -0.09, 0.3, 1.0])
+    quat /= np.linalg.norm(quat)
+    imu = Imu()
+    imu.orientation.x, imu.orientation.y, imu.orientation.z, imu.orientation.w = (float(v) for v in quat)
+    imu_pub = probe.create_publisher(Imu, "/imu", QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+    # the orientation first: JointStates wait for it
+    spin_until(executor, lambda: False, 1.0, every=lambda: imu_pub.publish(imu), every_period=0.1)
+    readings = {"left": sensor_reading(robot, "left", 0.55 * w, (0.04 * w, 0.02 * w), (0.01 * w, -0.02 * w, 0.002 * w)),
+                "right": sensor_reading(robot, "right", 0.45 * w, (-0.03 * w, 0.01 * w), (-0.015 * w, 0.01 * w, 0))}
+    for k in range(40):
+        imu_pub.publish(imu)
+        got = bench.step((70, k), readings)
+        if got["/contacts"] and got["/contacts"][-1].source == "force":
+            break
+    else:
+        raise AssertionError(f"never measured with the IMU\n{bench.node.log()}")
+    got = bench.step((71, 0), readings)
+    R = ref.matrix_from_quat(quat)  # world_R_root
+    # root-frame wrenches about the sensors' origins, turned into the world
+    world = {}
+    for side, (f, t) in readings.items():
+        Rs, o = robot.sensor(side)
+        world[side] = dict(point=R @ o, force=R @ Rs @ f, torque=R @ Rs @ t)
+    contact = {s: R @ robot.foot(s)[1] for s in SIDES}
+    heading = math.atan2(R[1, 0], R[0, 0])
+    origin = np.array([0.5 * (contact["left"][0] + contact["right"][0]), 0.5 * (contact["left"][1] + contact["right"][1]),
+                       min(contact[s][2] for s in SIDES)])
+
+    def footprint(p_world):
+        return rz(heading).T @ (p_world - origin)
+
+    c = got["/contacts"][-1]
+    assert c.header.frame_id == "base_footprint" and c.source == "force" and c.zmp_source == "force"
+    assert c.left_in_contact and c.right_in_contact
+    close([c.left_normal_force, c.right_normal_force], [world[s]["force"][2] for s in SIDES], atol=1e-9)
+    assert got["/com"][-1].header.frame_id == "base_footprint"
+    for side in SIDES:
+        # the CoP on the sole plane (normal: the foot's z), no in-plane moment about it
+        Rf, p = robot.foot(side)
+        n, pw = R @ Rf[:, 2], contact[side]
+        ws = world[side]
+        tau = ws["torque"] + np.cross(ws["point"] - pw, ws["force"])
+        cop = pw + np.cross(n, tau) / (n @ ws["force"])
+        msg = got[f"/{side}_foot/cop"][-1]
+        assert msg.header.frame_id == "base_footprint"
+        close(xyz(msg.point), footprint(cop), atol=1e-9)
+    # the ZMP on gravity's horizontal through the lower foot: z = 0 in the footprint frame
+    lower = min(SIDES, key=lambda s: contact[s][2])
+    p = contact[lower]
+    F = sum(world[s]["force"] for s in SIDES)
+    tau = sum(world[s]["torque"] + np.cross(world[s]["point"] - p, world[s]["force"]) for s in SIDES)
+    zmp = p + np.cross([0.0, 0.0, 1.0], tau) / F[2]
+    msg = got["/zmp"][-1]
+    assert msg.header.frame_id == "base_footprint"
+    close(xyz(msg.point), footprint(zmp), atol=1e-9)
+    close(msg.point.z, 0.0, atol=1e-12)
+    # the root frame's ZMP would be elsewhere: the tilt matters
+    root_zmp = expected(robot, readings)["zmp"]
+    assert np.linalg.norm(footprint(R @ root_zmp) - footprint(zmp)) > 1e-3
+
+
+def test_double_support_polygon_and_margins_from_the_sensors(start_node, probe, executor):
+    """Both feet loaded: the support polygon is the convex hull of both sole rectangles
+    (sole_length × sole_width about sole_offset in each foot frame) on the floor through
+    the lower foot, and the margins of the capture point and of the measured ZMP are their
+    signed distances to it, in numpy."""
+    from test_support import numpy_hull, numpy_signed_distance
+
+    robot = Robot("simple_humanoid_classical")
+    w = robot.weight
+    length, width, offset = 0.22, 0.1, np.array([0.03, 0.01, -0.04])
+    bench = Bench(start_node, probe, executor, robot, "-p", f"sole_length:={length}", "-p", f"sole_width:={width}",
+                  "-p", f"sole_offset:=[{', '.join(map(str, offset))}]", "-p", "foot_wrench_max_age:=0.5")
+    readings = {"left": sensor_reading(robot, "left", 0.5 * w, (0, 0), (0.01 * w, -0.005 * w, 0)),
+                "right": sensor_reading(robot, "right", 0.5 * w, (0, 0), (-0.008 * w, 0.004 * w, 0))}
+    bench.warm_up(readings)
+    got = bench.step((80, 0), readings)
+    want = expected(robot, readings)
+    c = check_measured(got, want, robot)
+    assert c.left_in_contact and c.right_in_contact
+    corners = []
+    for side in SIDES:
+        R, t = robot.foot(side)
+        corners += [t + R @ (offset + [sx * length / 2, sy * width / 2, 0.0]) for sx, sy in
+                    [(1, 1), (-1, 1), (-1, -1), (1, -1)]]
+    hull = numpy_hull(corners)
+    assert len(hull) > 4, "both soles make the hull"
+    poly = got["/support_polygon"][-1]
+    assert poly.header.frame_id == robot.root
+    pts = np.array([[p.x, p.y, p.z] for p in poly.polygon.points])
+    assert len(pts) == len(hull), (pts, hull)
+    close(pts[:, 2], [want["floor"][2]] * len(pts), atol=1e-6)
+    shift = int(np.argmin(np.linalg.norm(hull - pts[0, :2], axis=1)))
+    close(pts[:, :2], np.roll(hull, -shift, axis=0), atol=1e-6)
+    margins = got["/balance_margins"][-1]
+    xi = xyz(got["/capture_point"][-1].point)
+    close(margins.capture_point_margin, numpy_signed_distance(hull, xi), atol=1e-9)
+    close(margins.zmp_margin, numpy_signed_distance(hull, want["zmp"]), atol=1e-9)
+    assert margins.zmp_margin > 0, "the ZMP between both feet"

@@ -187,15 +187,19 @@ def numpy_signed_distance(hull, p):
     return -min(seg)
 
 
-@pytest.mark.parametrize("robot", ["bolt", "simple_humanoid_classical"])
-def test_support_polygon_and_margins_against_numpy(start_node, probe, executor, robot):
-    """The lower foot's sole (the humanoid: a rectangle from the parameters; Bolt: a point
-    foot) projected on the floor, its hull and the margins of the published capture point
-    and ZMP, in numpy."""
+@pytest.mark.parametrize("robot, double", [("bolt", False), ("simple_humanoid_classical", False),
+                                           ("bolt", True), ("simple_humanoid_classical", True)])
+def test_support_polygon_and_margins_against_numpy(start_node, probe, executor, robot, double):
+    """The soles of the feet in contact (the humanoid: rectangles from the parameters; Bolt:
+    point feet) projected on the floor, their hull and the margins of the published capture
+    point and ZMP, in numpy. Single support: the lower foot (no height band); double
+    support: both feet, within a height band wider than any gap of the gold poses."""
     gold = GOLD2[robot]
     length, width, offset = 0.2, 0.1, [0.02, -0.01, -0.05]
     more = ["-p", f"sole_length:={length}", "-p", f"sole_width:={width}", "-p",
             f"sole_offset:=[{', '.join(map(str, offset))}]"] if robot != "bolt" else []
+    if double:
+        more += ["-p", "contact_height_band:=10.0"]
     node = start_robot(start_node, robot, *more)
     inbox = Inbox()
     subscribe(probe, inbox, "/support_polygon", "/balance_margins", "/capture_point", "/zmp")
@@ -212,12 +216,14 @@ def test_support_polygon_and_margins_against_numpy(start_node, probe, executor, 
         poly = inbox.with_stamp("/support_polygon", second)[0]
         assert poly.header.frame_id == gold["root"]
         got = np.array([[p.x, p.y, p.z] for p in poly.polygon.points])
-        foot = lower_foot(case, robot)
+        feet = FEET[robot] if double else [lower_foot(case, robot)]
         if robot == "bolt":
-            corners = [np.asarray(case["links"][foot]["position"])]
+            corners = [np.asarray(case["links"][foot]["position"]) for foot in feet]
         else:
-            corners = sole_corners(case, foot, length, width, offset)
+            corners = [c for foot in feet for c in sole_corners(case, foot, length, width, offset)]
         hull = numpy_hull(corners)
+        if double:
+            assert len(hull) == 2 if robot == "bolt" else len(hull) > 4, hull
         assert len(got) == len(hull), (got, hull)
         close(got[:, 2], [floor_z(case, robot)] * len(got), atol=1e-6)
         # the same vertices, counter-clockwise from any start
