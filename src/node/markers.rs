@@ -168,22 +168,18 @@ impl Drawing {
         if sensed {
             let (cop, force) = (FrameId::new("cop"), FrameId::new("force"));
             for side in 0..2 {
-                let c = &mut m[n + COP + side];
-                c.ns = cop.clone();
-                c.id = side as i32;
-                c.kind = marker::SPHERE;
-                c.action = marker::DELETE;
-                c.scale = Vector3 { x: 0.06 * size, y: 0.06 * size, z: 0.06 * size };
-                c.color = ColorRgba::from_rgba(COP_COLOUR);
-                let f = &mut m[n + FORCE + side];
-                f.ns = force.clone();
-                f.id = side as i32;
-                f.kind = marker::ARROW;
-                f.action = marker::DELETE;
+                let style = |mk: &mut Marker, ns: &FrameId, kind: i32, scale: [f64; 3], colour: [f64; 4]| {
+                    mk.ns = ns.clone();
+                    mk.id = side as i32;
+                    mk.kind = kind;
+                    mk.action = marker::DELETE;
+                    mk.scale = Vector3 { x: scale[0] * size, y: scale[1] * size, z: scale[2] * size };
+                    mk.color = ColorRgba::from_rgba(colour);
+                };
+                style(&mut m[n + COP + side], &cop, marker::SPHERE, [0.06; 3], COP_COLOUR);
                 // With two points, an arrow's scale is its shaft's and head's diameters and
                 // the head's length.
-                f.scale = Vector3 { x: 0.015 * size, y: 0.04 * size, z: 0.06 * size };
-                f.color = ColorRgba::from_rgba(FORCE_COLOUR);
+                style(&mut m[n + FORCE + side], &force, marker::ARROW, [0.015, 0.04, 0.06], FORCE_COLOUR);
             }
         }
         m
