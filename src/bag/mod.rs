@@ -14,6 +14,7 @@ pub mod plot;
 pub mod schema;
 
 use crate::msgs::{Imu, InWrenchStamped, JointState, Time};
+use crate::node::hot::{pulling_line, stale_line};
 use crate::node::offline::{Offline, Sample, Sink, Topic};
 use crate::params::{params_from_file, read_params_file, ParameterValue};
 use byteorder::{BigEndian, LittleEndian};
@@ -682,22 +683,10 @@ pub fn run(o: &Options) -> Result<serde_json::Value, String> {
                 // the node's warnings, counted
                 for (side, topic) in wrench_topics.iter().enumerate() {
                     if let Some(age) = sample.wrench_stale[side] {
-                        wrench_warned.add("stale", || {
-                            let what = if age.is_finite() {
-                                format!("the latest wrench on {topic} is {age:.3} s older than the JointState")
-                            } else {
-                                format!("no valid wrench has arrived on {topic}")
-                            };
-                            format!("message {received}: {what} (foot_wrench_max_age {max_age} s): contacts from the kinematics, no CoP or ZMP")
-                        });
+                        wrench_warned.add("stale", || format!("message {received}: {}", stale_line(topic, age, max_age)));
                     }
                     if let Some(f) = sample.wrench_pulling[side] {
-                        wrench_warned.add("pulling", || {
-                            format!(
-                                "message {received}: the wrench on {topic} pulls the foot into the ground (normal force {f:.1} N): \
-                                 is the sensor mounted the other way? (foot_wrench_sign flips it)"
-                            )
-                        });
+                        wrench_warned.add("pulling", || format!("message {received}: {}", pulling_line(topic, f)));
                     }
                 }
                 let polygon = offline.support_polygon();

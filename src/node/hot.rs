@@ -110,34 +110,12 @@ impl Hot {
                     if let Some(age) = out.wrench_stale[side] {
                         self.stale = true;
                         if let Some(k) = self.wrench_throttle[side].check(WrenchReason::Stale as usize, Instant::now()) {
-                            let what = if age.is_infinite() {
-                                format!("no valid wrench has arrived on {topic}")
-                            } else if age < 0.0 {
-                                format!("the latest wrench on {topic} is stamped {:.3} s after the JointState (another clock?)", -age)
-                            } else {
-                                format!("the latest wrench on {topic} is {age:.3} s older than the JointState")
-                            };
-                            log.log(
-                                LogLevel::Warn,
-                                &format!(
-                                    "{what} (foot_wrench_max_age {} s): contacts from the kinematics and the ZMP \
-                                     from the model until fresh wrenches come, no CoP{}",
-                                    max_age,
-                                    suppressed(k)
-                                ),
-                            );
+                            log.log(LogLevel::Warn, &format!("{}{}", stale_line(topic, age, max_age), suppressed(k)));
                         }
                     }
                     if let Some(f) = out.wrench_pulling[side] {
                         if let Some(k) = self.wrench_throttle[side].check(WrenchReason::Pulling as usize, Instant::now()) {
-                            log.log(
-                                LogLevel::Warn,
-                                &format!(
-                                    "the wrench on {topic} pulls the foot into the ground (normal force {f:.1} N): \
-                                     is the sensor mounted the other way? (foot_wrench_sign flips it){}",
-                                    suppressed(k)
-                                ),
-                            );
+                            log.log(LogLevel::Warn, &format!("{}{}", pulling_line(topic, f), suppressed(k)));
                         }
                     }
                 }
@@ -256,6 +234,30 @@ impl Hot {
             log.log(LogLevel::Warn, &format!("could not read {what} on {topic}: {e}{}", suppressed(k)));
         }
     }
+}
+
+/// The warning of a JointState whose latest wrench on `topic` is `age` s old (infinite:
+/// none came; negative: stamped after it), beyond `max_age` (also `biped bag`'s).
+pub fn stale_line(topic: &str, age: f64, max_age: f64) -> String {
+    let what = if age.is_infinite() {
+        format!("no valid wrench has arrived on {topic}")
+    } else if age < 0.0 {
+        format!("the latest wrench on {topic} is stamped {:.3} s after the JointState (another clock?)", -age)
+    } else {
+        format!("the latest wrench on {topic} is {age:.3} s older than the JointState")
+    };
+    format!(
+        "{what} (foot_wrench_max_age {max_age} s): contacts from the kinematics and the ZMP from the model until fresh \
+         wrenches come, no CoP"
+    )
+}
+
+/// The warning of a wrench on `topic` whose normal force `f` pulls the foot into the ground.
+pub fn pulling_line(topic: &str, f: f64) -> String {
+    format!(
+        "the wrench on {topic} pulls the foot into the ground (normal force {f:.1} N): is the sensor mounted the other \
+         way? (foot_wrench_sign flips it)"
+    )
 }
 
 /// The hook: every Imu, then every JointState the readers hold, through the engine.

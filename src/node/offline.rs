@@ -478,6 +478,8 @@ mod tests {
         let topics: Vec<Topic> = sink.0.iter().map(|(t, _)| *t).collect();
         assert_eq!(topics, [LinkPoses, Com, ComVelocity, Pivot, Coordinates, Rates, CapturePoint, CentroidalMomentum, Contacts, SupportPolygon, BalanceMargins, StandingTorques, Markers, Tf]);
         assert_eq!(s.wrench_stale, [Some(1.0), Some(1.0)]);
+        // the model's ZMP instead, once two samples with velocities give the accelerations
+        // (the first had none)
         assert!(s.zmp.is_none());
         let (c, _) = cdr_encoding::from_bytes::<ContactsIn, byteorder::LittleEndian>(&sink.0[8].1).unwrap();
         assert_eq!(c.source, "kinematics");

@@ -591,7 +591,8 @@ def test_bolt_wrenches_bag_equals_the_running_node_and_numpy(tmp_path, start_nod
         seen[c.source] += 1
         assert c.header.frame_id == "base_link"
         if not fresh:
-            assert c.source == "kinematics" and s not in zmps and s not in cops[0] and s not in cops[1], k
+            # contacts from the kinematics, the model's ZMP, no CoP
+            assert (c.source, c.zmp_source) == ("kinematics", "model") and s not in cops[0] and s not in cops[1], k
             state = [False, False]
             continue
         want = test_feet.expected(robot, {side: last_good[j][1] for j, side in enumerate(("left", "right"))})
@@ -641,7 +642,7 @@ def test_bolt_wrenches_bag_equals_the_running_node_and_numpy(tmp_path, start_nod
     assert 1 <= len(polygons) <= 5, len(polygons)
     zm = [(t, m.zmp_margin) for t, _, m in out["/balance_margins"] if math.isfinite(m.zmp_margin)]
     _, mp = series_points(root, "zmp-margin")
-    assert len(mp) == len(zm) < len(out["/balance_margins"])  # none while stale
+    assert len(mp) == len(zm)
     assert affine_residual(np.array([t for t, _ in zm]) * 1e-9, mp[:, 0]) < 0.02
     assert affine_residual(np.array([v for _, v in zm]), mp[:, 1]) < 0.02
 
