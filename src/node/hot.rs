@@ -47,6 +47,10 @@ pub struct Hot {
     imu_throttle: Throttle<NUM_IMU_REASONS>,
     /// [left, right] × reason.
     wrench_throttle: [Throttle<NUM_WRENCH_REASONS>; 2],
+    /// Since the latest measured contacts, a JointState had a stale wrench: the return to
+    /// the sensors is worth a line (throttled, as the warnings are).
+    stale: bool,
+    fresh_throttle: Throttle<1>,
     first: bool,
     first_imu: bool,
 }
@@ -87,6 +91,8 @@ impl Hot {
             read_throttle: Throttle::new(THROTTLE_PERIOD),
             imu_throttle: Throttle::new(THROTTLE_PERIOD),
             wrench_throttle: [Throttle::new(THROTTLE_PERIOD), Throttle::new(THROTTLE_PERIOD)],
+            stale: false,
+            fresh_throttle: Throttle::new(THROTTLE_PERIOD),
             first: true,
             first_imu: true,
         }
@@ -102,33 +108,29 @@ impl Hot {
                 for side in 0..2 {
                     let topic = &n.foot_wrench[side];
                     if let Some(age) = out.wrench_stale[side] {
+                        self.stale = true;
                         if let Some(k) = self.wrench_throttle[side].check(WrenchReason::Stale as usize, Instant::now()) {
-                            let what = if age.is_finite() {
-                                format!("the latest wrench on {topic} is {age:.3} s older than the JointState")
-                            } else {
-                                format!("no valid wrench has arrived on {topic}")
-                            };
-                            log.log(
-                                LogLevel::Warn,
-                                &format!(
-                                    "{what} (foot_wrench_max_age {} s): contacts from the kinematics, no CoP or ZMP{}",
-                                    max_age,
-                                    suppressed(k)
-                                ),
-                            );
+                            log.log(LogLevel::Warn, &format!("{}{}", stale_line(topic, age, max_age), suppressed(k)));
                         }
                     }
                     if let Some(f) = out.wrench_pulling[side] {
                         if let Some(k) = self.wrench_throttle[side].check(WrenchReason::Pulling as usize, Instant::now()) {
-                            log.log(
-                                LogLevel::Warn,
-                                &format!(
-                                    "the wrench on {topic} pulls the foot into the ground (normal force {f:.1} N): \
-                                     is the sensor mounted the other way? (foot_wrench_sign flips it){}",
-                                    suppressed(k)
-                                ),
-                            );
+                            log.log(LogLevel::Warn, &format!("{}{}", pulling_line(topic, f), suppressed(k)));
                         }
+                    }
+                }
+                if self.stale && out.has_contacts && out.contacts.source.as_str() == "force" {
+                    self.stale = false;
+                    if let Some(k) = self.fresh_throttle.check(0, Instant::now()) {
+                        log.log(
+                            LogLevel::Info,
+                            &format!(
+                                "fresh wrenches on {} and {}: contacts, CoP and ZMP measured{}",
+                                n.foot_wrench[0],
+                                n.foot_wrench[1],
+                                suppressed(k)
+                            ),
+                        );
                     }
                 }
                 if self.first {
@@ -232,6 +234,30 @@ impl Hot {
             log.log(LogLevel::Warn, &format!("could not read {what} on {topic}: {e}{}", suppressed(k)));
         }
     }
+}
+
+/// The warning of a JointState whose latest wrench on `topic` is `age` s old (infinite:
+/// none came; negative: stamped after it), beyond `max_age` (also `biped bag`'s).
+pub fn stale_line(topic: &str, age: f64, max_age: f64) -> String {
+    let what = if age.is_infinite() {
+        format!("no valid wrench has arrived on {topic}")
+    } else if age < 0.0 {
+        format!("the latest wrench on {topic} is stamped {:.3} s after the JointState (another clock?)", -age)
+    } else {
+        format!("the latest wrench on {topic} is {age:.3} s older than the JointState")
+    };
+    format!(
+        "{what} (foot_wrench_max_age {max_age} s): contacts from the kinematics and the ZMP from the model until fresh \
+         wrenches come, no CoP"
+    )
+}
+
+/// The warning of a wrench on `topic` whose normal force `f` pulls the foot into the ground.
+pub fn pulling_line(topic: &str, f: f64) -> String {
+    format!(
+        "the wrench on {topic} pulls the foot into the ground (normal force {f:.1} N): is the sensor mounted the other \
+         way? (foot_wrench_sign flips it)"
+    )
 }
 
 /// The hook: every Imu, then every JointState the readers hold, through the engine.
