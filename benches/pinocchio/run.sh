@@ -11,7 +11,8 @@
 set -euo pipefail
 HERE=$(cd "$(dirname "$0")" && pwd)
 ROOT=${PINOCCHIO_ANCHOR_DIR:-/tmp/pinocchio-anchor}
-BUILD="$ROOT/build-biped"
+# One build folder per source folder: CMake refuses a cache made from another checkout.
+BUILD="$ROOT/build-biped-$(printf %s "$HERE" | cksum | cut -d" " -f1)"
 N=${1:-1000000}
 URDF=${2:-}
 FRAME=${3:-}
