@@ -275,6 +275,27 @@ fn outputs_that_overflow_are_errors_not_infinities() {
     assert!(kinematics::forward_kinematics_floating(&robot, &mut data, &base, &q).unwrap_err().to_string().contains("overflow"));
     assert!(centre_of_mass::com_jacobian(&robot, &mut data, &q).unwrap_err().to_string().contains("overflow"));
     assert!(biped_model::crba::crba(&robot, &mut data, &[1e200, 1e200]).unwrap_err().to_string().contains("overflow"));
+    // A turn about a point pushed to infinity: the frame Jacobian's lever is not finite.
+    let turned = format!(
+        "<robot name=\"t\">{}{}{}{}{}{}{}</robot>",
+        urdf_link("a", "1", "0 0 0", "1"), urdf_link("b", "1", "0 0 0", "1"), urdf_link("c", "1", "0 0 0", "1"),
+        urdf_link("d", "1", "0 0 0", "1"),
+        urdf_joint("p1", "prismatic", "a", "b", "0 0 0"), urdf_joint("p2", "prismatic", "b", "c", "0 0 0"),
+        urdf_joint("r", "revolute", "c", "d", "0 1 0")
+    );
+    let turned = robot_from_urdf(&turned).unwrap();
+    let mut turned_data = Data::new(&turned);
+    let d = turned.frame("d").unwrap();
+    use biped_model::frame_jacobian::{frame_jacobian, frame_jacobian_floating, Reference};
+    for reference in Reference::ALL {
+        let err = frame_jacobian(&turned, &mut turned_data, d, reference, &[1e308, 1e308, 0.3]).unwrap_err().to_string();
+        assert!(err.starts_with("frame Jacobian[") && err.contains("overflows"), "{err}");
+        let err = frame_jacobian_floating(&turned, &mut turned_data, &base, d, reference, &[1e308, 1e308, 0.3]).unwrap_err();
+        assert!(err.to_string().contains("overflows"), "{err}");
+        // and at ordinary values the same robot is served
+        frame_jacobian(&turned, &mut turned_data, d, reference, &[0.5, 0.25, 0.3]).unwrap();
+        assert!(turned_data.frame_jacobian.iter().all(|v| v.is_finite()));
+    }
     // A finite Jacobian times a huge velocity.
     let lever = robot_from_urdf(&two_links(("1", "0 0 0", "1"), ("1", "0 10 0", "1"), "revolute", "0 0 0")).unwrap();
     let mut lever_data = Data::new(&lever);

@@ -208,7 +208,7 @@ pub fn frame_jacobian(robot: &Robot, data: &mut Data, frame: FrameId, reference:
     check_input(robot, data, "q", q)?;
     check_frame(robot, frame)?;
     fill(robot, data, &Transform::IDENTITY, frame, reference, q, false);
-    crate::error::check_overflow("frame Jacobian", data.frame_jacobian.as_slice())
+    check_written(robot, data, false)
 }
 
 /// The Jacobian of `frame` with a free-flying root at `base` (its world pose), 6 × (6 + nq),
@@ -227,5 +227,19 @@ pub fn frame_jacobian_floating(
     crate::error::check_finite("base pose", base.rotation.as_slice())?;
     crate::error::check_finite("base pose", base.translation.as_slice())?;
     fill(robot, data, base, frame, reference, q, true);
-    crate::error::check_overflow("frame Jacobian", data.frame_jacobian_floating.as_slice())
+    check_written(robot, data, true)
+}
+
+/// Overflow of the columns `fill` wrote (the base's and the support's; it zeroed the
+/// rest): a foot of a 30-joint humanoid has 6 of them, and the whole matrix's check cost
+/// as much as the Jacobian. The message is the whole matrix's, first offender first.
+fn check_written(robot: &Robot, data: &Data, floating: bool) -> Result<(), Error> {
+    let (jac, off) = if floating { (&data.frame_jacobian_floating, 6) } else { (&data.frame_jacobian, 0) };
+    let identity = robot.mimic.is_identity();
+    let finite = |c: usize| jac.column(c).iter().all(|v| v.is_finite());
+    let column = |b: usize| off + if identity { b - 1 } else { robot.mimic.column_of(b - 1).0 .0 };
+    if (0..off).all(finite) && data.support.iter().all(|&b| finite(column(b))) {
+        return Ok(());
+    }
+    crate::error::check_overflow("frame Jacobian", jac.as_slice())
 }
